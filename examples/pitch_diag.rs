@@ -1,5 +1,8 @@
 //! Convergence diagnostics of one Lᵖ solve: `cargo run --release --example pitch_diag [QMAX] [ITER]`
-//! prints every 25th iteration (distance, μ, KKT error, step) from the start (46).
+//! prints every 100th iteration (distance, μ, KKT error, step) from the start (46).
+//! Environment: `EVERY=N` print every N-th iteration; `FTOLW=N` objective-stall window (0 =
+//! off); `CG=N` truncated-Newton CG iterations; `CHAIN=3.787,4,5` start from the Table 2
+//! continuation through those rows; `PITCH_DEBUG=1` per-iteration and pinning trace.
 use swinglab::pitch::{Optimizer, PitcherProfile, SolveOptions, StepStatus};
 
 fn main() {
@@ -12,17 +15,44 @@ fn main() {
     let iters = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(300);
     let opts = SolveOptions {
         max_iterations: iters,
-        ftol_window: 0,
+        ftol_window: std::env::var("FTOLW")
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(0),
         multistart: false,
         memory: args.get(3).and_then(|s| s.parse().ok()).unwrap_or(12),
+        newton_cg_iterations: std::env::var("CG")
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(5),
         ..SolveOptions::default()
     };
     let t = std::time::Instant::now();
-    let mut opt = Optimizer::new(&p, &lim, None, opts).unwrap();
+    // CHAIN="3.787,4,5": warm start from the Table 2 continuation through those rows
+    let start = std::env::var("CHAIN").ok().map(|c| {
+        let qs: Vec<f64> = c.split(',').map(|v| v.parse().unwrap()).collect();
+        let rows = swinglab::pitch::solver::solve_table(
+            &p,
+            &p.limits,
+            &qs,
+            SolveOptions::default(),
+            &mut |_| {},
+            &mut |_| {},
+        )
+        .unwrap();
+        rows.last().unwrap().1.controls.clone()
+    });
+    let mut opt = Optimizer::new(&p, &lim, start.as_ref(), opts).unwrap();
     loop {
         let st = opt.step().unwrap();
         let pr = opt.progress();
-        if pr.iteration.is_multiple_of(100) || st != StepStatus::Continue {
+        if pr.iteration.is_multiple_of(
+            std::env::var("EVERY")
+                .ok()
+                .and_then(|s| s.parse().ok())
+                .unwrap_or(100),
+        ) || st != StepStatus::Continue
+        {
             println!(
                 "it {:5} D {:8.4} mu {:.1e} kkt {:.2e} step {:.2e} fwd {} t {:.2}",
                 pr.iteration,

@@ -1,5 +1,7 @@
 //! Discrete adjoint (34)-(41) against central finite differences along random directions, for J
-//! and both G_i (and the spring-range G3), at the start (46) and at a converged point.
+//! and both G_i (and the spring-range G3, the rising condition, the release height and the
+//! no-earlier-crossing gap), at the start (46), at a converged point, and with the release
+//! pinned to a grid point (the solver's smooth subproblem).
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use swinglab::pitch::ocp::{Mode, Ocp, grad_eta_from_grad_tau, tau_from_eta};
@@ -37,6 +39,8 @@ fn check(ocp: &Ocp, eta: &[f64], x_r: f64, rng: &mut ChaCha8Rng, h: f64) -> f64 
             v.extend(ev.g_raw.iter());
             v.push(ev.rise_m_per_s);
             v.push(ev.release_height_m);
+            v.extend(ev.crossing_gaps_m);
+            v.push(ev.beta);
             (v, ev.j)
         };
         // fourth-order central stencil (truncation O(h⁴)), so h can be large enough that
@@ -70,7 +74,9 @@ fn adjoint_matches_central_differences_at_start() {
     let ocp = Ocp::new(&p, &p.limits, Mode::Lp);
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let st = paper_start(&ocp, 1.0);
-    for x_r in [st.x_r_m, 0.3, 0.6] {
+    // (not x_r > x_b(0) = 0.586 m: the start (46) holds τ0 for 10 steps, the ball rests, and
+    // the crossing margins of those segments tie exactly, a kink of the sorted margins)
+    for x_r in [st.x_r_m, 0.3, 0.5] {
         let w = check(&ocp, &st.eta, x_r, &mut rng, 1e-4);
         eprintln!("start (46), x_r = {x_r}: worst relative error {w:.2e}");
     }
@@ -82,22 +88,61 @@ fn adjoint_matches_central_differences_at_optimum() {
     let ocp = Ocp::new(&p, &p.limits, Mode::Lp);
     let mut rng = ChaCha8Rng::seed_from_u64(8);
     let sol = solve(&p, &p.limits, None, SolveOptions::default(), &mut |_| {}).unwrap();
-    // The optimum sits on a kink of the discrete problem: the release exactly on a grid point
-    // (β ≈ 0 or 1, see `solver.rs`), where J is continuous but only one-sided derivatives
-    // exist, so any central-difference stencil straddles the kink. Check on the smooth piece
-    // next to it: the same torques with the release line moved to β = 0.01 (0.99), i.e. by
-    // at most 1 % of one step's ball travel (≲ 0.3 mm).
+    // The optimum may sit on a kink of the discrete problem: the release exactly on a grid
+    // point (β = 0, see `solver.rs`), where J is continuous but only one-sided derivatives
+    // exist, so any central-difference stencil straddles the kink. Check at the optimum if
+    // β ∈ [0.05, 0.95], else on the smooth piece next to it: the same torques with the release
+    // line moved to β = 0.05 (0.95), i.e. by 5 % of one step's ball travel (≲ 1.5 mm).
     let tau = tau_from_eta(ocp.tau0, &sol.controls.eta);
     let ev = ocp.evaluate(&tau, sol.controls.x_r_m).unwrap();
     let dx = ev.fwd.release.as_ref().unwrap().dx_m;
-    let target = if ev.beta < 0.5 { 0.01 } else { 0.99 };
+    let target = ev.beta.clamp(0.05, 0.95);
     let x_r = sol.controls.x_r_m + (target - ev.beta) * dx;
-    assert!((x_r - sol.controls.x_r_m).abs() < 3e-4);
-    let w = check(&ocp, &sol.controls.eta, x_r, &mut rng, 1e-4);
+    assert!((x_r - sol.controls.x_r_m).abs() <= 0.05 * dx.abs() + 1e-12);
+    let w = check(&ocp, &sol.controls.eta, x_r, &mut rng, 2e-5);
     eprintln!(
         "converged point (D = {:.2} m): worst relative error {w:.2e}",
         sol.distance_m
     );
+}
+
+#[test]
+fn adjoint_matches_central_differences_with_the_release_pinned() {
+    let p = profile();
+    let free = Ocp::new(&p, &p.limits, Mode::Lp);
+    let mut ocp = free.clone();
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let sol = solve(&p, &p.limits, None, SolveOptions::default(), &mut |_| {}).unwrap();
+    let tau = tau_from_eta(ocp.tau0, &sol.controls.eta);
+    // the ball's path on the grid, from the free problem at the optimum (Θ_0..Θ_{j+2})
+    let fe = free.evaluate(&tau, sol.controls.x_r_m).unwrap();
+    let m0 = fe.j;
+    let path = fe.fwd.states;
+    for m in [m0 - 1, m0, m0 + 1] {
+        ocp.pin_release = Some(m);
+        let x = |k: usize| p_model_x(&ocp, &path[k]);
+        let (xm, xm1) = (x(m), x(m + 1));
+        // inside the segment, and beyond it (the pinned interpolation (28) extends smoothly)
+        for beta in [0.3, 1.2] {
+            let x_r = xm + beta * (xm1 - xm);
+            let ev = ocp.evaluate(&tau, x_r).unwrap();
+            assert_eq!(ev.j, m);
+            assert!((ev.beta - beta).abs() < 1e-9);
+            let w = check(&ocp, &sol.controls.eta, x_r, &mut rng, 1e-5);
+            eprintln!("pinned to segment {m}, β = {beta}: worst relative error {w:.2e}");
+            if beta < 1.0 {
+                // inside its segment the pinned problem is the free one
+                let f = free.evaluate(&tau, x_r).unwrap();
+                assert_eq!((f.j, f.beta), (ev.j, ev.beta));
+                assert_eq!(f.objective, ev.objective);
+                assert_eq!(f.g_raw, ev.g_raw);
+            }
+        }
+    }
+}
+
+fn p_model_x(ocp: &Ocp, st: &[f64; 6]) -> f64 {
+    ocp.model.ball_position(st).0
 }
 
 #[test]

@@ -194,14 +194,17 @@ fn table2_rows_reproduced_with_limits_met_and_row1_shape() {
     let kq = t.qm_dot.iter().position(|v| *v == qmin).unwrap();
     let kp = t.qm_dot.iter().position(|v| *v == qmax).unwrap();
     assert!(kq < kp, "the negative phase must come first");
-    // the method converges (scaled Clarke stationarity ≤ 1e-2 m/Nm, complementarity ≤ 1e-5,
-    // see `SolveOptions::tolerance`) on the rows Q_max = 3.787…7 (rows 8 and 9 end after
-    // pointwise repairs by a failed line search, see the report)
-    let conv = rows[..5].iter().filter(|r| r.1.converged).count();
+    // the method converges on every row (scaled Clarke stationarity ≤ 1e-2 m/Nm,
+    // complementarity ≤ 1e-5, see `SolveOptions::tolerance`)
+    let conv = rows.iter().filter(|r| r.1.converged).count();
     for (q, s, _) in &rows {
         eprintln!("Q_max {q}: converged {} ({})", s.converged, s.stop_reason);
     }
-    assert!(conv == 5, "only {conv} of rows Q_max = 3.787…7 converged");
+    assert!(
+        conv == rows.len(),
+        "only {conv} of {} rows converged",
+        rows.len()
+    );
     // row 9 ≥ row 8 by continuation (the paper's row 9 is a local optimum)
     assert!(rows[6].1.distance_m >= rows[5].1.distance_m - 1e-9);
 }

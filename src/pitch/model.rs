@@ -88,7 +88,11 @@ impl Model {
 
     /// Inertia matrix M(q2) of (A.4) (with the corrected p2).
     pub fn mass_matrix(&self, q2: f64) -> [[f64; 2]; 2] {
-        let c2 = q2.cos();
+        self.mass_matrix_cos(q2.cos())
+    }
+
+    /// [`Model::mass_matrix`] from cos q2.
+    fn mass_matrix_cos(&self, c2: f64) -> [[f64; 2]; 2] {
         let m12 = self.p2 + self.p3 * c2;
         [
             [self.p1 + self.p2 + 2.0 * self.p3 * c2, m12],
@@ -136,8 +140,10 @@ impl Model {
         let [qm, q1, q2, _, w1, w2] = *th;
         let (ts, dts) = self.spring_torque(qm - q1);
         let (s1, c1) = q1.sin_cos();
-        let (s12, c12) = (q1 + q2).sin_cos();
         let (s2, c2) = q2.sin_cos();
+        // sin/cos of q1 + q2 by the addition theorems (two sin_cos per call instead of three)
+        let s12 = s1 * c2 + c1 * s2;
+        let c12 = c1 * c2 - s1 * s2;
         let p3 = self.p3;
         // motor: I_m q̈m + τ_s = τ (A.3)
         let am = (tau - ts) / self.motor_inertia;
@@ -149,7 +155,7 @@ impl Model {
         // h = −K − G − C q̇ (ERRATA 8)
         let h1 = ts - g1 - cq1;
         let h2 = -self.k2 * q2 - g2 - cq2;
-        let m = self.mass_matrix(q2);
+        let m = self.mass_matrix_cos(c2);
         let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
         let inv = [
             [m[1][1] / det, -m[0][1] / det],

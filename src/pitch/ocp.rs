@@ -17,7 +17,7 @@
 
 #![allow(clippy::needless_range_loop)] // index loops mirror the equations
 
-use super::integrate::{Forward, simulate_heun};
+use super::integrate::{Forward, Release, crosses, simulate_heun};
 use super::model::{Model, NX, QM_DOT, State};
 use super::profile::{Limits, PitcherProfile};
 
@@ -30,6 +30,9 @@ pub enum EvalError {
     NoLanding,
     /// The integration blew up (non-finite state).
     NonFinite,
+    /// Release pinned to segment m (see [`Ocp::pin_release`]): the ball crosses the line
+    /// before step m, so the first-crossing rule (27) would release it earlier.
+    EarlierCrossing(usize),
 }
 
 impl std::fmt::Display for EvalError {
@@ -38,6 +41,9 @@ impl std::fmt::Display for EvalError {
             EvalError::NoRelease => write!(f, "the ball never crosses the release line"),
             EvalError::NoLanding => write!(f, "the release state never reaches the ground"),
             EvalError::NonFinite => write!(f, "the simulation diverged"),
+            EvalError::EarlierCrossing(k) => {
+                write!(f, "the ball crosses the release line earlier (step {k})")
+            }
         }
     }
 }
@@ -128,6 +134,12 @@ pub struct Ocp {
     /// Factors (≤ 1) on Q_max and P_max inside the Lᵖ constraints (30), used to tighten the
     /// heuristic when a solution breaks the pointwise limits; 1 = the paper's (30).
     pub lp_tighten: [f64; 2],
+    /// Release pinned to segment m: j = m whatever x_r, with β = (x_r − x_m)/(x_{m+1} − x_m)
+    /// of (28) not confined to [0, 1) (the interpolation extends smoothly), and 0 ≤ β ≤ 1 left
+    /// to the solver as two constraints ([`Eval::beta`]). The problem restricted to one segment
+    /// of the interpolation (28) is smooth; across segments J only has one-sided derivatives
+    /// (see `solver::Optimizer`). An earlier crossing is an [`EvalError::EarlierCrossing`].
+    pub pin_release: Option<usize>,
 }
 
 /// Everything known about one control after a forward pass.
@@ -147,6 +159,13 @@ pub struct Eval {
     pub rise_m_per_s: f64,
     /// Release height y_b(t_r) (eq. 5).
     pub release_height_m: f64,
+    /// The release line used (x_r as given).
+    pub x_r_m: f64,
+    /// How far the trajectory before the release is from crossing x = x_r by the rule (27):
+    /// the smoothed min over segments k ≤ j − 2 of max(x_r − x_k − ε_x, x_{k+1} − x_r − ε_x,
+    /// y_k − y_{k+1} − ε_y) (ε: [`CROSSING_MARGIN_X_M`], [`CROSSING_MARGIN_Y_M`]), in m; must
+    /// be > 0; [`NO_PASSAGE_GAP_M`] when no segment comes within that of crossing.
+    pub crossing_gaps_m: [f64; CROSSING_GAPS],
     seeds: Vec<Seed>,
 }
 
@@ -155,6 +174,24 @@ impl Eval {
         -self.objective
     }
 }
+
+/// Cap of [`Eval::crossing_gap_m`] (and its value with no segment before the release): beyond
+/// 0.1 m (≈ 40 steps of ball travel at 10 m/s) an earlier crossing is far from the iterate and
+/// the constraint is left flat.
+pub const NO_PASSAGE_GAP_M: f64 = 0.1;
+/// How many of the smallest crossing margins are constraints (see [`Eval::crossing_gaps_m`]).
+pub const CROSSING_GAPS: usize = 1;
+/// Smoothing length of the min/max in the no-earlier-crossing margin (see `Ocp::evaluate`).
+pub const CROSSING_SMOOTH_M: f64 = 1e-4;
+/// Safety margins of the no-earlier-crossing constraint: the ball stays 1 mm clear of the
+/// release line, or falls by 25 µm per step (0.01 m/s), wherever (27) would otherwise count
+/// a crossing. Without them the optimiser finds throws that pass the line within a hair
+/// before the release (e.g. the ball's x turning back just short of x_r while rising): the
+/// Heun grid says "no crossing", a finer integration of the same torques releases there (Table
+/// 2 row 6: 27.1 m by Heun, −0.2 m by RK4 at Δt/8). The margins are far above the Heun-vs-RK4
+/// gap (≈ 1e-5 m in position) and make the reported release robust to the discretisation.
+pub const CROSSING_MARGIN_X_M: f64 = 1e-3;
+pub const CROSSING_MARGIN_Y_M: f64 = 2.5e-5;
 
 /// Time-scaled discrete Lᵖ norm (29) of u_0..u_{j+1}, with the partial step to t_r; returns the
 /// norm, ∂/∂u_k and ∂/∂β.
@@ -173,22 +210,26 @@ fn time_scaled_norm(u: &[f64], j: usize, beta: f64, dt: f64, p: f64) -> (f64, Ve
     if m == 0.0 || t_r <= 0.0 {
         return (0.0, du, 0.0);
     }
-    let a = |v: f64| (v.abs() / m).powf(p);
+    // |u/m|^(p−1) once per point; |u/m|^p = |u/m|^(p−1)·|u/m| (one pow per point, not two)
+    let ap1 = |v: f64| (v.abs() / m).powf(p - 1.0);
+    let pm1: Vec<f64> = u[..=j].iter().map(|&v| ap1(v)).collect();
+    let pm1_r = ap1(ur);
+    let a = |k: usize| pm1[k] * (u[k].abs() / m);
+    let a_r = pm1_r * (ur.abs() / m);
     let mut s = 0.0;
     for k in 0..=j {
-        s += w[k] * a(u[k]);
+        s += w[k] * a(k);
     }
-    s += wr * a(ur);
+    s += wr * a_r;
     let norm = m * (s / t_r).powf(1.0 / p);
     let c = norm / (m * s);
-    let ap1 = |v: f64| (v.abs() / m).powf(p - 1.0) * v.signum();
     for k in 0..=j {
-        du[k] = c * w[k] * ap1(u[k]);
+        du[k] = c * w[k] * pm1[k] * u[k].signum();
     }
-    let dur = c * wr * ap1(ur);
+    let dur = c * wr * pm1_r * ur.signum();
     du[j] += dur * (1.0 - beta);
     du[j + 1] += dur * beta;
-    let dbeta = norm / p * (0.5 * dt * (a(u[j]) + a(ur)) / s - dt / t_r) + dur * (u[j + 1] - u[j]);
+    let dbeta = norm / p * (0.5 * dt * (a(j) + a_r) / s - dt / t_r) + dur * (u[j + 1] - u[j]);
     (norm, du, dbeta)
 }
 
@@ -295,6 +336,7 @@ impl Ocp {
             mode,
             release_above_ground: true,
             lp_tighten: [1.0, 1.0],
+            pin_release: None,
         }
     }
 
@@ -318,7 +360,13 @@ impl Ocp {
 
     /// Forward pass up to the release and the values of J and the Lᵖ constraints.
     pub fn evaluate(&self, tau: &[f64], x_r: f64) -> Result<Eval, EvalError> {
-        let fwd = simulate_heun(&self.model, &self.x0, tau, self.dt, x_r, true);
+        let (fwd, x_r) = match self.pin_release {
+            None => (
+                simulate_heun(&self.model, &self.x0, tau, self.dt, x_r, true),
+                x_r,
+            ),
+            Some(m) => (self.simulate_pinned(tau, m, x_r)?, x_r),
+        };
         let Some(rel) = fwd.release.clone() else {
             return Err(
                 if fwd.states.iter().all(|s| s.iter().all(|v| v.is_finite())) {
@@ -444,7 +492,66 @@ impl Ocp {
         ];
         self.add_release(&fwd, &mut sh, &gh, 0.0);
         seeds.push(sh);
+        // No earlier crossing (the first-crossing rule (27) over the whole horizon, ERRATA 9)
+        // as an explicit constraint, so the method sees this edge of the domain instead of
+        // stepping over it (J jumps there). Segment k crosses iff x_{k+1} < x_r ≤ x_k and
+        // y_{k+1} ≥ y_k, so it stays clear iff its margin
+        //   m_k = max(x_r − x_k − ε_x, x_{k+1} − x_r − ε_x, y_k − y_{k+1} − ε_y) > 0
+        // (ε: safety margins, see CROSSING_MARGIN_X_M), for all k ≤ j − 2 (k = j − 1 belongs
+        // to the release crossing itself: at β = 0 its margin is 0). The min and max are
+        // smoothed (log-sum-exp at CROSSING_SMOOTH_M = 0.1 mm): a plain min over segments has
+        // its maximum, where the barrier pushes the iterate, on ties between segments — kinks a
+        // line search cannot pass, and exact ties while the ball rests at the start. The
+        // smoothed min is below the true one (conservative) by at most 0.1 mm·ln(#segments
+        // within a few 0.1 mm of it); the smoothed max is above by at most 0.1 mm·ln 3, far
+        // inside the 1 mm margin.
+        let xb = |k: usize| self.model.ball_position(&th[k]).0;
+        let tsm = CROSSING_SMOOTH_M;
+        let segs: Vec<([f64; 3], f64)> = (0..j.saturating_sub(1))
+            .map(|k| {
+                let t = [
+                    x_r - xb(k) - CROSSING_MARGIN_X_M,
+                    xb(k + 1) - x_r - CROSSING_MARGIN_X_M,
+                    y(k) - y(k + 1) - CROSSING_MARGIN_Y_M,
+                ];
+                let tmax = t.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+                let m = tmax + tsm * t.iter().map(|v| ((v - tmax) / tsm).exp()).sum::<f64>().ln();
+                (t, m)
+            })
+            .collect();
+        let mut gap = NO_PASSAGE_GAP_M;
+        let mut sp = Seed::new(ns, n);
+        let mmin = segs.iter().map(|s| s.1).fold(f64::INFINITY, f64::min);
+        if mmin < NO_PASSAGE_GAP_M {
+            let wsum: f64 = segs.iter().map(|s| (-(s.1 - mmin) / tsm).exp()).sum();
+            gap = mmin - tsm * wsum.ln();
+            for (k, (t, m)) in segs.iter().enumerate() {
+                let w = (-(m - mmin) / tsm).exp() / wsum; // ∂gap/∂m_k
+                if w < 1e-16 {
+                    continue;
+                }
+                let v: Vec<f64> = t.iter().map(|ti| w * ((ti - m) / tsm).exp()).collect();
+                let (gk, gk1) = (
+                    self.model.ball_x_grad(&th[k]),
+                    self.model.ball_x_grad(&th[k + 1]),
+                );
+                let (yk, yk1) = (gy(k), gy(k + 1));
+                for i in 0..NX {
+                    sp.dth[k][i] += -v[0] * gk[i] + v[2] * yk[i];
+                    sp.dth[k + 1][i] += v[1] * gk1[i] - v[2] * yk1[i];
+                }
+                sp.dxr += v[0] - v[1];
+            }
+        }
+        let gaps = [gap; CROSSING_GAPS];
+        seeds.push(sp);
+        // β itself (the segment constraints 0 ≤ β ≤ 1 of a pinned release)
+        let mut sb = Seed::new(ns, n);
+        self.add_release(&fwd, &mut sb, &[0.0; NX], 1.0);
+        seeds.push(sb);
         Ok(Eval {
+            crossing_gaps_m: gaps,
+            x_r_m: x_r,
             release_height_m: height,
             rise_m_per_s: rise,
             j,
@@ -456,6 +563,49 @@ impl Ocp {
             fwd,
             seeds,
         })
+    }
+
+    /// Forward pass with the release pinned to segment m (see [`Ocp::pin_release`]):
+    /// Θ_0..Θ_{m+2}, released on segment m with the (extended) interpolation (28); no
+    /// admissible crossing (27) of x = x_r may come earlier, and the ball must move toward −x.
+    fn simulate_pinned(&self, tau: &[f64], m: usize, x_r: f64) -> Result<Forward, EvalError> {
+        let steps = (m + 2).min(tau.len());
+        if m + 1 > steps {
+            return Err(EvalError::NoRelease);
+        }
+        let mut fwd = simulate_heun(
+            &self.model,
+            &self.x0,
+            &tau[..steps],
+            self.dt,
+            f64::NAN,
+            true,
+        );
+        let th = &fwd.states;
+        if !th.iter().all(|s| s.iter().all(|v| v.is_finite())) {
+            return Err(EvalError::NonFinite);
+        }
+        let pos: Vec<(f64, f64)> = th.iter().map(|s| self.model.ball_position(s)).collect();
+        if let Some(k) = (0..m).find(|&k| crosses(x_r, pos[k], pos[k + 1])) {
+            return Err(EvalError::EarlierCrossing(k));
+        }
+        let dx = pos[m + 1].0 - pos[m].0;
+        if dx >= 0.0 {
+            return Err(EvalError::NoRelease);
+        }
+        let beta = (x_r - pos[m].0) / dx; // eq. (28), extended
+        let mut st = [0.0; NX];
+        for i in 0..NX {
+            st[i] = (1.0 - beta) * th[m][i] + beta * th[m + 1][i];
+        }
+        fwd.release = Some(Release {
+            j: m,
+            beta,
+            t_r_s: (m as f64 + beta) * self.dt,
+            state: st,
+            dx_m: dx,
+        });
+        Ok(fwd)
     }
 
     /// Chain rule through θ_r = (1 − β)Θ_j + βΘ_{j+1} and β = (x_r − x_j)/(x_{j+1} − x_j).

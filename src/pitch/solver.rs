@@ -24,13 +24,25 @@
 //! κ_ε μ; memory 30/60 no better): the reduced Hessian of the 800 torques is too spread for a
 //! dozen secant pairs. With truncated Newton row 1 reaches 13.45 m in 100 iterations.
 //!
-//! Convergence: the optima sit on kinks of the discrete problem (the release exactly on a grid
-//! point, β → 0/1), where only one-sided gradients exist and the smooth KKT error stalls at the
-//! jump (0.05–0.25 m/Nm against ‖∇_η J‖∞ ≈ 0.85). Stationarity is therefore measured in the
-//! Clarke sense by sampling the gradient of the neighbouring segment at the same torques (see
-//! [`Optimizer::kkt_error`]); converged means stationarity ≤ `tolerance` (1e-2) and
-//! complementarity and μ ≤ `complementarity_tolerance` (1e-5). An objective stall is reported
-//! as a stop, not as convergence.
+//! Convergence: the optima often sit on kinks of the discrete problem (the release exactly on a
+//! grid point, β → 0/1: for fixed torques J is a smooth function of the release state along the
+//! polyline Θ_0, Θ_1, ..., so its maximum over t_r tends to a vertex), where only one-sided
+//! gradients exist and the smooth KKT error stalls at the jump (0.05–0.25 m/Nm against
+//! ‖∇_η J‖∞ ≈ 0.85). Stationarity is therefore measured in the Clarke sense by sampling the
+//! gradient of the neighbouring segment at the same torques (see [`Optimizer::kkt_error`]);
+//! converged means stationarity ≤ `tolerance` (1e-2) and complementarity and μ ≤
+//! `complementarity_tolerance` (1e-5). An objective stall is reported as a stop, not as
+//! convergence.
+//!
+//! Segment pinning ([`Optimizer::try_pin`]): the free iterates zig-zag across such a kink (row
+//! 1: D from 13.450 to 13.464 m over 300 iterations). When the release index changes back and
+//! forth, the release is pinned to its current segment m: j = m whatever x_r, the interpolation
+//! (28) extended beyond the segment, and 0 ≤ β ≤ 1 two ordinary constraints ([`Ocp::pin_release`]).
+//! That problem is smooth, and a vertex optimum is an active β bound. Once it is solved the
+//! iterate returns to the free problem (snapped onto the grid point if a β bound is active) and
+//! the Clarke test decides; if both one-sided x_r-slopes point the same way, the neighbouring
+//! segment is pinned next ([`Optimizer::pin_neighbour`]). Row 1 went from 537 to 161 iterations
+//! (and the Table 2 rows 8–9, which used to end in failed line searches, converge).
 //!
 //! Linear algebra: Lᵖ mode uses Woodbury on tridiagonal + low rank (O(N·m²) per iteration);
 //! exact mode exploits the structure of the pointwise Jacobian (each row is α·∇q̇m(t_k) + β e_k):
@@ -47,7 +59,14 @@
 //!   release slides to the apex of the swing and the next admissible crossing is a revolution
 //!   later);
 //! - the release above the ground, y_b(t_r) ≥ 0 (`release_above_ground`, on by default; Fig. 3
-//!   puts the ground at y = 0 and (4) assumes the ball comes down to it).
+//!   puts the ground at y = 0 and (4) assumes the ball comes down to it);
+//! - no earlier crossing (the first-crossing rule over the whole horizon, ERRATA 9): a smoothed
+//!   min over the segments before the release of how far each is from counting as a crossing
+//!   by (27), with a 1 mm safety margin ([`Eval::crossing_gaps_m`](super::ocp::Eval)). Without
+//!   it the iterates ended exactly on that edge (e.g. the ball's x turning back just short of
+//!   x_r, rising, in the backswing) where every step releases earlier and the line search
+//!   fails; without the margin they found throws the grid calls clear but a finer integration
+//!   of the same torques releases early (Table 2 row 6: 27.1 m by Heun, −0.2 m by RK4 at Δt/8).
 //!
 //! A new *earlier* crossing (the first-crossing rule over the whole horizon) makes J jump; the
 //! line search sees such trial points as worse and backtracks.
@@ -75,8 +94,8 @@
 use super::integrate::{Release, release_speed_angle, simulate_heun};
 use super::model::{NX, QM_DOT};
 use super::ocp::{
-    EvalError, Gradient, Mode, Ocp, StructJac, dot, eta_from_tau, grad_eta_from_grad_tau,
-    tau_from_eta,
+    CROSSING_GAPS, EvalError, Gradient, Mode, Ocp, StructJac, dot, eta_from_tau,
+    grad_eta_from_grad_tau, tau_from_eta,
 };
 use super::profile::{Limits, PitcherProfile};
 use faer::linalg::solvers::Solve;
@@ -152,7 +171,7 @@ impl Default for SolveOptions {
             initial_mu: None,
             release_above_ground: true,
             pointwise_repairs: 2,
-            newton_cg_iterations: 5,
+            newton_cg_iterations: 20,
         }
     }
 }
@@ -525,6 +544,8 @@ struct Point {
     grad_f: Vec<f64>,
     jac: StructJac,
     release: (usize, f64, f64),
+    /// The release line evaluated: x[n], or x_b(Θ_m) when the release is pinned.
+    x_r: f64,
 }
 
 /// The interior-point state machine: call [`Optimizer::step`] until it stops.
@@ -563,6 +584,10 @@ pub struct Optimizer {
     /// Last scaled stationarity and complementarity errors (μ = 0).
     kkt_stat: f64,
     kkt_comp: f64,
+    /// Grid points the release has been pinned to so far (see [`Optimizer::try_pin`]).
+    pins_tried: Vec<usize>,
+    /// Release index j of the last accepted iterates (zig-zag detection for pinning).
+    j_history: VecDeque<usize>,
 }
 
 /// The other side's sample must be this close to the iterate (max-norm in Nm for τ, m for x_r).
@@ -570,6 +595,15 @@ const KINK_RADIUS: f64 = 1e-6;
 /// An iterate with β < KINK_BETA or β > 1 − KINK_BETA counts as sitting on the kink of the
 /// grid point next to it (the release line is then within KINK_BETA·|Δx| ≲ 3e-6 m of it).
 const KINK_BETA: f64 = 1e-4;
+
+/// Pinning the release to a grid point (see [`Optimizer::try_pin`]): once μ ≤ `PIN_MU`, when
+/// the release time is within `PIN_BETA`·Δt of a grid point; at most `MAX_PINS` grid points.
+const PIN_MU: f64 = 1e-3;
+const MAX_PINS: usize = 12;
+/// A pinned solution with β within SNAP_BETA of 0 or 1 is on that grid point (see
+/// [`Optimizer::unpin`]); 1e-3 of one step's ball travel is ≲ 25 µm of release line.
+const SNAP_BETA: f64 = 1e-3;
+const PIN_WINDOW: usize = 10;
 
 const KAPPA_EPS: f64 = 10.0; // barrier problem tolerance factor (IPOPT's κ_ε)
 const TAU_MIN: f64 = 0.99; // fraction to the boundary
@@ -719,6 +753,8 @@ impl Optimizer {
             cg_off_until: 0,
             kkt_stat: f64::INFINITY,
             kkt_comp: f64::INFINITY,
+            pins_tried: Vec::new(),
+            j_history: VecDeque::new(),
         };
         let _ = m_n;
         me.kkt = me.kkt_error(0.0);
@@ -747,7 +783,7 @@ impl Optimizer {
     pub fn solution(&self) -> Solution {
         let n = self.ocp.n;
         // the iterate's own torques (no η round trip), exactly as the optimiser evaluated them
-        let mut s = simulate_tau(&self.ocp, &self.pt.x[..n], self.pt.x[n], &self.controls)
+        let mut s = simulate_tau(&self.ocp, &self.pt.x[..n], self.pt.x_r, &self.controls)
             .unwrap_or_else(|e| Solution::unevaluable(&self.controls, e.to_string()));
         s.iterations = self.iteration;
         s.converged = self.converged;
@@ -929,10 +965,43 @@ impl Optimizer {
         self.kkt_stat = st;
         self.kkt_comp = cp;
         if st <= tol && cp <= ctol && self.mu <= ctol {
-            self.converged = true;
-            return Ok(self.finish(StepStatus::Converged));
+            if self.ocp.pin_release.is_none() {
+                self.converged = true;
+                return Ok(self.finish(StepStatus::Converged));
+            }
+            // the pinned problem is solved: back to the original problem at the same point, where
+            // the Clarke test decides (both one-sided gradients if β sits at 0 or 1)
+            if self.unpin() {
+                let (st, cp) = self.kkt_parts(0.0);
+                if std::env::var_os("PITCH_DEBUG").is_some() {
+                    let g = self.grad_lagrangian(&self.pt, &self.z_n, true);
+                    let go = self.other_side.as_ref().map(|o| {
+                        (
+                            o.release,
+                            self.grad_lagrangian(o, &self.z_n, true)[self.ocp.n],
+                        )
+                    });
+                    eprintln!(
+                        "  clarke st {st:.2e} cp {cp:.2e} (pinned st {:.2e}) g_xr {:.3e} other {go:?}",
+                        self.kkt_stat, g[self.ocp.n]
+                    );
+                }
+                self.kkt = st.max(cp);
+                self.kkt_stat = st;
+                self.kkt_comp = cp;
+                if st <= tol && cp <= ctol {
+                    self.converged = true;
+                    return Ok(self.finish(StepStatus::Converged));
+                }
+                // not optimal on this grid point: both one-sided slopes in x_r agree on a
+                // direction, so the release belongs on the neighbouring segment
+                if self.pin_neighbour() {
+                    return Ok(StepStatus::Continue);
+                }
+            }
         }
         self.iteration += 1;
+        let pinned = self.ocp.pin_release.is_some();
         let mu = self.mu;
         let n = self.ocp.n;
         let x = self.pt.x.clone();
@@ -981,6 +1050,7 @@ impl Optimizer {
         } else {
             factor.solve(&rhs)?
         };
+
         let slope = dot(&gphi, &dx);
         // dz
         let jdx = self.pt.jac.mul(&dx);
@@ -1037,7 +1107,23 @@ impl Optimizer {
                         phi0,
                         pt.release
                     ),
-                    Err(e) => eprintln!("   alpha {alpha:.2e}: {e}"),
+                    Err(e) => {
+                        let f = simulate_heun(
+                            &self.ocp.model,
+                            &self.ocp.x0,
+                            &xt[..n],
+                            self.ocp.dt,
+                            xt[n],
+                            true,
+                        );
+                        let r = f.release.as_ref().map(|r| (r.j, r.beta));
+                        let pos = r.map(|(j, _)| self.ocp.model.ball_position(&f.states[j]));
+                        let vel = r.map(|(j, _)| self.ocp.model.ball_velocity(&f.states[j]));
+                        eprintln!(
+                            "   alpha {alpha:.2e}: {e} rel {r:?} pos {pos:?} vel {vel:?} cur {:?}",
+                            self.pt.release
+                        )
+                    }
                 }
             }
             if let Ok(pt) = trial {
@@ -1096,10 +1182,16 @@ impl Optimizer {
                 alpha,
                 dx.iter().fold(0.0f64, |a, d| a.max(d.abs())),
                 dx[n],
-                &self.pt.c[..self.pt.c.len().min(3)],
+                &self.pt.c,
                 self.pt.release,
                 accepted.is_some()
             );
+        }
+        if accepted.is_none() && pinned && self.unpin() {
+            // the pinned problem hit an edge (an earlier crossing, ...): the original problem
+            // goes on from here
+            self.last_step = 0.0;
+            return Ok(StepStatus::Continue);
         }
         if accepted.is_none() {
             // no acceptable step: restart the quasi-Newton model once, then give up
@@ -1168,17 +1260,28 @@ impl Optimizer {
         self.other_side = self.kink_sample();
         self.controls = Controls {
             eta: eta_from_tau(self.ocp.tau0, &self.pt.x[..n]),
-            x_r_m: self.pt.x[n],
+            x_r_m: self.pt.x_r,
         };
         let (st, cp) = self.kkt_parts(0.0);
         self.kkt = st.max(cp);
         self.kkt_stat = st;
         self.kkt_comp = cp;
         self.history.push(self.pt.f);
+        if !pinned {
+            self.j_history.push_back(self.pt.release.0);
+            if self.j_history.len() > PIN_WINDOW {
+                self.j_history.pop_front();
+            }
+            self.try_pin();
+        }
         let w = self.opts.ftol_window;
         if w > 0 && self.history.len() > w {
             let old = self.history[self.history.len() - 1 - w];
             if (old - self.pt.f).abs() < self.opts.ftol * (1.0 + self.pt.f.abs()) {
+                if pinned && self.unpin() {
+                    self.history.clear();
+                    return Ok(StepStatus::Continue);
+                }
                 return Ok(self.finish(StepStatus::Stopped(format!(
                     "objective stalled: changed by less than {}·(1+|J|) over {} iterations \
                      (stationarity {:.1e}, complementarity {:.1e}, μ {:.1e}: not converged)",
@@ -1189,9 +1292,192 @@ impl Optimizer {
         Ok(StepStatus::Continue)
     }
 
+    /// Pin the release to the grid point next to the iterate once the barrier is small, the
+    /// iterates zig-zag across a grid point (the release index j changed at least twice over
+    /// the last `PIN_WINDOW` iterates) and the release time sits within `PIN_BETA`·Δt of it.
+    ///
+    /// The optima of (33) sit on a kink of the release interpolation (28): for fixed torques J
+    /// is a smooth function of the release state along the polyline Θ_0, Θ_1, ..., so its
+    /// maximum over t_r is (generically) at a vertex. Across the kink the free problem's
+    /// iterates zig-zag (row 1: D from 13.450 to 13.464 m over 300 iterations). Pinned, the
+    /// release is Θ_m with x_r = x_b(Θ_m), a smooth problem in the torques alone; once it is
+    /// solved, [`Optimizer::unpin`] returns to the free problem at the same point and the Clarke
+    /// test (both one-sided gradients) decides whether this vertex is optimal. If not, the free
+    /// iteration continues, and a different grid point may be pinned later (at most `MAX_PINS`).
+    fn try_pin(&mut self) {
+        if self.ocp.pin_release.is_some() || self.mu > PIN_MU || self.pins_tried.len() >= MAX_PINS {
+            return;
+        }
+        // zig-zag: the release index changed at least twice over the last PIN_WINDOW iterates
+        let changes = self
+            .j_history
+            .iter()
+            .zip(self.j_history.iter().skip(1))
+            .filter(|(a, b)| a != b)
+            .count();
+        if changes < 2 {
+            return;
+        }
+        let m = self.pt.release.0;
+        if self.pins_tried.contains(&m) {
+            return;
+        }
+        self.j_history.clear();
+        self.pins_tried.push(m);
+        self.ocp.pin_release = Some(m);
+        self.forward_passes += 1;
+        self.adjoint_passes += 1;
+        match evaluate_point(&self.ocp, &self.pt.x, true) {
+            Ok(p) if p.c.iter().all(|c| *c < 0.0) => {
+                if std::env::var_os("PITCH_DEBUG").is_some() {
+                    eprintln!(
+                        "pin m={m} at it {} f {} -> {}",
+                        self.iteration, self.pt.f, p.f
+                    );
+                }
+                // duals of the two segment constraints on the central path
+                let nc = p.c.len();
+                for i in nc - 2..nc {
+                    self.z_n[i] = self.mu / -p.c[i];
+                }
+                self.pt = p;
+                self.other_side = None;
+                self.lbfgs = Lbfgs::new(self.opts.memory.max(1), self.lbfgs.sigma);
+                self.history.clear();
+            }
+            _ => self.ocp.pin_release = None,
+        }
+    }
+
+    /// At a grid point v (free iterate with β = 0 on segment v, `other_side` on segment v − 1)
+    /// that fails the Clarke test because both one-sided x_r-slopes of the Lagrangian have the
+    /// same sign: pin the segment they point to (v − 1 if J improves with a larger x_r, an
+    /// earlier release; v if with a smaller one), the release line moved 1 % into it. True if
+    /// pinned.
+    fn pin_neighbour(&mut self) -> bool {
+        let n = self.ocp.n;
+        let Some(o) = &self.other_side else {
+            return false;
+        };
+        let (v, beta, _) = self.pt.release;
+        let g_here = self.grad_lagrangian(&self.pt, &self.z_n, true)[n];
+        let g_other = self.grad_lagrangian(o, &self.z_n, true)[n];
+        if beta != 0.0 || g_here * g_other <= 0.0 {
+            return false;
+        }
+        let target = if g_here < 0.0 { v.wrapping_sub(1) } else { v };
+        if target == usize::MAX || self.pins_tried.contains(&target) {
+            return false;
+        }
+        // ball positions at the segment's ends
+        self.forward_passes += 1;
+        let steps = (target + 2).min(n);
+        let fwd = simulate_heun(
+            &self.ocp.model,
+            &self.ocp.x0,
+            &self.pt.x[..steps],
+            self.ocp.dt,
+            f64::NAN,
+            true,
+        );
+        let (Some(a), Some(b)) = (fwd.states.get(target), fwd.states.get(target + 1)) else {
+            return false;
+        };
+        let (xa, xb) = (
+            self.ocp.model.ball_position(a).0,
+            self.ocp.model.ball_position(b).0,
+        );
+        let into = if target < v { 0.99 } else { 0.01 };
+        let mut x = self.pt.x.clone();
+        x[n] = xa + into * (xb - xa);
+        self.pins_tried.push(target);
+        self.ocp.pin_release = Some(target);
+        self.forward_passes += 1;
+        self.adjoint_passes += 1;
+        match evaluate_point(&self.ocp, &x, true) {
+            Ok(p) if p.c.iter().all(|c| *c < 0.0) => {
+                if std::env::var_os("PITCH_DEBUG").is_some() {
+                    eprintln!("pin neighbour {v} -> {target} f {} -> {}", self.pt.f, p.f);
+                }
+                let nc = p.c.len();
+                for i in nc - 2..nc {
+                    self.z_n[i] = self.mu / -p.c[i];
+                }
+                self.pt = p;
+                self.other_side = None;
+                self.lbfgs = Lbfgs::new(self.opts.memory.max(1), self.lbfgs.sigma);
+                self.history.clear();
+                true
+            }
+            _ => {
+                self.ocp.pin_release = None;
+                false
+            }
+        }
+    }
+
+    /// Back from the pinned problem to the free one at the same torques and x_r = x_b(Θ_m)
+    /// (the release then falls exactly on grid point m, β = 0). False if that point cannot be
+    /// evaluated (the iterate stays pinned).
+    fn unpin(&mut self) -> bool {
+        let Some(m) = self.ocp.pin_release.take() else {
+            return false;
+        };
+        self.forward_passes += 1;
+        self.adjoint_passes += 1;
+        // the same point in the free problem (the same release for β ∈ [0, 1)); a segment
+        // constraint that is active (β within SNAP_BETA of 0 or 1) is taken as sitting on the
+        // grid point, the release line moved onto it exactly, so the Clarke test sees the kink
+        let n = self.ocp.n;
+        let mut x = self.pt.x.clone();
+        let beta = self.pt.release.1;
+        if !(SNAP_BETA..=1.0 - SNAP_BETA).contains(&beta) {
+            let k = if beta < SNAP_BETA { m } else { m + 1 };
+            let steps = (k + 1).min(n);
+            self.forward_passes += 1;
+            let fwd = simulate_heun(
+                &self.ocp.model,
+                &self.ocp.x0,
+                &x[..steps],
+                self.ocp.dt,
+                f64::NAN,
+                true,
+            );
+            if let Some(st) = fwd.states.get(k) {
+                x[n] = self.ocp.model.ball_position(st).0;
+            }
+        }
+        match evaluate_point(&self.ocp, &x, true) {
+            Ok(p) if p.c.iter().all(|c| *c < 0.0) && (p.release.0 == m || p.release.0 == m + 1) => {
+                if std::env::var_os("PITCH_DEBUG").is_some() {
+                    eprintln!(
+                        "unpin m={m} at it {} f {} -> {}",
+                        self.iteration, self.pt.f, p.f
+                    );
+                }
+                let nc = p.c.len();
+                for i in nc - 2..nc {
+                    self.z_n[i] = self.mu / -p.c[i];
+                }
+                self.pt = p;
+                self.lbfgs = Lbfgs::new(self.opts.memory.max(1), self.lbfgs.sigma);
+                self.history.clear();
+                self.other_side = self.kink_sample();
+                true
+            }
+            _ => {
+                self.ocp.pin_release = Some(m);
+                false
+            }
+        }
+    }
+
     /// At a kink (β within `KINK_BETA` of 0 or 1): the same torques with the release line moved
     /// just across the grid point, i.e. the one-sided gradient from the neighbouring segment.
     fn kink_sample(&mut self) -> Option<Point> {
+        if self.ocp.pin_release.is_some() {
+            return None;
+        }
         let (j, beta, _) = self.pt.release;
         let n = self.ocp.n;
         let side = if beta < KINK_BETA {
@@ -1442,17 +1728,31 @@ fn evaluate_point(ocp: &Ocp, x: &[f64], with_grad: bool) -> Result<Point, EvalEr
             if ground {
                 c.push(-ev.release_height_m / HEIGHT_SCALE_M);
             }
+            c.extend(ev.crossing_gaps_m.iter().map(|g| -g / GAP_SCALE_M));
+            c.extend(segment_constraints(ocp, ev.beta));
             if with_grad {
                 let grads = ocp.gradients(&ev, tau);
-                let mut sc: Vec<f64> = scales.iter().map(|s| 1.0 / s).collect();
-                sc.push(-1.0 / RISE_SCALE_M_PER_S);
-                if ground {
-                    sc.push(-1.0 / HEIGHT_SCALE_M);
-                }
-                let rows: Vec<Vec<f64>> = grads[1..]
+                let ng = scales.len();
+                // grads: [J, G.., rise, height, crossing gap]
+                let mut sc: Vec<(usize, f64)> = scales
                     .iter()
-                    .zip(&sc)
-                    .map(|(g, s)| flat(g).iter().map(|v| v * s).collect())
+                    .enumerate()
+                    .map(|(i, s)| (1 + i, 1.0 / s))
+                    .collect();
+                sc.push((ng + 1, -1.0 / RISE_SCALE_M_PER_S));
+                if ground {
+                    sc.push((ng + 2, -1.0 / HEIGHT_SCALE_M));
+                }
+                for r in 0..CROSSING_GAPS {
+                    sc.push((ng + 3 + r, -1.0 / GAP_SCALE_M));
+                }
+                // β ≥ 0 and β ≤ 1 of a pinned segment (zero rows when free)
+                let on = if ocp.pin_release.is_some() { 1.0 } else { 0.0 };
+                sc.push((ng + 3 + CROSSING_GAPS, -on));
+                sc.push((ng + 3 + CROSSING_GAPS, on));
+                let rows: Vec<Vec<f64>> = sc
+                    .iter()
+                    .map(|&(i, s)| flat(&grads[i]).iter().map(|v| v * s).collect())
                     .collect();
                 let entries = (0..rows.len()).map(|i| (i, 1.0, 0, 0.0)).collect();
                 (c, StructJac { rows, entries }, flat(&grads[0]))
@@ -1469,19 +1769,38 @@ fn evaluate_point(ocp: &Ocp, x: &[f64], with_grad: bool) -> Result<Point, EvalEr
                 pw.values.push(-ev.release_height_m / HEIGHT_SCALE_M);
                 pw.jac.entries.push((nrow0 + 1, 1.0, 0, 0.0));
             }
+            let nrow_p = nrow0 + 1 + usize::from(ground);
+            for (r, g) in ev.crossing_gaps_m.iter().enumerate() {
+                pw.values.push(-g / GAP_SCALE_M);
+                pw.jac.entries.push((nrow_p + r, 1.0, 0, 0.0));
+            }
+            let nrow_b = nrow_p + CROSSING_GAPS;
+            let sb = segment_constraints(ocp, ev.beta);
+            pw.values.extend(sb);
+            let on = if ocp.pin_release.is_some() { 1.0 } else { 0.0 };
+            pw.jac.entries.push((nrow_b, -on, 0, 0.0));
+            pw.jac.entries.push((nrow_b, on, 0, 0.0));
             let gf = if with_grad {
                 let grads = ocp.gradients(&ev, tau);
                 let nf = grads.len();
-                let rise = flat(&grads[nf - 2]);
+                // grads: [J, G.., rise, height, crossing gaps]
+                let i_rise = nf - 3 - CROSSING_GAPS;
+                let rise = flat(&grads[i_rise]);
                 pw.jac
                     .rows
                     .push(rise.iter().map(|v| -v / RISE_SCALE_M_PER_S).collect());
                 if ground {
-                    let h = flat(&grads[nf - 1]);
+                    let h = flat(&grads[i_rise + 1]);
                     pw.jac
                         .rows
                         .push(h.iter().map(|v| -v / HEIGHT_SCALE_M).collect());
                 }
+                for g in &grads[i_rise + 2..nf - 1] {
+                    pw.jac
+                        .rows
+                        .push(flat(g).iter().map(|v| -v / GAP_SCALE_M).collect());
+                }
+                pw.jac.rows.push(flat(&grads[nf - 1]));
                 flat(&grads[0])
             } else {
                 Vec::new()
@@ -1496,13 +1815,28 @@ fn evaluate_point(ocp: &Ocp, x: &[f64], with_grad: bool) -> Result<Point, EvalEr
         grad_f,
         jac,
         release: (ev.j, ev.beta, ev.t_r),
+        x_r: ev.x_r_m,
     })
+}
+
+/// The segment constraints −β ≤ 0, β − 1 ≤ 0 of a release pinned to one segment of (28)
+/// ([`Ocp::pin_release`]); inactive constants (−1) when the release is free.
+fn segment_constraints(ocp: &Ocp, beta: f64) -> [f64; 2] {
+    if ocp.pin_release.is_some() {
+        [-beta, beta - 1.0]
+    } else {
+        [-1.0, -1.0]
+    }
 }
 
 /// Normalisation of the rising condition (27): 1 m/s of vertical ball speed.
 const RISE_SCALE_M_PER_S: f64 = 1.0;
 /// Normalisation of the release-height constraint: 1 m.
 const HEIGHT_SCALE_M: f64 = 1.0;
+/// Normalisation of the no-earlier-crossing constraint: 1 m, as for the release height. (A
+/// normalisation on the scale of the margins themselves, 1 mm or 1 cm, made the Newton system
+/// badly scaled: Table 2 rows 7 and 9 stalled at the iteration cap.)
+const GAP_SCALE_M: f64 = 1.0;
 
 fn flat(g: &Gradient) -> Vec<f64> {
     let mut v = g.tau.clone();
@@ -2155,7 +2489,8 @@ pub fn standard_starts(ocp: &Ocp) -> Vec<(String, Controls)> {
     ]
 }
 
-/// Run the given starts on `ocp`, keep the farthest throw.
+/// Run the given starts on `ocp`, keep the farthest converged throw (the farthest of all if
+/// none converged).
 fn best_of(
     ocp: &Ocp,
     starts: Vec<(String, Controls)>,
@@ -2166,14 +2501,44 @@ fn best_of(
     let mut last_err = None;
     let (mut fp, mut ap, mut it) = (0, 0, 0);
     for (label, st) in starts {
+        // exact mode: a start that meets the pointwise limits (the Lᵖ optimum) is itself a
+        // feasible answer; if the run from it ends shorter, the start is kept
+        let start_sol = (ocp.mode == Mode::Exact)
+            .then(|| simulate_ocp(ocp, &st).ok())
+            .flatten()
+            .filter(|s| s.margins.iter().all(|m| m.margin >= -1e-9 * m.limit));
         match Optimizer::from_start(ocp.clone(), st, opts.clone()) {
             Ok(opt) => {
                 let (mut sol, _) = run_one(opt, on_progress)?;
                 fp += sol.forward_passes;
                 ap += sol.adjoint_passes;
                 it += sol.iterations;
+                if let Some(s0) = start_sol
+                    && s0.distance_m > sol.distance_m
+                {
+                    let reason = format!(
+                        "the run from this start ended shorter ({:.3} m, {}); the start is \
+                         returned",
+                        sol.distance_m, sol.stop_reason
+                    );
+                    sol = Solution {
+                        stop_reason: reason,
+                        converged: false,
+                        iterations: sol.iterations,
+                        ..s0
+                    };
+                }
+                if std::env::var_os("PITCH_DEBUG").is_some() {
+                    eprintln!(
+                        "start {label}: D {:.3} converged {} ({})",
+                        sol.distance_m, sol.converged, sol.stop_reason
+                    );
+                }
                 sol.start_label = label;
-                if best.as_ref().is_none_or(|b| sol.distance_m > b.distance_m) {
+                // a converged result beats an unconverged one; then the farther throw
+                let better =
+                    |b: &Solution| (sol.converged, sol.distance_m) > (b.converged, b.distance_m);
+                if best.as_ref().is_none_or(better) {
                     best = Some(sol);
                 }
             }
