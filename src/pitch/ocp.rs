@@ -507,25 +507,31 @@ impl Ocp {
         // inside the 1 mm margin.
         let xb = |k: usize| self.model.ball_position(&th[k]).0;
         let tsm = CROSSING_SMOOTH_M;
-        let segs: Vec<([f64; 3], f64)> = (0..j.saturating_sub(1))
-            .map(|k| {
+        // (segments ≥ NO_PASSAGE_GAP_M from crossing are left out: their weight in the
+        // smoothed min is below e^-(NO_PASSAGE_GAP_M - min)/tsm, nil unless all are that far,
+        // and then the constraint is flat anyway)
+        let segs: Vec<(usize, [f64; 3], f64)> = (0..j.saturating_sub(1))
+            .filter_map(|k| {
                 let t = [
                     x_r - xb(k) - CROSSING_MARGIN_X_M,
                     xb(k + 1) - x_r - CROSSING_MARGIN_X_M,
                     y(k) - y(k + 1) - CROSSING_MARGIN_Y_M,
                 ];
                 let tmax = t.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-                let m = tmax + tsm * t.iter().map(|v| ((v - tmax) / tsm).exp()).sum::<f64>().ln();
-                (t, m)
+                (tmax < NO_PASSAGE_GAP_M).then(|| {
+                    let m =
+                        tmax + tsm * t.iter().map(|v| ((v - tmax) / tsm).exp()).sum::<f64>().ln();
+                    (k, t, m)
+                })
             })
             .collect();
         let mut gap = NO_PASSAGE_GAP_M;
         let mut sp = Seed::new(ns, n);
-        let mmin = segs.iter().map(|s| s.1).fold(f64::INFINITY, f64::min);
+        let mmin = segs.iter().map(|s| s.2).fold(f64::INFINITY, f64::min);
         if mmin < NO_PASSAGE_GAP_M {
-            let wsum: f64 = segs.iter().map(|s| (-(s.1 - mmin) / tsm).exp()).sum();
+            let wsum: f64 = segs.iter().map(|s| (-(s.2 - mmin) / tsm).exp()).sum();
             gap = mmin - tsm * wsum.ln();
-            for (k, (t, m)) in segs.iter().enumerate() {
+            for &(k, ref t, m) in &segs {
                 let w = (-(m - mmin) / tsm).exp() / wsum; // ∂gap/∂m_k
                 if w < 1e-16 {
                     continue;

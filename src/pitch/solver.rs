@@ -2489,8 +2489,8 @@ pub fn standard_starts(ocp: &Ocp) -> Vec<(String, Controls)> {
     ]
 }
 
-/// Run the given starts on `ocp`, keep the farthest converged throw (the farthest of all if
-/// none converged).
+/// Run the given starts on `ocp`, keep the farthest converged throw that meets the pointwise
+/// limits (else the farthest converged one, else the farthest of all).
 fn best_of(
     ocp: &Ocp,
     starts: Vec<(String, Controls)>,
@@ -2535,9 +2535,14 @@ fn best_of(
                     );
                 }
                 sol.start_label = label;
-                // a converged result beats an unconverged one; then the farther throw
-                let better =
-                    |b: &Solution| (sol.converged, sol.distance_m) > (b.converged, b.distance_m);
+                // a converged result meeting the pointwise limits (no repair needed) beats a
+                // converged one that breaks them, which beats an unconverged one; then the
+                // farther throw
+                let key = |s: &Solution| {
+                    let ok = violation_ratios(s).iter().all(|v| *v <= 1.0);
+                    (s.converged && ok, s.converged, s.distance_m)
+                };
+                let better = |b: &Solution| key(&sol) > key(b);
                 if best.as_ref().is_none_or(better) {
                     best = Some(sol);
                 }
