@@ -73,21 +73,23 @@
 //!
 //! Local optima and how the paper's family is reached (measured, see the report and
 //! `examples/pitch_local_optima.rs`):
-//! - the start (46) with its best release line throws 1.7 m (released at the apex of a slow
-//!   forward swing); the method leaves it and for Q_max ≤ 4 (and 9) ends in the paper's
-//!   backswing-then-throw family (x_r ≈ 0.51–0.63 m, t_r ≈ 0.86–0.97 s);
-//! - for Q_max = 5…8 the same start ends in a weaker "short backswing" optimum (q1 hardly goes
-//!   below the horizontal, x_r ≈ 0.33–0.42 m, t_r ≈ 0.73–0.80 s, D ≈ 9–15 m);
+//! - the start (46) with its best release line throws 1.4 m (released at the apex of a slow
+//!   forward swing); the method leaves it and for Q_max = 3.787 ends in the paper's
+//!   backswing-then-throw family (13.45 m, x_r 0.52 m, t_r 0.86 s);
+//! - from the same start Q_max = 4 ends in a weaker backswing optimum (12.2 m, x_r 0.36 m, 32°),
+//!   Q_max = 5…8 in a "backswing + over-the-top" family (q1 up to 2.0–2.4 rad, released near
+//!   x_r ≈ 0.07–0.17 m at 30°, 16.9–20.1 m) and Q_max = 9 in a short backswing (18.5 m);
 //! - the mirrored start (η = −1/6, "no a priori preference on the starting direction") spins the
 //!   arm backwards: with the ground constraint it has no admissible release at all; without it
-//!   it finds an "underhand" family releasing below the ground line (y_r ≈ −0.65 m, x_r ≈ −0.53
-//!   m, D ≈ 40–44 m for Q_max ≥ 6);
-//! - continuation in Q_max reaches the paper's family for every row without being told the
-//!   answer: a solution for Q_max is feasible for any larger Q_max, so each row is warm-started
-//!   from the previous one (and the distances are monotone in Q_max, unlike the paper's row 9,
-//!   which is therefore a local optimum). [`solve`] does this by itself when the requested Q_max
-//!   exceeds the profile's by more than 0.25 rad/s (steps of 1 rad/s); [`solve_table`] chains
-//!   the rows. The best of all starts is returned, with its label.
+//!   it finds an "underhand" family releasing below the ground line (y_r ≈ −0.63 m, x_r ≈ −0.54
+//!   m, D ≈ 43–45 m for Q_max ≥ 7; `pitch_local_optima --no-ground`);
+//! - continuation in Q_max reaches the paper's family (one backswing, then the throw; x_r
+//!   0.52–0.56 m, t_r 0.86–1.03 s) for every row without being told the answer: a solution for
+//!   Q_max is feasible for any larger Q_max, so each row is warm-started from the previous one
+//!   (and the distances are monotone in Q_max, unlike the paper's row 9, which is therefore a
+//!   local optimum). [`solve`] does this by itself when the requested Q_max
+//!   exceeds the profile's by more than 0.25 rad/s (through the whole numbers in between);
+//!   [`solve_table`] chains the rows. The best of all starts is returned, with its label.
 
 #![allow(clippy::needless_range_loop)] // index loops mirror the equations
 
@@ -2463,8 +2465,11 @@ fn run_one(
     on_progress: &mut dyn FnMut(&Progress),
 ) -> Result<(Solution, StepStatus), SolveError> {
     loop {
+        let before = opt.iteration;
         let st = opt.step()?;
-        on_progress(&opt.progress());
+        if opt.iteration != before {
+            on_progress(&opt.progress());
+        }
         if st != StepStatus::Continue {
             return Ok((opt.solution(), st));
         }
@@ -2490,7 +2495,8 @@ pub fn standard_starts(ocp: &Ocp) -> Vec<(String, Controls)> {
 }
 
 /// Run the given starts on `ocp`, keep the farthest converged throw that meets the pointwise
-/// limits (else the farthest converged one, else the farthest of all).
+/// limits (else the farthest converged one, else the farthest of all; in exact mode simply the
+/// farthest).
 fn best_of(
     ocp: &Ocp,
     starts: Vec<(String, Controls)>,
@@ -2535,12 +2541,14 @@ fn best_of(
                     );
                 }
                 sol.start_label = label;
-                // a converged result meeting the pointwise limits (no repair needed) beats a
-                // converged one that breaks them, which beats an unconverged one; then the
-                // farther throw
+                // Lᵖ mode: a converged result meeting the pointwise limits (no repair needed)
+                // beats a converged one that breaks them, which beats an unconverged one; then
+                // the farther throw. Exact mode: every iterate meets the limits (the method is
+                // feasible), the farther throw wins (converged or not, as reported)
                 let key = |s: &Solution| {
                     let ok = violation_ratios(s).iter().all(|v| *v <= 1.0);
-                    (s.converged && ok, s.converged, s.distance_m)
+                    let conv = s.converged || ocp.mode == Mode::Exact;
+                    (conv && ok, conv, s.distance_m)
                 };
                 let better = |b: &Solution| key(&sol) > key(b);
                 if best.as_ref().is_none_or(better) {
@@ -2618,8 +2626,8 @@ pub fn solve_with_starts(
         None if opts.multistart => {
             let mut st = standard_starts(&ocp);
             // continuation in Q_max (see the module docs): from the profile's own limit up to
-            // the requested one in steps of at most 1 rad/s, each warm-started from the last;
-            // its end point joins the multi-start
+            // the requested one through the whole numbers in between, each warm-started from the
+            // last; its end point joins the multi-start
             let q_base = profile.limits.qm_dot_max_rad_s;
             let q_goal = limits.qm_dot_max_rad_s;
             if q_goal > q_base + 0.25 {
@@ -2630,9 +2638,15 @@ pub fn solve_with_starts(
                     ..opts.clone()
                 };
                 let mut cur = solve_with_starts(profile, &lim, None, inner.clone(), on_progress)?;
+                // through the whole numbers between (the Table 2 grid: solve --qmax 7 takes
+                // the path of the table, 3.787 → 4 → 5 → 6 → 7)
                 let mut q = q_base;
-                while q_goal - q > 1.0 + 1e-9 {
-                    q += 1.0;
+                loop {
+                    let next = (q + 1e-9).ceil();
+                    if next >= q_goal - 1e-9 {
+                        break;
+                    }
+                    q = next;
                     lim.qm_dot_max_rad_s = q;
                     let warm = vec![("continuation".to_string(), cur.controls.clone())];
                     cur = solve_with_starts(profile, &lim, Some(warm), inner.clone(), on_progress)?;

@@ -281,11 +281,17 @@ impl PitcherState {
                             if cancel.load(Ordering::SeqCst) {
                                 break Ok(StepStatus::Stopped("cancelled".into()));
                             }
+                            let before = opt.progress().iteration;
                             match opt.step() {
                                 Ok(s) => {
                                     done += 1;
-                                    let _ = tx.send(WorkerMsg::Progress(opt.progress()));
-                                    wake();
+                                    // a step that only reports the end (converged, cap, ...)
+                                    // took no iteration: nothing new to show or record
+                                    let p = opt.progress();
+                                    if p.iteration != before {
+                                        let _ = tx.send(WorkerMsg::Progress(p));
+                                        wake();
+                                    }
                                     match s {
                                         StepStatus::Continue if done < n => {}
                                         other => break Ok(other),
