@@ -1331,21 +1331,8 @@ impl Optimizer {
         self.adjoint_passes += 1;
         match evaluate_point(&self.ocp, &self.pt.x, true) {
             Ok(p) if p.c.iter().all(|c| *c < 0.0) => {
-                if std::env::var_os("PITCH_DEBUG").is_some() {
-                    eprintln!(
-                        "pin m={m} at it {} f {} -> {}",
-                        self.iteration, self.pt.f, p.f
-                    );
-                }
-                // duals of the two segment constraints on the central path
-                let nc = p.c.len();
-                for i in nc - 2..nc {
-                    self.z_n[i] = self.mu / -p.c[i];
-                }
-                self.pt = p;
+                self.switch_problem(p, &format!("pin segment {m}"));
                 self.other_side = None;
-                self.lbfgs = Lbfgs::new(self.opts.memory.max(1), self.lbfgs.sigma);
-                self.history.clear();
             }
             _ => self.ocp.pin_release = None,
         }
@@ -1398,17 +1385,8 @@ impl Optimizer {
         self.adjoint_passes += 1;
         match evaluate_point(&self.ocp, &x, true) {
             Ok(p) if p.c.iter().all(|c| *c < 0.0) => {
-                if std::env::var_os("PITCH_DEBUG").is_some() {
-                    eprintln!("pin neighbour {v} -> {target} f {} -> {}", self.pt.f, p.f);
-                }
-                let nc = p.c.len();
-                for i in nc - 2..nc {
-                    self.z_n[i] = self.mu / -p.c[i];
-                }
-                self.pt = p;
+                self.switch_problem(p, &format!("pin neighbour segment {target} of {v}"));
                 self.other_side = None;
-                self.lbfgs = Lbfgs::new(self.opts.memory.max(1), self.lbfgs.sigma);
-                self.history.clear();
                 true
             }
             _ => {
@@ -1416,6 +1394,25 @@ impl Optimizer {
                 false
             }
         }
+    }
+
+    /// Continue from `p`, evaluated in the problem just switched to (pinned or free): the two
+    /// segment constraints' duals on the central path, a fresh quasi-Newton model (the
+    /// Hessian is another one) and stall history.
+    fn switch_problem(&mut self, p: Point, what: &str) {
+        if std::env::var_os("PITCH_DEBUG").is_some() {
+            eprintln!(
+                "{what} at it {}: f {} -> {}",
+                self.iteration, self.pt.f, p.f
+            );
+        }
+        let nc = p.c.len();
+        for i in nc - 2..nc {
+            self.z_n[i] = self.mu / -p.c[i];
+        }
+        self.pt = p;
+        self.lbfgs = Lbfgs::new(self.opts.memory.max(1), self.lbfgs.sigma);
+        self.history.clear();
     }
 
     /// Back from the pinned problem to the free one at the same torques and x_r = x_b(Θ_m)
@@ -1451,19 +1448,7 @@ impl Optimizer {
         }
         match evaluate_point(&self.ocp, &x, true) {
             Ok(p) if p.c.iter().all(|c| *c < 0.0) && (p.release.0 == m || p.release.0 == m + 1) => {
-                if std::env::var_os("PITCH_DEBUG").is_some() {
-                    eprintln!(
-                        "unpin m={m} at it {} f {} -> {}",
-                        self.iteration, self.pt.f, p.f
-                    );
-                }
-                let nc = p.c.len();
-                for i in nc - 2..nc {
-                    self.z_n[i] = self.mu / -p.c[i];
-                }
-                self.pt = p;
-                self.lbfgs = Lbfgs::new(self.opts.memory.max(1), self.lbfgs.sigma);
-                self.history.clear();
+                self.switch_problem(p, &format!("unpin segment {m}"));
                 self.other_side = self.kink_sample();
                 true
             }
