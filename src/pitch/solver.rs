@@ -87,9 +87,9 @@
 //!   0.52–0.56 m, t_r 0.86–1.03 s) for every row without being told the answer: a solution for
 //!   Q_max is feasible for any larger Q_max, so each row is warm-started from the previous one
 //!   (and the distances are monotone in Q_max, unlike the paper's row 9, which is therefore a
-//!   local optimum). [`solve`] does this by itself when the requested Q_max
-//!   exceeds the profile's by more than 0.25 rad/s (through the whole numbers in between);
-//!   [`solve_table`] chains the rows. The best of all starts is returned, with its label.
+//!   local optimum). [`solve`] does this by itself when the requested Q_max exceeds the
+//!   profile's (through the whole numbers in between); [`solve_table`] chains the rows. The
+//!   best of all starts is returned, with its label.
 
 #![allow(clippy::needless_range_loop)] // index loops mirror the equations
 
@@ -2615,7 +2615,7 @@ pub fn solve_with_starts(
             // last; its end point joins the multi-start
             let q_base = profile.limits.qm_dot_max_rad_s;
             let q_goal = limits.qm_dot_max_rad_s;
-            if q_goal > q_base + 0.25 {
+            if q_goal > q_base + 1e-9 {
                 let mut lim = limits.clone();
                 lim.qm_dot_max_rad_s = q_base;
                 let inner = SolveOptions {
