@@ -5,21 +5,34 @@
 
 #![allow(clippy::needless_range_loop)] // index loops mirror the equations
 
-use super::model::{Model, NX, State};
+use super::model::{Model, NX, State, Trig, trig};
 
 /// One Heun step (22b)-(22c); returns (Θ_{k+1}, Θ̃_{k+1}).
 pub fn heun_step(model: &Model, th: &State, tau: f64, dt: f64) -> (State, State) {
-    let f0 = model.rhs(th, tau);
+    let (next, tilde, _) = heun_step_with(model, th, &trig(th), tau, dt);
+    (next, tilde)
+}
+
+/// [`heun_step`] with Θ_k's [`Trig`] given; also returns Θ̃_{k+1}'s.
+fn heun_step_with(
+    model: &Model,
+    th: &State,
+    t_th: &Trig,
+    tau: f64,
+    dt: f64,
+) -> (State, State, Trig) {
+    let f0 = model.rhs_with(th, tau, t_th);
     let mut tilde = [0.0; NX];
     for i in 0..NX {
         tilde[i] = th[i] + dt * f0[i]; // eq. (22b)
     }
-    let f1 = model.rhs(&tilde, tau);
+    let t_tilde = trig(&tilde);
+    let f1 = model.rhs_with(&tilde, tau, &t_tilde);
     let mut next = [0.0; NX];
     for i in 0..NX {
         next[i] = th[i] + 0.5 * dt * (f0[i] + f1[i]); // eq. (22c)
     }
-    (next, tilde)
+    (next, tilde, t_tilde)
 }
 
 /// Where and when the ball crosses the release line (27)-(28).
@@ -45,6 +58,11 @@ pub struct Forward {
     pub states: Vec<State>,
     /// Θ̃_k of (22b) for k = 1..=last (index k − 1).
     pub tilde: Vec<State>,
+    /// The ball's position (x, y) at every Θ_k of `states`.
+    pub pos: Vec<(f64, f64)>,
+    /// [`Trig`] of Θ_k and of Θ̃_{k+1} for every step taken (index k), for the adjoint.
+    pub trig: Vec<Trig>,
+    pub trig_tilde: Vec<Trig>,
     pub release: Option<Release>,
 }
 
@@ -70,12 +88,22 @@ pub fn simulate_heun(
     states.push(*x0);
     let mut release: Option<Release> = None;
     let mut pos = model.ball_position(x0);
+    let mut positions = Vec::with_capacity(n + 1);
+    let mut trigs = Vec::with_capacity(n);
+    let mut trigs_tilde = Vec::with_capacity(n);
+    positions.push(pos);
+    let mut t_k = trig(x0);
     for (k, &tk) in tau.iter().enumerate() {
         if stop_at_release && release.as_ref().is_some_and(|r| k >= r.j + 2) {
             break;
         }
-        let (next, til) = heun_step(model, &states[k], tk, dt);
-        let pos1 = model.ball_position(&next);
+        let (next, til, t_til) = heun_step_with(model, &states[k], &t_k, tk, dt);
+        trigs.push(t_k);
+        trigs_tilde.push(t_til);
+        // Θ_{k+1}'s trigonometry serves its ball position and the next step
+        t_k = trig(&next);
+        let pos1 = model.ball_position_with(&next, t_k[0], t_k[1]);
+        positions.push(pos1);
         states.push(next);
         tilde.push(til);
         if release.is_none() && crosses(x_r, pos, pos1) {
@@ -100,6 +128,9 @@ pub fn simulate_heun(
     Forward {
         states,
         tilde,
+        pos: positions,
+        trig: trigs,
+        trig_tilde: trigs_tilde,
         release,
     }
 }

@@ -27,6 +27,16 @@ pub const NX: usize = 6;
 pub type State = [f64; NX];
 /// A 6×6 Jacobian, row-major: `jac[i][j] = ∂f_i/∂θ_j`.
 pub type Jac = [[f64; NX]; NX];
+/// sin q1, cos q1, sin q2, cos q2 of a state: the trigonometry of [`Model::rhs`] and
+/// [`Model::rhs_jac`], computed once per state by the forward pass and reused by the adjoint.
+pub type Trig = [f64; 4];
+
+/// The [`Trig`] of a state.
+pub fn trig(th: &State) -> Trig {
+    let (s1, c1) = th[1].sin_cos();
+    let (s2, c2) = th[2].sin_cos();
+    [s1, c1, s2, c2]
+}
 
 /// Index of q̇m in the state (the paper's θ4).
 pub const QM_DOT: usize = 3;
@@ -113,13 +123,23 @@ impl Model {
 
     /// Right-hand side f(θ, τ) of the state equation (1)-(2), with ERRATA 8.
     pub fn rhs(&self, th: &State, tau: f64) -> State {
-        let (acc, _) = self.accelerations(th, tau, false);
+        self.rhs_with(th, tau, &trig(th))
+    }
+
+    /// [`Model::rhs`] with the state's [`Trig`] given.
+    pub fn rhs_with(&self, th: &State, tau: f64, t: &Trig) -> State {
+        let (acc, _) = self.accelerations(th, tau, false, t);
         [th[3], th[4], th[5], acc[0], acc[1], acc[2]]
     }
 
     /// ∂f/∂θ at (θ, τ). (∂f/∂τ is the constant e4/I_m, see [`Model::rhs_tau`].)
     pub fn rhs_jac(&self, th: &State, tau: f64) -> Jac {
-        let (_, dacc) = self.accelerations(th, tau, true);
+        self.rhs_jac_with(th, tau, &trig(th))
+    }
+
+    /// [`Model::rhs_jac`] with the state's [`Trig`] given.
+    pub fn rhs_jac_with(&self, th: &State, tau: f64, t: &Trig) -> Jac {
+        let (_, dacc) = self.accelerations(th, tau, true, t);
         let mut j = [[0.0; NX]; NX];
         j[0][3] = 1.0;
         j[1][4] = 1.0;
@@ -136,11 +156,16 @@ impl Model {
     }
 
     /// Accelerations [q̈m, q̈1, q̈2] and, if asked, their derivatives with respect to θ.
-    fn accelerations(&self, th: &State, tau: f64, want_jac: bool) -> ([f64; 3], [[f64; NX]; 3]) {
+    fn accelerations(
+        &self,
+        th: &State,
+        tau: f64,
+        want_jac: bool,
+        t: &Trig,
+    ) -> ([f64; 3], [[f64; NX]; 3]) {
         let [qm, q1, q2, _, w1, w2] = *th;
         let (ts, dts) = self.spring_torque(qm - q1);
-        let (s1, c1) = q1.sin_cos();
-        let (s2, c2) = q2.sin_cos();
+        let [s1, c1, s2, c2] = *t;
         // sin/cos of q1 + q2 by the addition theorems (two sin_cos per call instead of three)
         let s12 = s1 * c2 + c1 * s2;
         let c12 = c1 * c2 - s1 * s2;
@@ -194,6 +219,11 @@ impl Model {
     /// Ball position (x, y) for joint angles q1, q2 (Sec. 2.2).
     pub fn ball_position(&self, th: &State) -> (f64, f64) {
         let (s1, c1) = th[1].sin_cos();
+        self.ball_position_with(th, s1, c1)
+    }
+
+    /// [`Model::ball_position`] with sin q1, cos q1 given (e.g. from the state's [`Trig`]).
+    pub fn ball_position_with(&self, th: &State, s1: f64, c1: f64) -> (f64, f64) {
         let (s12, c12) = (th[1] + th[2]).sin_cos();
         (self.l1 * c1 + self.l2 * c12, self.l1 * s1 + self.l2 * s12)
     }

@@ -436,7 +436,7 @@ impl Ocp {
         // ρ = (1 − β)(y_{j+1} − y_j) + β(y_{j+2} − y_{j+1}) ≥ 0. It is continuous when j changes
         // (at β → 1 it becomes the condition of the next segment), so the solver can treat it as
         // an explicit constraint and sees this edge of the domain.
-        let y = |k: usize| self.model.ball_position(&th[k.min(ns - 1)]).1;
+        let y = |k: usize| fwd.pos[k.min(ns - 1)].1;
         let gy = |k: usize| {
             let s = &th[k.min(ns - 1)];
             let (c1, c12) = (s[1].cos(), (s[1] + s[2]).cos());
@@ -505,7 +505,7 @@ impl Ocp {
         // smoothed min is below the true one (conservative) by at most 0.1 mm·ln(#segments
         // within a few 0.1 mm of it); the smoothed max is above by at most 0.1 mm·ln 3, far
         // inside the 1 mm margin.
-        let xb = |k: usize| self.model.ball_position(&th[k]).0;
+        let xb = |k: usize| fwd.pos[k].0;
         let tsm = CROSSING_SMOOTH_M;
         // (segments ≥ NO_PASSAGE_GAP_M from crossing are left out: their weight in the
         // smoothed min is below e^-(NO_PASSAGE_GAP_M - min)/tsm, nil unless all are that far,
@@ -591,7 +591,7 @@ impl Ocp {
         if !th.iter().all(|s| s.iter().all(|v| v.is_finite())) {
             return Err(EvalError::NonFinite);
         }
-        let pos: Vec<(f64, f64)> = th.iter().map(|s| self.model.ball_position(s)).collect();
+        let pos = &fwd.pos;
         if let Some(k) = (0..m).find(|&k| crosses(x_r, pos[k], pos[k + 1])) {
             return Err(EvalError::EarlierCrossing(k));
         }
@@ -647,8 +647,13 @@ impl Ocp {
         let b = self.model.rhs_tau();
         let dt = self.dt;
         for k in (0..last).rev() {
-            let a1 = self.model.rhs_jac(&ev.fwd.states[k], tau[k]);
-            let a2 = self.model.rhs_jac(&ev.fwd.tilde[k], tau[k]);
+            // the forward pass's trigonometry (bit-identical to recomputing it)
+            let a1 = self
+                .model
+                .rhs_jac_with(&ev.fwd.states[k], tau[k], &ev.fwd.trig[k]);
+            let a2 = self
+                .model
+                .rhs_jac_with(&ev.fwd.tilde[k], tau[k], &ev.fwd.trig_tilde[k]);
             // ∂Θ_{k+1}/∂τ_k = Δt b + Δt²/2 A2 b
             let mut dtau_col = [0.0; NX];
             for i in 0..NX {
