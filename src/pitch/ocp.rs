@@ -663,13 +663,13 @@ impl Ocp {
                 let l = lam[f];
                 gt[f][k] += dot(&l, &dtau_col); // eq. (39)/(40): −λᵀ ∂F/∂τ
                 // λ_k = ∂F/∂Θ_k + (∂Θ_{k+1}/∂Θ_k)ᵀ λ_{k+1}   (eq. 37)
-                let a2l = mat_t_vec(&a2, &l);
+                let a2l = jac_t_vec(&a2, &l);
                 // A1ᵀ (Δt/2 λ + Δt²/2 A2ᵀ λ)
                 let mut sa = [0.0; NX];
                 for i in 0..NX {
                     sa[i] = 0.5 * dt * l[i] + 0.5 * dt * dt * a2l[i];
                 }
-                let a1s = mat_t_vec(&a1, &sa);
+                let a1s = jac_t_vec(&a1, &sa);
                 let seed = &ev.seeds[f].dth[k];
                 let mut nl = [0.0; NX];
                 for i in 0..NX {
@@ -816,12 +816,16 @@ impl Ocp {
     }
 }
 
-fn mat_t_vec(a: &[[f64; NX]; NX], v: &State) -> State {
+/// Aᵀ v for a Jacobian A of [`Model::rhs_jac`], whose rows 0–2 are the unit rows e3, e4, e5
+/// (q̇ = d/dt q): the sums of the full product, in the same order, without the exact zeros.
+fn jac_t_vec(a: &[[f64; NX]; NX], v: &State) -> State {
     let mut out = [0.0; NX];
-    for i in 0..NX {
-        for k in 0..NX {
-            out[k] += a[i][k] * v[i];
+    for k in 0..NX {
+        let mut acc = if k >= 3 { v[k - 3] } else { 0.0 };
+        for i in 3..NX {
+            acc += a[i][k] * v[i];
         }
+        out[k] = acc;
     }
     out
 }
