@@ -39,7 +39,7 @@ fn check(ocp: &Ocp, eta: &[f64], x_r: f64, rng: &mut ChaCha8Rng, h: f64) -> f64 
             v.extend(ev.g_raw.iter());
             v.push(ev.rise_m_per_s);
             v.push(ev.release_height_m);
-            v.extend(ev.crossing_gaps_m);
+            v.push(ev.crossing_gap_m);
             v.push(ev.beta);
             (v, ev.j)
         };

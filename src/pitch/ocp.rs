@@ -159,13 +159,11 @@ pub struct Eval {
     pub rise_m_per_s: f64,
     /// Release height y_b(t_r) (eq. 5).
     pub release_height_m: f64,
-    /// The release line used (x_r as given).
-    pub x_r_m: f64,
     /// How far the trajectory before the release is from crossing x = x_r by the rule (27):
     /// the smoothed min over segments k ≤ j − 2 of max(x_r − x_k − ε_x, x_{k+1} − x_r − ε_x,
     /// y_k − y_{k+1} − ε_y) (ε: [`CROSSING_MARGIN_X_M`], [`CROSSING_MARGIN_Y_M`]), in m; must
     /// be > 0; [`NO_PASSAGE_GAP_M`] when no segment comes within that of crossing.
-    pub crossing_gaps_m: [f64; CROSSING_GAPS],
+    pub crossing_gap_m: f64,
     seeds: Vec<Seed>,
 }
 
@@ -179,8 +177,6 @@ impl Eval {
 /// 0.1 m (≈ 40 steps of ball travel at 10 m/s) an earlier crossing is far from the iterate and
 /// the constraint is left flat.
 pub const NO_PASSAGE_GAP_M: f64 = 0.1;
-/// How many of the smallest crossing margins are constraints (see [`Eval::crossing_gaps_m`]).
-pub const CROSSING_GAPS: usize = 1;
 /// Smoothing length of the min/max in the no-earlier-crossing margin (see `Ocp::evaluate`).
 pub const CROSSING_SMOOTH_M: f64 = 1e-4;
 /// Safety margins of the no-earlier-crossing constraint: the ball stays 1 mm clear of the
@@ -360,12 +356,9 @@ impl Ocp {
 
     /// Forward pass up to the release and the values of J and the Lᵖ constraints.
     pub fn evaluate(&self, tau: &[f64], x_r: f64) -> Result<Eval, EvalError> {
-        let (fwd, x_r) = match self.pin_release {
-            None => (
-                simulate_heun(&self.model, &self.x0, tau, self.dt, x_r, true),
-                x_r,
-            ),
-            Some(m) => (self.simulate_pinned(tau, m, x_r)?, x_r),
+        let fwd = match self.pin_release {
+            None => simulate_heun(&self.model, &self.x0, tau, self.dt, x_r, true),
+            Some(m) => self.simulate_pinned(tau, m, x_r)?,
         };
         let Some(rel) = fwd.release.clone() else {
             return Err(
@@ -549,15 +542,13 @@ impl Ocp {
                 sp.dxr += v[0] - v[1];
             }
         }
-        let gaps = [gap; CROSSING_GAPS];
         seeds.push(sp);
         // β itself (the segment constraints 0 ≤ β ≤ 1 of a pinned release)
         let mut sb = Seed::new(ns, n);
         self.add_release(&fwd, &mut sb, &[0.0; NX], 1.0);
         seeds.push(sb);
         Ok(Eval {
-            crossing_gaps_m: gaps,
-            x_r_m: x_r,
+            crossing_gap_m: gap,
             release_height_m: height,
             rise_m_per_s: rise,
             j,

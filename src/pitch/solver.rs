@@ -62,7 +62,7 @@
 //!   puts the ground at y = 0 and (4) assumes the ball comes down to it);
 //! - no earlier crossing (the first-crossing rule over the whole horizon, ERRATA 9): a smoothed
 //!   min over the segments before the release of how far each is from counting as a crossing
-//!   by (27), with a 1 mm safety margin ([`Eval::crossing_gaps_m`](super::ocp::Eval)). Without
+//!   by (27), with a 1 mm safety margin ([`Eval::crossing_gap_m`](super::ocp::Eval)). Without
 //!   it the iterates ended exactly on that edge (e.g. the ball's x turning back just short of
 //!   x_r, rising, in the backswing) where every step releases earlier and the line search
 //!   fails; without the margin they found throws the grid calls clear but a finer integration
@@ -96,8 +96,8 @@
 use super::integrate::{Release, release_speed_angle, simulate_heun};
 use super::model::{NX, QM_DOT};
 use super::ocp::{
-    CROSSING_GAPS, EvalError, Gradient, Mode, Ocp, StructJac, dot, eta_from_tau,
-    grad_eta_from_grad_tau, tau_from_eta,
+    EvalError, Gradient, Mode, Ocp, StructJac, dot, eta_from_tau, grad_eta_from_grad_tau,
+    tau_from_eta,
 };
 use super::profile::{Limits, PitcherProfile};
 use faer::linalg::solvers::Solve;
@@ -546,8 +546,6 @@ struct Point {
     grad_f: Vec<f64>,
     jac: StructJac,
     release: (usize, f64, f64),
-    /// The release line evaluated: x[n], or x_b(Θ_m) when the release is pinned.
-    x_r: f64,
 }
 
 /// The interior-point state machine: call [`Optimizer::step`] until it stops.
@@ -598,14 +596,15 @@ const KINK_RADIUS: f64 = 1e-6;
 /// grid point next to it (the release line is then within KINK_BETA·|Δx| ≲ 3e-6 m of it).
 const KINK_BETA: f64 = 1e-4;
 
-/// Pinning the release to a grid point (see [`Optimizer::try_pin`]): once μ ≤ `PIN_MU`, when
-/// the release time is within `PIN_BETA`·Δt of a grid point; at most `MAX_PINS` grid points.
+/// Pinning the release to a segment (see [`Optimizer::try_pin`]): once μ ≤ `PIN_MU`, when the
+/// release index changed at least twice over the last `PIN_WINDOW` iterates; at most
+/// `MAX_PINS` segments per run.
 const PIN_MU: f64 = 1e-3;
 const MAX_PINS: usize = 12;
+const PIN_WINDOW: usize = 10;
 /// A pinned solution with β within SNAP_BETA of 0 or 1 is on that grid point (see
 /// [`Optimizer::unpin`]); 1e-3 of one step's ball travel is ≲ 25 µm of release line.
 const SNAP_BETA: f64 = 1e-3;
-const PIN_WINDOW: usize = 10;
 
 const KAPPA_EPS: f64 = 10.0; // barrier problem tolerance factor (IPOPT's κ_ε)
 const TAU_MIN: f64 = 0.99; // fraction to the boundary
@@ -785,7 +784,7 @@ impl Optimizer {
     pub fn solution(&self) -> Solution {
         let n = self.ocp.n;
         // the iterate's own torques (no η round trip), exactly as the optimiser evaluated them
-        let mut s = simulate_tau(&self.ocp, &self.pt.x[..n], self.pt.x_r, &self.controls)
+        let mut s = simulate_tau(&self.ocp, &self.pt.x[..n], self.pt.x[n], &self.controls)
             .unwrap_or_else(|e| Solution::unevaluable(&self.controls, e.to_string()));
         s.iterations = self.iteration;
         s.converged = self.converged;
@@ -1262,7 +1261,7 @@ impl Optimizer {
         self.other_side = self.kink_sample();
         self.controls = Controls {
             eta: eta_from_tau(self.ocp.tau0, &self.pt.x[..n]),
-            x_r_m: self.pt.x_r,
+            x_r_m: self.pt.x[n],
         };
         let (st, cp) = self.kkt_parts(0.0);
         self.kkt = st.max(cp);
@@ -1294,18 +1293,20 @@ impl Optimizer {
         Ok(StepStatus::Continue)
     }
 
-    /// Pin the release to the grid point next to the iterate once the barrier is small, the
-    /// iterates zig-zag across a grid point (the release index j changed at least twice over
-    /// the last `PIN_WINDOW` iterates) and the release time sits within `PIN_BETA`·Δt of it.
+    /// Pin the release to the iterate's segment once the barrier is small and the iterates
+    /// zig-zag across a grid point (the release index j changed at least twice over the last
+    /// `PIN_WINDOW` iterates).
     ///
-    /// The optima of (33) sit on a kink of the release interpolation (28): for fixed torques J
-    /// is a smooth function of the release state along the polyline Θ_0, Θ_1, ..., so its
-    /// maximum over t_r is (generically) at a vertex. Across the kink the free problem's
-    /// iterates zig-zag (row 1: D from 13.450 to 13.464 m over 300 iterations). Pinned, the
-    /// release is Θ_m with x_r = x_b(Θ_m), a smooth problem in the torques alone; once it is
-    /// solved, [`Optimizer::unpin`] returns to the free problem at the same point and the Clarke
-    /// test (both one-sided gradients) decides whether this vertex is optimal. If not, the free
-    /// iteration continues, and a different grid point may be pinned later (at most `MAX_PINS`).
+    /// The optima of (33) often sit on a kink of the release interpolation (28): for fixed
+    /// torques J is a smooth function of the release state along the polyline Θ_0, Θ_1, ...,
+    /// so its maximum over t_r tends to a vertex. Across the kink the free problem's iterates
+    /// zig-zag (row 1: D from 13.450 to 13.464 m over 300 iterations). Pinned to segment m
+    /// ([`Ocp::pin_release`]: j = m, the interpolation extended, 0 ≤ β ≤ 1 as constraints) the
+    /// problem is smooth and a vertex optimum is an active β bound; once it is solved,
+    /// [`Optimizer::unpin`] returns to the free problem at the same point (snapped onto the
+    /// grid point if a β bound is active) and the Clarke test decides. If it fails with both
+    /// one-sided x_r-slopes agreeing, [`Optimizer::pin_neighbour`] pins the segment they point
+    /// to; otherwise the free iteration continues (at most `MAX_PINS` segments per run).
     fn try_pin(&mut self) {
         if self.ocp.pin_release.is_some() || self.mu > PIN_MU || self.pins_tried.len() >= MAX_PINS {
             return;
@@ -1415,9 +1416,9 @@ impl Optimizer {
         self.history.clear();
     }
 
-    /// Back from the pinned problem to the free one at the same torques and x_r = x_b(Θ_m)
-    /// (the release then falls exactly on grid point m, β = 0). False if that point cannot be
-    /// evaluated (the iterate stays pinned).
+    /// Back from the pinned problem to the free one at the same point, with x_r snapped onto
+    /// the grid point when a β bound is active (β within `SNAP_BETA` of 0 or 1). False if that
+    /// point is not the same release in the free problem (the iterate stays pinned).
     fn unpin(&mut self) -> bool {
         let Some(m) = self.ocp.pin_release.take() else {
             return false;
@@ -1715,12 +1716,12 @@ fn evaluate_point(ocp: &Ocp, x: &[f64], with_grad: bool) -> Result<Point, EvalEr
             if ground {
                 c.push(-ev.release_height_m / HEIGHT_SCALE_M);
             }
-            c.extend(ev.crossing_gaps_m.iter().map(|g| -g / GAP_SCALE_M));
+            c.push(-ev.crossing_gap_m / GAP_SCALE_M);
             c.extend(segment_constraints(ocp, ev.beta));
             if with_grad {
                 let grads = ocp.gradients(&ev, tau);
                 let ng = scales.len();
-                // grads: [J, G.., rise, height, crossing gap]
+                // grads: [J, G.., rise, height, crossing gap, β]
                 let mut sc: Vec<(usize, f64)> = scales
                     .iter()
                     .enumerate()
@@ -1730,13 +1731,11 @@ fn evaluate_point(ocp: &Ocp, x: &[f64], with_grad: bool) -> Result<Point, EvalEr
                 if ground {
                     sc.push((ng + 2, -1.0 / HEIGHT_SCALE_M));
                 }
-                for r in 0..CROSSING_GAPS {
-                    sc.push((ng + 3 + r, -1.0 / GAP_SCALE_M));
-                }
+                sc.push((ng + 3, -1.0 / GAP_SCALE_M));
                 // β ≥ 0 and β ≤ 1 of a pinned segment (zero rows when free)
                 let on = if ocp.pin_release.is_some() { 1.0 } else { 0.0 };
-                sc.push((ng + 3 + CROSSING_GAPS, -on));
-                sc.push((ng + 3 + CROSSING_GAPS, on));
+                sc.push((ng + 4, -on));
+                sc.push((ng + 4, on));
                 let rows: Vec<Vec<f64>> = sc
                     .iter()
                     .map(|&(i, s)| flat(&grads[i]).iter().map(|v| v * s).collect())
@@ -1757,11 +1756,9 @@ fn evaluate_point(ocp: &Ocp, x: &[f64], with_grad: bool) -> Result<Point, EvalEr
                 pw.jac.entries.push((nrow0 + 1, 1.0, 0, 0.0));
             }
             let nrow_p = nrow0 + 1 + usize::from(ground);
-            for (r, g) in ev.crossing_gaps_m.iter().enumerate() {
-                pw.values.push(-g / GAP_SCALE_M);
-                pw.jac.entries.push((nrow_p + r, 1.0, 0, 0.0));
-            }
-            let nrow_b = nrow_p + CROSSING_GAPS;
+            pw.values.push(-ev.crossing_gap_m / GAP_SCALE_M);
+            pw.jac.entries.push((nrow_p, 1.0, 0, 0.0));
+            let nrow_b = nrow_p + 1;
             let sb = segment_constraints(ocp, ev.beta);
             pw.values.extend(sb);
             let on = if ocp.pin_release.is_some() { 1.0 } else { 0.0 };
@@ -1770,8 +1767,8 @@ fn evaluate_point(ocp: &Ocp, x: &[f64], with_grad: bool) -> Result<Point, EvalEr
             let gf = if with_grad {
                 let grads = ocp.gradients(&ev, tau);
                 let nf = grads.len();
-                // grads: [J, G.., rise, height, crossing gaps]
-                let i_rise = nf - 3 - CROSSING_GAPS;
+                // grads: [J, G.., rise, height, crossing gap, β]
+                let i_rise = nf - 4;
                 let rise = flat(&grads[i_rise]);
                 pw.jac
                     .rows
@@ -1782,11 +1779,10 @@ fn evaluate_point(ocp: &Ocp, x: &[f64], with_grad: bool) -> Result<Point, EvalEr
                         .rows
                         .push(h.iter().map(|v| -v / HEIGHT_SCALE_M).collect());
                 }
-                for g in &grads[i_rise + 2..nf - 1] {
-                    pw.jac
-                        .rows
-                        .push(flat(g).iter().map(|v| -v / GAP_SCALE_M).collect());
-                }
+                let gap = flat(&grads[i_rise + 2]);
+                pw.jac
+                    .rows
+                    .push(gap.iter().map(|v| -v / GAP_SCALE_M).collect());
                 pw.jac.rows.push(flat(&grads[nf - 1]));
                 flat(&grads[0])
             } else {
@@ -1802,7 +1798,6 @@ fn evaluate_point(ocp: &Ocp, x: &[f64], with_grad: bool) -> Result<Point, EvalEr
         grad_f,
         jac,
         release: (ev.j, ev.beta, ev.t_r),
-        x_r: ev.x_r_m,
     })
 }
 
