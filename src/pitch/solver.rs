@@ -41,8 +41,8 @@
 //! That problem is smooth, and a vertex optimum is an active β bound. Once it is solved the
 //! iterate returns to the free problem (snapped onto the grid point if a β bound is active) and
 //! the Clarke test decides; if both one-sided x_r-slopes point the same way, the neighbouring
-//! segment is pinned next ([`Optimizer::pin_neighbour`]). Row 1 went from 537 to 161 iterations
-//! (and the Table 2 rows 8–9, which used to end in failed line searches, converge).
+//! segment is pinned next ([`Optimizer::pin_neighbour`]). Row 1 went from 537 to 138
+//! iterations; with the no-earlier-crossing constraint below, every Table 2 row converges.
 //!
 //! Linear algebra: Lᵖ mode uses Woodbury on tridiagonal + low rank (O(N·m²) per iteration);
 //! exact mode exploits the structure of the pointwise Jacobian (each row is α·∇q̇m(t_k) + β e_k):
@@ -2670,8 +2670,8 @@ pub fn solve_with_starts(
             )];
             // warm start from a converged solution: a small initial barrier parameter (as for
             // exact mode) keeps the barrier from pushing the nearly optimal iterate back into the
-            // interior. An unconverged one (a failed line search, rows 8-9) keeps μ0: the
-            // larger barrier lets it leave its bad neighbourhood (with 1e-4, row 9 ends at 18 m).
+            // interior. An unconverged one keeps μ0: the larger barrier lets it leave its bad
+            // neighbourhood (measured before segment pinning: with 1e-4, row 9 ended at 18 m).
             let repair_opts = SolveOptions {
                 initial_mu: match (opts.initial_mu, sol.converged) {
                     (None, true) => Some(REPAIR_MU),
