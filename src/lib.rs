@@ -8,6 +8,7 @@
 //! - [`pitch`]: the two-link pitcher, discrete adjoint and constrained optimiser (pitching paper).
 //! - [`session`]: the session engine (commands in, events out) and the script language.
 //! - [`record`]: MCAP recording (a subscriber to engine events), recovery and reading.
+//! - [`rig`]: the robot as a replaceable part: the rig protocol, the simulated rig, the links.
 //! - [`tui`], [`cli`]: the shells.
 //!
 //! Pure library code (everything but `tui`, `cli` and `record`'s file I/O) has no terminal,
@@ -19,6 +20,7 @@ pub mod hitter;
 pub mod pitch;
 pub mod profile;
 pub mod record;
+pub mod rig;
 pub mod session;
 pub mod signal;
 pub mod tui;

@@ -4,10 +4,10 @@
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use swinglab::session::files::fs_loader;
-use swinglab::session::{Command, Engine, Event, EventKind, Param, TickClock};
+use swinglab::session::{Command, Engine, Event, EventKind, Param};
 
 fn engine() -> (Engine, Arc<Mutex<Vec<Event>>>) {
-    let mut e = Engine::new(Box::new(TickClock::new(1000)), fs_loader());
+    let mut e = Engine::new(fs_loader());
     let log = Arc::new(Mutex::new(Vec::new()));
     let l = log.clone();
     e.subscribe(Box::new(move |ev: &Event| {
@@ -19,19 +19,40 @@ fn engine() -> (Engine, Arc<Mutex<Vec<Event>>>) {
 fn cmd(e: &mut Engine, line: &str) {
     let c = Command::parse(line).unwrap();
     e.handle(&c).unwrap_or_else(|err| panic!("{line}: {err}"));
-    e.wait();
+    e.wait().unwrap_or_else(|err| panic!("{line}: {err}"));
 }
 
 #[test]
-fn events_are_timestamped_by_the_shell_clock_and_commands_come_first() {
+fn events_are_stamped_on_the_rigs_clock_and_commands_come_first() {
     let (mut e, log) = engine();
     cmd(&mut e, "profile bats/wood-rod");
     cmd(&mut e, "swing 2");
     let log = log.lock().unwrap();
     let names: Vec<&str> = log.iter().map(|e| e.name()).collect();
-    assert_eq!(names, ["command", "session", "command", "hit", "hit"]);
+    assert_eq!(
+        names,
+        [
+            "command",
+            "rig",
+            "session",
+            "command",
+            "motion_started",
+            "hit",
+            "motion_started",
+            "hit"
+        ]
+    );
+    // The simulated rig's clock: each swing takes its modelled duration (3 s by default), the
+    // hit is stamped at the swing's end, the next swing starts there.
+    let swing_ns = (swinglab::rig::sim::DEFAULT_SWING_DURATION_S * 1e9) as u64;
     let t: Vec<u64> = log.iter().map(|e| e.t_ns).collect();
-    assert_eq!(t, [0, 1000, 2000, 3000, 4000]);
+    assert_eq!(t, [0, 0, 0, 0, 0, swing_ns, swing_ns, 2 * swing_ns]);
+    let EventKind::Hit(h) = &log[5].kind else {
+        panic!("{:?}", log[5])
+    };
+    assert_eq!((h.times.start_ns, h.times.end_ns), (0, swing_ns));
+    let last = h.times.sample_ns(h.torque_nm.len() - 1, h.rate_hz);
+    assert!(h.times.t0_ns > 0 && last < swing_ns, "{:?} {last}", h.times);
 }
 
 #[test]
@@ -214,7 +235,7 @@ fn the_pitcher_runs_on_a_worker_with_progress_cancel_and_warm_start() {
     // A solve cancelled at once stops with the reason, and the state stays usable.
     e.handle(&Command::Solve).unwrap();
     e.handle(&Command::Cancel).unwrap();
-    e.wait();
+    e.wait().unwrap();
     let p = e.pitcher().unwrap();
     assert!(!p.solving);
     let status = p.last_status.clone().unwrap();
@@ -225,7 +246,7 @@ fn the_pitcher_runs_on_a_worker_with_progress_cancel_and_warm_start() {
     // A changed limit re-solves warm-started from the last controls.
     cmd(&mut e, "set qmax 5");
     e.handle(&Command::Step(1)).unwrap();
-    e.wait();
+    e.wait().unwrap();
     let log = log.lock().unwrap();
     let warm: Vec<bool> = log
         .iter()

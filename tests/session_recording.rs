@@ -255,16 +255,17 @@ fn sigterm_and_ctrl_c_finish_the_recording() {
 #[test]
 fn a_panic_on_the_main_thread_leaves_a_finished_file() {
     use swinglab::session::recording::{SessionRecorder, Target};
-    use swinglab::session::{Command as Cmd, Engine, TickClock, files::fs_loader};
+    use swinglab::session::{Command as Cmd, Engine, files::fs_loader};
     let dir = tempfile::tempdir().unwrap();
     let mcap = dir.path().join("panic.mcap");
     let path = mcap.clone();
     let r = std::panic::catch_unwind(move || {
-        let mut e = Engine::new(Box::new(TickClock::new(1)), fs_loader());
+        let mut e = Engine::new(fs_loader());
         let (rec, _handle) = SessionRecorder::new(Target::File(path));
         e.subscribe(Box::new(rec));
         e.handle(&Cmd::Profile("bats/wood-rod".into())).unwrap();
         e.handle(&Cmd::Swing(2)).unwrap();
+        e.wait().unwrap();
         panic!("boom");
     });
     assert!(r.is_err());
@@ -305,18 +306,20 @@ fn a_replay_goes_on_after_a_command_that_failed_in_the_session() {
     // A console session: a typo'd hit (out of range) fails, the session goes on. Build the
     // recording through the engine as the TUI does (source `tui`).
     use swinglab::session::recording::{SessionRecorder, Target};
-    use swinglab::session::{Command as Cmd, Engine, TickClock, files::fs_loader};
+    use swinglab::session::{Command as Cmd, Engine, files::fs_loader};
     let dir = tempfile::tempdir().unwrap();
     let mcap = dir.path().join("tui.mcap");
     {
-        let mut e = Engine::new(Box::new(TickClock::new(1)), fs_loader());
+        let mut e = Engine::new(fs_loader());
         e.set_source("tui");
         let (rec, handle) = SessionRecorder::new(Target::File(mcap.clone()));
         e.subscribe(Box::new(rec));
         e.handle(&Cmd::Profile("bats/wood-rod".into())).unwrap();
         e.handle(&Cmd::Swing(2)).unwrap();
+        e.wait().unwrap();
         assert!(e.handle(&Cmd::Hit(7.0)).is_err());
         e.handle(&Cmd::Swing(2)).unwrap();
+        e.wait().unwrap();
         handle.finish().unwrap();
     }
     let replayed = dir.path().join("replayed.mcap");
@@ -335,7 +338,9 @@ fn a_replay_goes_on_after_a_command_that_failed_in_the_session() {
     );
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
-        err.contains("tui.mcap#/command:3:5: hit 7: expected an impact coordinate x in [0, 0.3] m"),
+        err.contains(
+            "tui.mcap#/command:3:5: expected an impact coordinate x in [0, 0.3] m (the profile's range), found 7"
+        ),
         "{err}"
     );
     let a: Value = serde_json::from_str(&py(&["hits", mcap.to_str().unwrap()])).unwrap();

@@ -6,9 +6,9 @@
 use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyEventKind, KeyEventState, KeyModifiers};
 use ratatui::{Terminal, backend::TestBackend};
 use std::path::Path;
+use swinglab::session::Engine;
 use swinglab::session::files::fs_loader;
 use swinglab::session::recording::{SessionRecorder, Target};
-use swinglab::session::{Engine, TickClock};
 use swinglab::tui::app::{App, Screen};
 use swinglab::tui::live::Live;
 use swinglab::tui::runtime::{Msg, Shell, handle};
@@ -47,17 +47,35 @@ fn code(k: KeyCode) -> Msg {
     })
 }
 
-/// Types `:LINE⏎` on the command line.
+/// Lets the work a key started finish (the rig's swings, a solve), as the event loop would
+/// by polling on the waker, then copies the engine's state into the view.
+fn settle(app: &mut App, live: &mut Live) {
+    let _ = live.engine.wait();
+    live.sync(app);
+}
+
+/// A key, then whatever it started runs to its end.
+fn press(msg: Msg, app: &mut App, live: &mut Live) {
+    handle(msg, app, live).expect("key");
+    settle(app, live);
+}
+
+/// Types `:LINE⏎` on the command line (and lets what it started finish).
 fn type_line(app: &mut App, live: &mut Live, line: &str) {
     handle(key(':'), app, live).expect("key");
     for c in line.chars() {
         handle(key(c), app, live).expect("key");
     }
     handle(code(KeyCode::Enter), app, live).expect("key");
+    let m = app.message.take();
+    settle(app, live);
+    if m.is_some() {
+        app.message = m;
+    }
 }
 
 fn session(record: Option<&Path>) -> (Live, App) {
-    let mut engine = Engine::new(Box::new(TickClock::new(1_000_000)), fs_loader());
+    let mut engine = Engine::new(fs_loader());
     let handle = record.map(|p| {
         let (rec, h) = SessionRecorder::new(Target::File(p.to_path_buf()));
         engine.subscribe(Box::new(rec));
@@ -75,7 +93,7 @@ fn hitter_session(record: Option<&Path>) -> (Live, App) {
     type_line(&mut app, &mut live, "profile bats/wood-rod");
     type_line(&mut app, &mut live, "seed 7");
     for _ in 0..5 {
-        handle(key('s'), &mut app, &mut live).expect("swing key");
+        press(key('s'), &mut app, &mut live);
     }
     (live, app)
 }
@@ -86,7 +104,7 @@ fn pitcher_session(record: Option<&Path>) -> (Live, App) {
     let (mut live, mut app) = session(record);
     type_line(&mut app, &mut live, "profile pitchers/dlr-pitcher");
     type_line(&mut app, &mut live, "step 3");
-    live.engine.wait();
+    let _ = live.engine.wait();
     live.sync(&mut app);
     (live, app)
 }
@@ -219,7 +237,7 @@ fn bad_command_line_is_reported_not_fatal() {
     let msg = app.message.clone().expect("an error message");
     assert!(msg.1.contains("no-such-bat"), "{msg:?}");
     // the session goes on
-    handle(key('s'), &mut app, &mut live).expect("key");
+    press(key('s'), &mut app, &mut live);
     assert_eq!(app.hitter.hits.len(), 6);
 }
 
@@ -411,7 +429,7 @@ fn review_reevaluates_costs_after_alpha_and_cost_form_change() {
     let (mut live, mut app) = hitter_session(Some(&path));
     type_line(&mut app, &mut live, "set alpha 0.8");
     type_line(&mut app, &mut live, "set cost paper");
-    handle(key('s'), &mut app, &mut live).expect("swing");
+    press(key('s'), &mut app, &mut live);
     assert_eq!(app.hitter.hits.len(), 6);
     assert_eq!(app.hitter.cost_form, "paper");
     // the first hit's cost is now α·Jerk_n − τ_ratio with the new α
@@ -440,7 +458,7 @@ fn limit_key_changes_the_limit_and_resolves_warm() {
         handle(key(c), &mut app, &mut live).expect("key");
     }
     handle(code(KeyCode::Enter), &mut app, &mut live).expect("key");
-    live.engine.wait();
+    let _ = live.engine.wait();
     live.sync(&mut app);
     let p = live.engine.pitcher().expect("pitcher");
     assert_eq!(p.limits.qm_dot_max_rad_s, 5.0);
@@ -459,7 +477,7 @@ fn limit_key_changes_the_limit_and_resolves_warm() {
     }
     let iters = live.engine.pitcher().map(|p| p.iterations);
     handle(code(KeyCode::Enter), &mut app, &mut live).expect("key");
-    live.engine.wait();
+    let _ = live.engine.wait();
     assert!(
         matches!(app.message, Some((swinglab::tui::app::Level::Error, _))),
         "{:?}",

@@ -322,6 +322,30 @@ impl Rig {
         sensor: &SensorSettings,
         rng: &mut dyn RngCore,
     ) -> HitOutcome {
+        let (signals, modal) = self.sample_hit(p_m, joint_velocity_rad_s, sensor, rng);
+        let features =
+            signal::features_from_signals(&signals, self.cutoff_hz, self.amplitude, self.window_s);
+        HitOutcome {
+            signals,
+            features,
+            modal_features: modal.features,
+            ball_speed_mps: modal.ball_speed_mps,
+            bat_speed_mps: modal.bat_speed_mps,
+            impulse_ns: modal.impulse_ns,
+            contact_duration_s: modal.contact_duration_s,
+        }
+    }
+
+    /// What the sensors record of one hit (t0 relative to the start of contact), and the
+    /// noise-free modal result (the ball's exit speed: ground truth). The features are the
+    /// caller's: the session engine computes them from the samples of whatever rig it drives.
+    pub fn sample_hit(
+        &self,
+        p_m: f64,
+        joint_velocity_rad_s: f64,
+        sensor: &SensorSettings,
+        rng: &mut dyn RngCore,
+    ) -> (SampledSignals, ModalHit) {
         let v = self.bat_speed_mps(p_m, joint_velocity_rad_s);
         let r = self.impact(p_m, v, true);
         let modal = self.modal_from(&r, v);
@@ -404,17 +428,7 @@ impl Rig {
             torque_nm: torque,
             angle_rad: angle,
         };
-        let features =
-            signal::features_from_signals(&signals, self.cutoff_hz, self.amplitude, self.window_s);
-        HitOutcome {
-            signals,
-            features,
-            modal_features: modal.features,
-            ball_speed_mps: r.ball_speed_mps,
-            bat_speed_mps: v,
-            impulse_ns: r.impulse_ns,
-            contact_duration_s: r.contact_duration_s,
-        }
+        (signals, modal)
     }
 
     /// Sweep p over (0, l] in `points` steps (from 2 % of the length to the tip), each swung at

@@ -9,7 +9,7 @@
 //! - Exit status: 0 all good, 1 a command failed (or the script does not parse), 2 an
 //!   `expect` failed.
 
-use crate::session::files::{SystemClock, fs_loader};
+use crate::session::files::fs_loader;
 use crate::session::recording::{
     SessionRecorder, Target, default_logs_dir, install_panic_hook, install_signal_handlers,
     utc_stamp,
@@ -62,7 +62,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         }
     };
 
-    let mut engine = Engine::new(Box::new(SystemClock), fs_loader());
+    let mut engine = Engine::new(fs_loader());
     if replay {
         engine.set_source("replay");
     }
@@ -89,6 +89,10 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     // already flushed to the file (the SIGKILL test relies on that order).
     let json = a.json;
     engine.subscribe(Box::new(move |ev: &Event| {
+        // preview chunks stream many times a second: they are for live views, not the log
+        if matches!(ev.kind, crate::session::EventKind::MotionSamples(_)) {
+            return;
+        }
         let mut out = std::io::stdout().lock();
         let line = if json {
             ev.to_json().to_string()

@@ -130,6 +130,26 @@ pub enum Command {
     Pitch,
     /// Pitcher: cancel a running solve.
     Cancel,
+    /// Pitcher: execute the last solution's torque profile on the rig.
+    Throw,
+    /// Halt at once: the rig's motion, the rest of a batch, a solve.
+    Stop,
+    /// Choose or drive the rig.
+    Rig(RigCommand),
+}
+
+/// `rig …`: which rig the session drives.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub enum RigCommand {
+    /// `rig connect tcp://HOST:PORT`: a network rig (docs/rig-protocol.md).
+    Connect(String),
+    /// `rig disconnect`: no rig (motions are refused until `rig connect` or `rig sim`).
+    Disconnect,
+    /// `rig sim`: back to the simulated rig.
+    Sim,
+    /// `rig arm` / `rig disarm`.
+    Arm,
+    Disarm,
 }
 
 /// Largest `swing N` (each hit keeps its sampled signals and spectrum, ~10–50 kB).
@@ -144,7 +164,8 @@ pub struct ParseError {
 
 /// The command words, for help texts and error messages.
 pub const COMMAND_WORDS: &[&str] = &[
-    "profile", "seed", "swing", "auto", "hit", "reset", "set", "solve", "step", "pitch", "cancel",
+    "profile", "seed", "swing", "auto", "hit", "reset", "set", "solve", "step", "pitch", "throw",
+    "stop", "cancel", "rig",
 ];
 
 /// Split a line into words with their 1-based start columns (comments already removed).
@@ -348,6 +369,52 @@ impl Command {
                 no_more(1)?;
                 Command::Cancel
             }
+            "throw" => {
+                no_more(1)?;
+                Command::Throw
+            }
+            "stop" => {
+                no_more(1)?;
+                Command::Stop
+            }
+            "rig" => {
+                let (c, w) = arg(
+                    1,
+                    "`connect ADDRESS`, `disconnect`, `sim`, `arm` or `disarm`",
+                )?;
+                let r = match w {
+                    "connect" => {
+                        let (ac, a) = arg(2, "a rig address (tcp://HOST:PORT)")?;
+                        no_more(3)?;
+                        if !a.starts_with("tcp://") {
+                            return Err(ParseError {
+                                column: ac,
+                                expected: format!(
+                                    "expected a rig address tcp://HOST:PORT, found `{a}`"
+                                ),
+                            });
+                        }
+                        RigCommand::Connect(a.to_string())
+                    }
+                    "disconnect" => RigCommand::Disconnect,
+                    "sim" => RigCommand::Sim,
+                    "arm" => RigCommand::Arm,
+                    "disarm" => RigCommand::Disarm,
+                    other => {
+                        return Err(ParseError {
+                            column: c,
+                            expected: format!(
+                                "expected `connect ADDRESS`, `disconnect`, `sim`, `arm` or \
+                                 `disarm` after `rig`, found `{other}`"
+                            ),
+                        });
+                    }
+                };
+                if !matches!(r, RigCommand::Connect(_)) {
+                    no_more(2)?;
+                }
+                Command::Rig(r)
+            }
             other => {
                 return Err(ParseError {
                     column: c0,
@@ -394,6 +461,15 @@ impl fmt::Display for Command {
             Command::Step(n) => write!(f, "step {n}"),
             Command::Pitch => write!(f, "pitch"),
             Command::Cancel => write!(f, "cancel"),
+            Command::Throw => write!(f, "throw"),
+            Command::Stop => write!(f, "stop"),
+            Command::Rig(r) => match r {
+                RigCommand::Connect(a) => write!(f, "rig connect {a}"),
+                RigCommand::Disconnect => write!(f, "rig disconnect"),
+                RigCommand::Sim => write!(f, "rig sim"),
+                RigCommand::Arm => write!(f, "rig arm"),
+                RigCommand::Disarm => write!(f, "rig disarm"),
+            },
         }
     }
 }
@@ -422,6 +498,13 @@ mod tests {
             "step 1",
             "pitch",
             "cancel",
+            "throw",
+            "stop",
+            "rig connect tcp://127.0.0.1:7070",
+            "rig disconnect",
+            "rig sim",
+            "rig arm",
+            "rig disarm",
         ] {
             let c = Command::parse(line).unwrap();
             assert_eq!(c.to_string(), line);

@@ -1,7 +1,7 @@
 //! Shell-side helpers that touch the file system (the engine itself never does): the usual
-//! profile [`Loader`](super::Loader) and the system clock.
+//! profile [`Loader`](super::Loader).
 
-use super::{Clock, LoadedProfile, Loader};
+use super::{LoadedProfile, Loader};
 use crate::bat::BatProfile;
 use crate::pitch::PitcherProfile;
 use crate::profile::resolve;
@@ -47,16 +47,4 @@ pub fn load_profile(arg: &str) -> Result<LoadedProfile, String> {
 /// The loader the shells use.
 pub fn fs_loader() -> Loader {
     Box::new(load_profile)
-}
-
-/// Wall-clock time in nanoseconds since the Unix epoch (MCAP log times are absolute).
-pub struct SystemClock;
-
-impl Clock for SystemClock {
-    fn now_ns(&self) -> u64 {
-        std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map(|d| d.as_nanos() as u64)
-            .unwrap_or(0)
-    }
 }

@@ -53,7 +53,9 @@ pub struct HitRecord {
     pub tau_total: f64,
     /// Cost with the α in force when the hit was made.
     pub cost: f64,
-    pub ball_speed_mps: f64,
+    /// Ball exit speed as the rig measured it (motion capture; the simulated rig's is the model's
+    /// ground truth, which the controller never sees). `None` when the rig does not measure it.
+    pub ball_speed_mps: Option<f64>,
     pub bat_speed_mps: f64,
     /// The fit over all hits up to and including this one.
     pub fit: Option<FitSummary>,
@@ -63,7 +65,7 @@ pub struct HitRecord {
     pub cutoff_hz: f64,
     /// The rig's natural frequencies (Hz), for the spectrum view.
     pub modal_frequencies_hz: Vec<f64>,
-    /// Sampled torque and angle.
+    /// Sampled torque and angle; `t0_s` is relative to the ball contact.
     pub rate_hz: f64,
     pub t0_s: f64,
     pub torque_nm: Vec<f64>,
@@ -71,6 +73,46 @@ pub struct HitRecord {
     /// Torque power spectrum.
     pub spectrum_freq_hz: Vec<f64>,
     pub spectrum_power: Vec<f64>,
+    /// Where the hit sits on the session's time axis (ns): the motion, the contact and the
+    /// first sample (sample i is at `t0_ns + i / rate_hz`).
+    pub times: MotionTimes,
+    /// The rig that made the hit (its `hello` name).
+    pub rig_name: String,
+    /// What the rig sent for this swing, as received: its `result` and any `samples` chunks.
+    #[serde(skip)]
+    pub rig_result: Arc<crate::rig::protocol::MotionResult>,
+    #[serde(skip)]
+    pub rig_samples: Vec<Arc<crate::rig::protocol::SamplesChunk>>,
+}
+
+/// A motion on the session's time axis, ns.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct MotionTimes {
+    pub start_ns: u64,
+    pub end_ns: u64,
+    /// The ball contact (hitter) or the release (pitcher), when there is one.
+    pub event_ns: Option<u64>,
+    /// The first sample.
+    pub t0_ns: u64,
+}
+
+impl MotionTimes {
+    /// Session time of sample `i` at `rate_hz`.
+    pub fn sample_ns(&self, i: usize, rate_hz: f64) -> u64 {
+        self.t0_ns
+            .saturating_add((i as f64 * 1e9 / rate_hz).round() as u64)
+    }
+}
+
+/// A swing the controller planned, as it goes to the rig.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlannedSwing {
+    pub x_m: f64,
+    pub p_m: f64,
+    /// Eq. (35): the joint velocity that brings the constant input energy.
+    pub joint_velocity_rad_s: f64,
+    /// The rig's noise seed (simulated rigs), from the session's seeded stream.
+    pub noise_seed: u64,
 }
 
 impl HitRecord {
@@ -104,9 +146,13 @@ impl HitRecord {
             Some(f) => format!(", estimate p = {:.4} m", f.p_min_m),
             None => String::new(),
         };
+        let ball = match self.ball_speed_mps {
+            Some(v) => format!(", ball {v:.3} m/s"),
+            None => String::new(),
+        };
         format!(
             "swing {:>2}: x = {:.4} m (p = {:.4} m), q̇ = {:.4} rad/s, Jerk_n = {:.4}, τ_ratio = {:.4}, \
-             H = {:.4}, ball {:.3} m/s{est}, next x = {:.4} m",
+             H = {:.4}{ball}{est}, next x = {:.4} m",
             self.swing,
             self.x_m,
             self.p_m,
@@ -114,7 +160,6 @@ impl HitRecord {
             self.jerk_normalised,
             self.tau_ratio,
             self.cost,
-            self.ball_speed_mps,
             self.next_x_m
         )
     }
@@ -125,7 +170,7 @@ impl HitRecord {
 pub struct HitterState {
     pub profile: Arc<BatProfile>,
     pub rig_summary: RigSummary,
-    /// The sensor settings in force (the profile's, changed by `set rate/noise`).
+    /// The simulated rig's sensor settings (the profile's, changed by `set rate/noise`).
     pub sensor: SensorSettings,
     pub inertia: InertiaModel,
     pub controller: SweetSpotController,
@@ -136,6 +181,9 @@ pub struct HitterState {
     /// Set when the stop rule fired (cleared by reset or a changed budget/tolerance).
     pub stopped: Option<StopReason>,
     pub(crate) stop_reported: bool,
+    /// The bat model: modal frequencies, the cut-off, the analysis window and the mass
+    /// properties the features and the constant-energy law need (the console's knowledge of the
+    /// bat, whichever rig swings it).
     rig: Rig,
     rng: ChaCha8Rng,
 }
@@ -269,13 +317,45 @@ impl HitterState {
         })
     }
 
-    /// One swing: at `at` (a chosen x) or at the controller's plan.
-    pub(crate) fn swing(&mut self, at: Option<f64>) -> Result<Arc<HitRecord>, String> {
+    /// The next swing: at `at` (a chosen x) or at the controller's plan; eq. (35) gives its
+    /// joint velocity. Draws the rig's noise seed from the session's stream.
+    pub(crate) fn plan(&mut self, at: Option<f64>) -> PlannedSwing {
+        use rand::RngCore;
         let x = at.unwrap_or(self.next_x_m);
-        let p = p_of_x(self.profile.range_start_m, x);
-        let w = self.inertia.joint_velocity_at(x); // eq. (35)
-        let out = self.rig.hit(p, w, &self.sensor, &mut self.rng);
-        let feat = &out.features;
+        PlannedSwing {
+            x_m: x,
+            p_m: p_of_x(self.profile.range_start_m, x),
+            joint_velocity_rad_s: self.inertia.joint_velocity_at(x), // eq. (35)
+            noise_seed: self.rng.next_u64() >> 11,                   // < 2^53
+        }
+    }
+
+    /// What the rig measured for a planned swing becomes a hit: features (eq. 29–31) from the
+    /// samples, the cost and the fit (eq. 37–38), the spectrum. The same code for every rig.
+    pub(crate) fn record_result(
+        &mut self,
+        planned: &PlannedSwing,
+        result: Arc<crate::rig::protocol::MotionResult>,
+        samples: Vec<Arc<crate::rig::protocol::SamplesChunk>>,
+        times: MotionTimes,
+        rig_name: &str,
+    ) -> Result<Arc<HitRecord>, String> {
+        let Some(r) = result.swing.as_ref() else {
+            return Err("the rig's result has no swing data".into());
+        };
+        let signals = crate::signal::SampledSignals {
+            rate_hz: r.rate_hz,
+            t0_s: r.t0_s - r.impact_time_s,
+            torque_nm: r.torque_nm.clone(),
+            angle_rad: r.angle_rad.clone(),
+        };
+        let feat = crate::signal::features_from_signals(
+            &signals,
+            self.rig.cutoff_hz(),
+            self.rig.amplitude,
+            self.rig.window_s,
+        );
+        let x = planned.x_m;
         let plan = self
             .controller
             .record(Observation {
@@ -292,35 +372,82 @@ impl HitterState {
             }),
             _ => None,
         };
-        let spectrum = crate::signal::power_spectrum(&out.signals.torque_nm, out.signals.rate_hz);
+        let spectrum = crate::signal::power_spectrum(&signals.torque_nm, signals.rate_hz);
         let rec = Arc::new(HitRecord {
             swing: self.hits.len() + 1,
             x_m: x,
-            p_m: p,
-            joint_velocity_rad_s: w,
+            p_m: planned.p_m,
+            joint_velocity_rad_s: planned.joint_velocity_rad_s,
             jerk: feat.jerk,
             jerk_normalised: self.controller.jerk_normalised(feat.jerk),
             tau_ratio: feat.tau_ratio,
             tau_total: feat.tau_total,
             cost: plan.cost,
-            ball_speed_mps: out.ball_speed_mps,
-            bat_speed_mps: out.bat_speed_mps,
+            ball_speed_mps: r.ball_speed_mps,
+            bat_speed_mps: self
+                .rig
+                .bat_speed_mps(planned.p_m, planned.joint_velocity_rad_s),
             fit,
             next_x_m: plan.next_x_m,
             cutoff_hz: self.rig_summary.cutoff_hz,
             modal_frequencies_hz: self.rig_summary.frequencies_hz.clone(),
-            rate_hz: out.signals.rate_hz,
-            t0_s: out.signals.t0_s,
-            torque_nm: out.signals.torque_nm.clone(),
-            angle_rad: out.signals.angle_rad.clone(),
+            rate_hz: signals.rate_hz,
+            t0_s: signals.t0_s,
+            torque_nm: signals.torque_nm,
+            angle_rad: signals.angle_rad,
             spectrum_freq_hz: spectrum.freq_hz,
             spectrum_power: spectrum.power,
+            times,
+            rig_name: rig_name.to_string(),
+            rig_result: result.clone(),
+            rig_samples: samples,
         });
         self.hits.push(rec.clone());
         self.fit = fit;
         self.next_x_m = plan.next_x_m;
         self.stopped = plan.stop;
         Ok(rec)
+    }
+
+    /// One swing on a simulated rig in this thread, for studies and benches (no engine, no
+    /// events, no time axis): the same plan, rig protocol and features as a session's swing.
+    pub fn swing_on(
+        &mut self,
+        rig: &mut crate::rig::sim::SimRig,
+        at: Option<f64>,
+    ) -> Result<Arc<HitRecord>, String> {
+        use crate::rig::protocol::{FromRig, SwingCommand, ToRig};
+        let plan = self.plan(at);
+        let mut result = None;
+        let mut refused = None;
+        rig.handle(
+            &ToRig::Swing(SwingCommand {
+                id: self.hits.len() as u64 + 1,
+                impact_p_m: plan.p_m,
+                joint_velocity_rad_s: plan.joint_velocity_rad_s,
+                noise_seed: Some(plan.noise_seed),
+            }),
+            &mut |f| match f {
+                FromRig::Result(r) => result = Some(r),
+                FromRig::Error(e) => refused = Some(e.text),
+                _ => {}
+            },
+            &mut |_| crate::rig::sim::Pace::Elapsed,
+        );
+        match (result, refused) {
+            (Some(r), _) => {
+                let name = rig.hello().name;
+                self.record_result(
+                    &plan,
+                    Arc::new(r),
+                    Vec::new(),
+                    MotionTimes::default(),
+                    &name,
+                )
+            }
+            (None, Some(e)) => Err(format!("the simulated rig refused the swing: {e}")),
+            (None, None) => Err("the simulated rig gave no result".into()),
+        }
     }
 
     fn apply_replan(&mut self, plan: Option<crate::hitter::Plan>) {
@@ -416,7 +543,7 @@ impl HitterState {
             "tau_ratio" => last.map(|h| h.tau_ratio),
             "tau_total" => last.map(|h| h.tau_total),
             "joint_velocity_rad_s" => last.map(|h| h.joint_velocity_rad_s),
-            "ball_speed_mps" => last.map(|h| h.ball_speed_mps),
+            "ball_speed_mps" => last.and_then(|h| h.ball_speed_mps),
             "bat_speed_mps" => last.map(|h| h.bat_speed_mps),
             "cutoff_hz" => Some(self.rig_summary.cutoff_hz),
             "f1_hz" => self.rig_summary.frequencies_hz.first().copied(),

@@ -25,7 +25,6 @@ use crate::pitch::{
 use serde_json::{Value, json};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{Receiver, TryRecvError, channel};
 
 enum Job {
     Steps(Box<Optimizer>, usize),
@@ -37,7 +36,8 @@ enum Job {
     },
 }
 
-enum WorkerMsg {
+/// What the optimiser's worker thread tells the engine (through the engine's inbox).
+pub(crate) enum WorkerMsg {
     Progress(Progress),
     Done {
         optimizer: Option<Box<Optimizer>>,
@@ -65,11 +65,15 @@ pub struct PitcherState {
     pub last_status: Option<String>,
     /// Iterations on the current optimiser (= `progress.len()`).
     pub iterations: usize,
+    /// Throws executed on the rig (numbered from 1).
+    pub throws: Vec<Arc<ThrowRecord>>,
     optimizer: Option<Box<Optimizer>>,
     warm: Option<Controls>,
     cancel: Arc<AtomicBool>,
-    rx: Option<Receiver<WorkerMsg>>,
 }
+
+/// Where the worker sends its messages (the engine's inbox; it also wakes the shell).
+pub(crate) type WorkerSink = Arc<dyn Fn(WorkerMsg) + Send + Sync>;
 
 pub fn progress_json(p: &Progress) -> Value {
     json!({
@@ -152,10 +156,10 @@ impl PitcherState {
             solving: false,
             last_status: None,
             iterations: 0,
+            throws: Vec::new(),
             optimizer: None,
             warm: None,
             cancel: Arc::new(AtomicBool::new(false)),
-            rx: None,
         }
     }
 
@@ -226,7 +230,7 @@ impl PitcherState {
     pub(crate) fn start(
         &mut self,
         iterations: Option<usize>,
-        waker: Option<Arc<dyn Fn() + Send + Sync>>,
+        sink: WorkerSink,
     ) -> Result<bool, String> {
         if self.solving {
             return Err("the optimiser is already running".into());
@@ -264,16 +268,10 @@ impl PitcherState {
                 )
             }
         };
-        let (tx, rx) = channel();
         let cancel = self.cancel.clone();
         let spawn = std::thread::Builder::new()
             .name("pitch-optimiser".into())
             .spawn(move || {
-                let wake = || {
-                    if let Some(w) = &waker {
-                        w()
-                    }
-                };
                 let msg = match job {
                     Job::Steps(mut opt, n) => {
                         let mut done = 0usize;
@@ -289,8 +287,7 @@ impl PitcherState {
                                     // took no iteration: nothing new to show or record
                                     let p = opt.progress();
                                     if p.iteration != before {
-                                        let _ = tx.send(WorkerMsg::Progress(p));
-                                        wake();
+                                        sink(WorkerMsg::Progress(p));
                                     }
                                     match s {
                                         StepStatus::Continue if done < n => {}
@@ -314,8 +311,7 @@ impl PitcherState {
                         opts,
                     } => {
                         let mut on_progress = |p: &Progress| {
-                            let _ = tx.send(WorkerMsg::Progress(p.clone()));
-                            wake();
+                            sink(WorkerMsg::Progress(p.clone()));
                         };
                         match crate::pitch::solve(
                             &profile,
@@ -344,13 +340,11 @@ impl PitcherState {
                         }
                     }
                 };
-                let _ = tx.send(msg);
-                wake();
+                sink(msg);
             });
         if let Err(e) = spawn {
             return Err(format!("cannot start the optimiser thread: {e}"));
         }
-        self.rx = Some(rx);
         self.solving = true;
         Ok(warm)
     }
@@ -361,82 +355,84 @@ impl PitcherState {
         }
     }
 
-    /// Turn the worker's messages into events. With `block`, waits for at least one message.
-    pub(crate) fn drain(&mut self, block: bool) -> Vec<EventKind> {
+    /// One message of the worker becomes events (on the engine's thread, where the recorder
+    /// lives).
+    pub(crate) fn on_worker(&mut self, msg: WorkerMsg) -> Vec<EventKind> {
         let mut out = Vec::new();
-        let Some(rx) = self.rx.as_ref() else {
-            return out;
-        };
-        let mut first = block;
-        loop {
-            let msg = if first {
-                first = false;
-                match rx.recv() {
-                    Ok(m) => m,
-                    Err(_) => WorkerMsg::Failed("the optimiser thread ended unexpectedly".into()),
-                }
-            } else {
-                match rx.try_recv() {
-                    Ok(m) => m,
-                    Err(TryRecvError::Empty) => break,
-                    Err(TryRecvError::Disconnected) => {
-                        WorkerMsg::Failed("the optimiser thread ended unexpectedly".into())
+        match msg {
+            WorkerMsg::Progress(p) => {
+                self.iterations += 1;
+                self.progress.push(p.clone());
+                out.push(EventKind::Iterate(p));
+            }
+            WorkerMsg::Done {
+                optimizer,
+                status,
+                solution,
+            } => {
+                self.solving = false;
+                let sol: Arc<Solution> = Arc::from(solution);
+                self.warm = Some(match &optimizer {
+                    Some(o) => o.controls().clone(),
+                    None => sol.controls.clone(),
+                });
+                self.optimizer = optimizer;
+                match status {
+                    Ok(s) => {
+                        let name = status_name(&s);
+                        self.last_status = Some(name.clone());
+                        self.last = Some(sol.clone());
+                        out.push(EventKind::Solved {
+                            status: name,
+                            solution: sol,
+                        });
+                    }
+                    Err(e) => {
+                        self.last_status = Some(format!("error: {e}"));
+                        self.optimizer = None;
+                        out.push(EventKind::Notice {
+                            level: "error".into(),
+                            text: format!("optimiser failed: {e}"),
+                        });
                     }
                 }
-            };
-            match msg {
-                WorkerMsg::Progress(p) => {
-                    self.iterations += 1;
-                    self.progress.push(p.clone());
-                    out.push(EventKind::Iterate(p));
-                }
-                WorkerMsg::Done {
-                    optimizer,
-                    status,
-                    solution,
-                } => {
-                    self.solving = false;
-                    self.rx = None;
-                    let sol: Arc<Solution> = Arc::from(solution);
-                    self.warm = Some(match &optimizer {
-                        Some(o) => o.controls().clone(),
-                        None => sol.controls.clone(),
-                    });
-                    self.optimizer = optimizer;
-                    match status {
-                        Ok(s) => {
-                            let name = status_name(&s);
-                            self.last_status = Some(name.clone());
-                            self.last = Some(sol.clone());
-                            out.push(EventKind::Solved {
-                                status: name,
-                                solution: sol,
-                            });
-                        }
-                        Err(e) => {
-                            self.last_status = Some(format!("error: {e}"));
-                            self.optimizer = None;
-                            out.push(EventKind::Notice {
-                                level: "error".into(),
-                                text: format!("optimiser failed: {e}"),
-                            });
-                        }
-                    }
-                    break;
-                }
-                WorkerMsg::Failed(e) => {
-                    self.solving = false;
-                    self.rx = None;
-                    self.last_status = Some(format!("error: {e}"));
-                    out.push(EventKind::Notice {
-                        level: "error".into(),
-                        text: e,
-                    });
-                    break;
-                }
+            }
+            WorkerMsg::Failed(e) => {
+                self.solving = false;
+                self.last_status = Some(format!("error: {e}"));
+                out.push(EventKind::Notice {
+                    level: "error".into(),
+                    text: e,
+                });
             }
         }
         out
+    }
+
+    /// The torque profile of the last solution as a rig command: the planned torque up to
+    /// [`THROW_TAIL_S`] past the planned release (what the optimiser left after the release is
+    /// unconstrained by (33) and is not sent), and the release line.
+    pub(crate) fn throw_command(&self, id: u64, noise_seed: u64) -> Result<ThrowPlan, String> {
+        let Some(sol) = self.last.clone() else {
+            return Err("throw: there is no solution to throw yet: `solve` first".into());
+        };
+        if !sol.distance_m.is_finite() {
+            return Err("throw: the last solution cannot be simulated; `solve` again".into());
+        }
+        let tau = crate::pitch::ocp::tau_from_eta(self.profile.initial.tau0_nm, &sol.controls.eta);
+        let dt = self.profile.discretisation.dt_s;
+        let tail = (THROW_TAIL_S / dt).ceil() as usize;
+        let n = (sol.release_step + 1 + tail).min(tau.len());
+        Ok(ThrowPlan {
+            command: crate::rig::protocol::ThrowCommand {
+                id,
+                dt_s: dt,
+                torque_nm: tau[..n].to_vec(),
+                release_x_m: sol.controls.x_r_m,
+                noise_seed: Some(noise_seed),
+            },
+            planned: sol,
+        })
     }
 
     /// Simulate the current torque profile (the last iterate, or the optimiser's start).
@@ -489,4 +485,293 @@ impl PitcherState {
             _ => None,
         }
     }
+}
+
+/// How far past the planned release the torque profile sent to the rig goes, s: a measured
+/// release that comes later than planned (tracking error) still happens inside the profile.
+/// The simulated arm releases within 0.03 % of the plan; 0.1 s is 40 steps of the DLR grid.
+pub const THROW_TAIL_S: f64 = 0.1;
+
+/// A throw ready for the rig, with the solution it executes.
+pub(crate) struct ThrowPlan {
+    pub command: crate::rig::protocol::ThrowCommand,
+    pub planned: Arc<Solution>,
+}
+
+/// What the rig measured, on the planned trajectory's time base (s from the throw's start).
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct MeasuredThrow {
+    pub t_s: Vec<f64>,
+    pub tau: Vec<f64>,
+    pub qm: Vec<f64>,
+    pub qm_dot: Vec<f64>,
+    pub q1: Vec<f64>,
+    pub q2: Vec<f64>,
+    pub q1_dot: Vec<f64>,
+    pub q2_dot: Vec<f64>,
+    /// τ·q̇m, W.
+    pub power: Vec<f64>,
+}
+
+/// Planned against measured for one channel, over the planned trajectory up to its release.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Tracking {
+    pub name: &'static str,
+    pub unit: &'static str,
+    pub rms: f64,
+    pub max_abs: f64,
+}
+
+/// One throw executed on the rig.
+#[derive(Clone, Debug)]
+pub struct ThrowRecord {
+    /// Number of the throw in this session, from 1.
+    pub throw: usize,
+    pub planned: Arc<Solution>,
+    pub measured: MeasuredThrow,
+    pub rate_hz: f64,
+    /// Release and distance as measured (`None`: not released / not measured).
+    pub release_time_s: Option<f64>,
+    pub distance_m: Option<f64>,
+    /// Margins of the limits in force for the measured motion, up to the measured release.
+    pub margins: Vec<crate::pitch::Margin>,
+    pub tracking: Vec<Tracking>,
+    pub times: super::hitter::MotionTimes,
+    pub rig_name: String,
+    /// What the rig sent, as received.
+    pub rig_result: Arc<crate::rig::protocol::MotionResult>,
+    pub rig_samples: Vec<Arc<crate::rig::protocol::SamplesChunk>>,
+}
+
+impl ThrowRecord {
+    pub fn summary_json(&self) -> Value {
+        json!({
+            "throw": self.throw,
+            "rig": self.rig_name,
+            "planned_distance_m": self.planned.distance_m,
+            "planned_release_time_s": self.planned.t_r_s,
+            "distance_m": self.distance_m,
+            "release_time_s": self.release_time_s,
+            "tracking": self.tracking,
+            "margins": self.margins.iter().map(|m| json!({
+                "name": m.name, "limit": m.limit, "peak": m.peak, "margin": m.margin,
+                "worst_time_s": m.worst_time_s,
+            })).collect::<Vec<_>>(),
+        })
+    }
+
+    pub fn human(&self) -> String {
+        let opt = |v: Option<f64>, unit: &str| match v {
+            Some(x) => format!("{x:.3} {unit}"),
+            None => "not measured".into(),
+        };
+        let worst = self
+            .tracking
+            .iter()
+            .map(|t| format!("{} {:.3} {}", t.name, t.max_abs, t.unit))
+            .collect::<Vec<_>>()
+            .join(", ");
+        format!(
+            "throw {}: distance {} (planned {:.3} m), release at {} (planned {:.3} s); \
+             largest tracking error: {worst}",
+            self.throw,
+            opt(self.distance_m, "m"),
+            self.planned.distance_m,
+            opt(self.release_time_s, "s"),
+            self.planned.t_r_s
+        )
+    }
+}
+
+impl PitcherState {
+    /// The rig's result of a throw becomes a record: measured channels, release and distance,
+    /// the tracking error against the plan, and the margins of the measured motion.
+    pub(crate) fn record_throw(
+        &mut self,
+        planned: Arc<Solution>,
+        result: Arc<crate::rig::protocol::MotionResult>,
+        samples: Vec<Arc<crate::rig::protocol::SamplesChunk>>,
+        times: super::hitter::MotionTimes,
+        rig_name: &str,
+    ) -> Result<Arc<ThrowRecord>, String> {
+        let Some(r) = result.throw.as_ref() else {
+            return Err("the rig's result has no throw data".into());
+        };
+        let n = r.torque_nm.len();
+        let t_s: Vec<f64> = (0..n)
+            .map(|i| (r.t0_s - result_start_s(&result, r)) + i as f64 / r.rate_hz)
+            .collect();
+        let measured = MeasuredThrow {
+            power: r
+                .torque_nm
+                .iter()
+                .zip(&r.motor_speed_rad_s)
+                .map(|(t, w)| t * w)
+                .collect(),
+            t_s,
+            tau: r.torque_nm.clone(),
+            qm: r.motor_angle_rad.clone(),
+            qm_dot: r.motor_speed_rad_s.clone(),
+            q1: r.link1_angle_rad.clone(),
+            q2: r.link2_angle_rad.clone(),
+            q1_dot: r.link1_rate_rad_s.clone(),
+            q2_dot: r.link2_rate_rad_s.clone(),
+        };
+        let start_s = result_start_s(&result, r);
+        let release_time_s = r.release_time_s.map(|t| t - start_s);
+        let tracking = tracking(&planned.trajectory, &measured);
+        let margins = measured_margins(
+            &measured,
+            release_time_s,
+            &self.limits,
+            self.profile.initial.tau0_nm,
+            self.profile.arm.spring_fitted_range_rad,
+        );
+        let rec = Arc::new(ThrowRecord {
+            throw: self.throws.len() + 1,
+            planned,
+            rate_hz: r.rate_hz,
+            release_time_s,
+            distance_m: r.distance_m,
+            margins,
+            tracking,
+            measured,
+            times,
+            rig_name: rig_name.to_string(),
+            rig_result: result.clone(),
+            rig_samples: samples,
+        });
+        self.throws.push(rec.clone());
+        Ok(rec)
+    }
+}
+
+/// The throw's start on the rig's clock: its first sample (a throw's samples start with the
+/// motion: the torque profile's first step).
+fn result_start_s(
+    _result: &crate::rig::protocol::MotionResult,
+    r: &crate::rig::protocol::ThrowResult,
+) -> f64 {
+    r.t0_s
+}
+
+/// RMS and largest |planned − measured| of torque, motor speed and the link angles, at the
+/// planned trajectory's grid points up to its release (the measured samples nearest in time).
+fn tracking(plan: &crate::pitch::Trajectory, m: &MeasuredThrow) -> Vec<Tracking> {
+    let pairs = |planned: &[f64], measured: &[f64]| -> (f64, f64) {
+        let mut sum = 0.0;
+        let mut max = 0.0f64;
+        let mut count = 0usize;
+        for (k, p) in planned.iter().enumerate() {
+            let Some(t) = plan.t_s.get(k) else { break };
+            let Some(i) = nearest(&m.t_s, *t) else { break };
+            let Some(v) = measured.get(i) else { break };
+            let e = v - p;
+            sum += e * e;
+            max = max.max(e.abs());
+            count += 1;
+        }
+        if count == 0 {
+            (f64::NAN, f64::NAN)
+        } else {
+            ((sum / count as f64).sqrt(), max)
+        }
+    };
+    [
+        ("torque", "N·m", &plan.tau, &m.tau),
+        ("motor speed", "rad/s", &plan.qm_dot, &m.qm_dot),
+        ("shoulder angle q1", "rad", &plan.q1, &m.q1),
+        ("elbow angle q2", "rad", &plan.q2, &m.q2),
+    ]
+    .into_iter()
+    .map(|(name, unit, p, q)| {
+        let (rms, max_abs) = pairs(p, q);
+        Tracking {
+            name,
+            unit,
+            rms,
+            max_abs,
+        }
+    })
+    .collect()
+}
+
+/// Index of the sample of `t_s` (sorted) nearest to `t`.
+fn nearest(t_s: &[f64], t: f64) -> Option<usize> {
+    if t_s.is_empty() {
+        return None;
+    }
+    let i = t_s.partition_point(|x| *x < t);
+    if i == 0 {
+        return Some(0);
+    }
+    if i >= t_s.len() {
+        return Some(t_s.len() - 1);
+    }
+    Some(if (t_s[i] - t) < (t - t_s[i - 1]) {
+        i
+    } else {
+        i - 1
+    })
+}
+
+/// The margins of the limits in force, checked pointwise on the measured samples up to the
+/// measured release (or all of them, if the ball was never released): the same names and
+/// meaning as the plan's margins (eq. 8–11 and the spring range).
+fn measured_margins(
+    m: &MeasuredThrow,
+    release_s: Option<f64>,
+    lim: &crate::pitch::Limits,
+    tau0: f64,
+    fitted_range_rad: f64,
+) -> Vec<crate::pitch::Margin> {
+    let end = match release_s {
+        Some(t) => m.t_s.partition_point(|x| *x <= t),
+        None => m.t_s.len(),
+    }
+    .max(1)
+    .min(m.t_s.len());
+    let peak = |vals: &mut dyn Iterator<Item = (f64, f64)>| {
+        vals.fold((0.0f64, 0.0f64), |(p, t), (ti, v)| {
+            if v.abs() > p { (v.abs(), ti) } else { (p, t) }
+        })
+    };
+    let ts = &m.t_s[..end];
+    let (qpk, qt) = peak(&mut ts.iter().zip(&m.qm_dot).map(|(t, v)| (*t, *v)));
+    let (ppk, pt) = peak(&mut ts.iter().zip(&m.power).map(|(t, v)| (*t, *v)));
+    let (tpk, tt) = peak(&mut ts.iter().zip(&m.tau).map(|(t, v)| (*t, *v)));
+    let (rpk, rt) = peak(&mut (0..end).map(|k| {
+        let prev = if k == 0 { tau0 } else { m.tau[k - 1] };
+        let dt = if k == 0 {
+            m.t_s.get(1).map_or(1.0, |t1| t1 - m.t_s[0])
+        } else {
+            m.t_s[k] - m.t_s[k - 1]
+        };
+        (m.t_s[k], (m.tau[k] - prev) / dt)
+    }));
+    let (spk, st) = peak(
+        &mut ts
+            .iter()
+            .zip(m.qm.iter().zip(&m.q1))
+            .map(|(t, (a, b))| (*t, a - b)),
+    );
+    let mk = |name: &str, limit: f64, peak: f64, t: f64| crate::pitch::Margin {
+        name: name.into(),
+        limit,
+        peak,
+        margin: limit - peak,
+        worst_time_s: t,
+    };
+    vec![
+        mk("qm_dot", lim.qm_dot_max_rad_s, qpk, qt),
+        mk("power", lim.power_max_w, ppk, pt),
+        mk("tau", lim.tau_max_nm, tpk, tt),
+        mk("tau_rate", lim.tau_rate_max_nm_per_s, rpk, rt),
+        mk(
+            "spring_range",
+            lim.spring_range_rad.unwrap_or(fitted_range_rad),
+            spk,
+            st,
+        ),
+    ]
 }

@@ -213,9 +213,15 @@ pub fn messages_for(event: &Event) -> (Vec<(&'static str, Value)>, bool) {
         EventKind::Stopped { .. }
         | EventKind::Param { .. }
         | EventKind::Reset
-        | EventKind::SolveStarted { .. } => {
+        | EventKind::SolveStarted { .. }
+        | EventKind::Thrown(_)
+        | EventKind::Rig { .. } => {
             out.push(("/event", json!({"kind": "info", "text": event.human()})));
         }
+        EventKind::MotionHalted { .. } => {
+            out.push(("/event", json!({"kind": "warning", "text": event.human()})));
+        }
+        EventKind::MotionStarted { .. } | EventKind::MotionSamples(_) => {}
     }
     (out, flush)
 }

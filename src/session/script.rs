@@ -311,9 +311,10 @@ pub fn run_with(
     for l in &script.lines {
         match &l.item {
             Item::Command(c) => {
+                // the command, then whatever long work it started (swings, a throw, a solve)
                 let r = engine.handle(c);
-                engine.wait();
-                if let Err(e) = r {
+                let w = engine.wait();
+                if let Err(e) = r.and(w) {
                     let column = match c {
                         Command::Profile(_) | Command::Hit(_) | Command::Set(..) => l.arg_column,
                         _ => l.column,

@@ -136,6 +136,12 @@ fn median(v: &mut [f64]) -> f64 {
 pub fn study(profile: Arc<BatProfile>, opts: StudyOptions) -> Result<StudyRow, String> {
     let rig = Rig::new(&profile).map_err(|e| format!("{}: {e}", profile.path.display()))?;
     let (p_ball, p_tau) = true_sweet_spots(&profile, &rig);
+    let mut sim = crate::rig::sim::SimRig::hitter_from(
+        rig.clone(),
+        &profile,
+        crate::rig::sim::SimTiming::default(),
+    );
+    sim.greet();
     let mut state = HitterState::with_rig(profile.clone(), rig, 0);
     if let Some(a) = opts.alpha {
         state.controller.config.alpha = a;
@@ -145,6 +151,7 @@ pub fn study(profile: Arc<BatProfile>, opts: StudyOptions) -> Result<StudyRow, S
     }
     state.sensor.torque_noise_nm *= opts.noise_scale;
     state.sensor.angle_noise_rad *= opts.noise_scale;
+    sim.set_sensor(state.sensor.clone());
     let mut settled_ball = Vec::new();
     let mut settled_tau = Vec::new();
     let mut err_ball = Vec::new();
@@ -154,7 +161,7 @@ pub fn study(profile: Arc<BatProfile>, opts: StudyOptions) -> Result<StudyRow, S
         state.reset(seed);
         let mut stop_at = None;
         for k in 0..opts.swings {
-            state.swing(None)?;
+            state.swing_on(&mut sim, None)?;
             if stop_at.is_none() && state.stopped.is_some() {
                 stop_at = Some(k + 1);
             }

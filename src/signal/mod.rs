@@ -155,7 +155,10 @@ pub fn features_from_signals(
     window_s: f64,
 ) -> Features {
     let n = s.torque_nm.len().min(s.angle_rad.len());
-    let i0 = ((-s.t0_s * s.rate_hz).ceil().max(0.0) as usize).min(n);
+    // The first sample at or after the contact. A sample within 1e-6 of a period of the contact
+    // counts as at it: t0 comes from rig clock readings (t0 − t_contact), whose rounding must not
+    // move the window by a whole sample.
+    let i0 = ((-s.t0_s * s.rate_hz - 1e-6).ceil().max(0.0) as usize).min(n);
     let nw = ((window_s * s.rate_hz).round() as usize).max(1);
     let i1 = (i0 + nw).min(n);
     let (low, high) = split_bands(&s.torque_nm[..n], cutoff_hz, s.rate_hz, BAND_FILTER_ORDER);

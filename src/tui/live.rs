@@ -196,7 +196,7 @@ impl Live {
                 } else {
                     r.cost
                 },
-                ball_speed_mps: r.ball_speed_mps,
+                ball_speed_mps: r.ball_speed_mps.unwrap_or(f64::NAN),
             })
             .collect();
         let ptrs: Vec<*const HitRecord> = h.hits.iter().map(Arc::as_ptr).collect();

@@ -54,7 +54,7 @@ pub fn run_default() -> anyhow::Result<ExitCode> {
 /// `COLORTERM`.
 pub fn run(opts: TuiOptions) -> anyhow::Result<ExitCode> {
     use crate::session::Engine;
-    use crate::session::files::{SystemClock, fs_loader};
+    use crate::session::files::fs_loader;
     use crate::session::recording::{
         SessionRecorder, Target, default_logs_dir, install_panic_hook, utc_stamp,
     };
@@ -62,7 +62,7 @@ pub fn run(opts: TuiOptions) -> anyhow::Result<ExitCode> {
     // Fails with a clear error (no panic, no file created) when there is no terminal.
     let guard = term::TerminalGuard::enter()?;
     let (tx, rx) = std::sync::mpsc::channel();
-    let mut engine = Engine::new(Box::new(SystemClock), fs_loader());
+    let mut engine = Engine::new(fs_loader());
     let record_env = match (&opts.record, opts.no_record) {
         (_, true) => Ok("off".to_string()),
         (Some(p), false) => Ok(p.display().to_string()),

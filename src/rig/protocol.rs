@@ -1,0 +1,942 @@
+//! The rig protocol, version [`PROTOCOL_VERSION`] (documented for labs in
+//! `docs/rig-protocol.md`, one JSON Schema per message under `docs/rig-protocol/`).
+//!
+//! - Transport: TCP; newline-delimited JSON, one object per line, each with a `"type"`; UTF-8;
+//!   a line is at most [`MAX_LINE_BYTES`] bytes (longer lines are answered with a `too_long`
+//!   error and discarded).
+//! - First exchange: the console sends [`ConsoleHello`] (its protocol version, and the shared
+//!   token when the rig asks for one); the rig answers [`RigHello`] (version, name, kind, sensor
+//!   rate, the limits it accepts, what it measures, its clock, its heartbeat period) or an
+//!   `error` and closes.
+//! - **Time**: every `time_s`, `t0_s`, `impact_time_s` and `release_time_s` is on the rig's own
+//!   clock (seconds, monotone, any origin; the simulated rig's clock starts at 0 and advances by
+//!   each motion's modelled duration). The console maps it onto the session's time axis.
+//! - Motions: `swing` (hitter) and `throw` (pitcher) carry a console-chosen `id`; the rig answers
+//!   `accepted` (with the expected duration), optionally streams `samples` chunks during the
+//!   motion (a preview: the `result` carries every sample again), then `result`, or `error`, or
+//!   `stopped` (after a `stop`, or when it halted on its own).
+//! - `stop` may be sent at any moment; the rig halts at once and answers `stopped` (also when
+//!   nothing was moving).
+//! - Heartbeats both ways every [`RigHello::heartbeat_period_s`]; silence for
+//!   [`HEARTBEAT_TIMEOUT_PERIODS`] periods means the peer is lost.
+//! - Anything malformed (bad JSON, unknown `type`, unknown or missing fields, a number that is
+//!   not finite, a value outside the declared limits) is answered with an [`ErrorFrame`] and
+//!   otherwise ignored; neither side crashes or closes for it.
+//!
+//! This module is the protocol's single definition in Rust: the types (serde), their checks
+//! ([`ToRig::check`], [`FromRig::check`], [`check_swing`], [`check_throw`]) and line framing
+//! ([`encode_line`], [`decode_line`]). The simulated rig ([`super::sim`]), the network client and
+//! the server all use it.
+
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// The protocol version this build speaks (sent in both `hello`s).
+pub const PROTOCOL_VERSION: u32 = 1;
+
+/// Longest accepted line, bytes. A 10 s, 5 kHz, two-channel swing result is about 2.2 MB of JSON
+/// (100 000 numbers of ~22 characters); 16 MiB leaves room for faster sensors while bounding the
+/// memory a misbehaving peer can make us hold.
+pub const MAX_LINE_BYTES: usize = 16 * 1024 * 1024;
+
+/// Longest sample array accepted in one message (either direction): 10 s at 100 kHz.
+pub const MAX_SAMPLES: usize = 1_000_000;
+
+/// A peer silent for this many heartbeat periods is lost.
+pub const HEARTBEAT_TIMEOUT_PERIODS: f64 = 4.0;
+
+/// Largest noise seed: seeds stay below 2⁵³ so every JSON reader (JavaScript included) keeps
+/// them exact.
+pub const MAX_NOISE_SEED: u64 = (1 << 53) - 1;
+
+/// Which experiment a rig serves.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RigKind {
+    Hitter,
+    Pitcher,
+}
+
+impl RigKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            RigKind::Hitter => "hitter",
+            RigKind::Pitcher => "pitcher",
+        }
+    }
+}
+
+/// Console → rig.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum ToRig {
+    Hello(ConsoleHello),
+    Arm(Empty),
+    Disarm(Empty),
+    Swing(SwingCommand),
+    Throw(ThrowCommand),
+    Stop(StopCommand),
+    Heartbeat(Heartbeat),
+}
+
+/// Rig → console. (Messages are moved a few times per motion: the size of the largest variant
+/// costs nothing worth boxing for.)
+#[allow(clippy::large_enum_variant)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum FromRig {
+    Hello(RigHello),
+    Armed(Stamp),
+    Disarmed(Stamp),
+    Accepted(Accepted),
+    Samples(SamplesChunk),
+    Result(MotionResult),
+    Error(ErrorFrame),
+    Stopped(Stopped),
+    Heartbeat(Heartbeat),
+}
+
+/// A message with no fields (`{"type": "arm"}`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Empty {}
+
+/// The console's `hello`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ConsoleHello {
+    pub protocol: u32,
+    /// E.g. `swinglab 0.1.0`.
+    pub client: String,
+    /// The shared secret, when the rig requires one (a rig listening beyond loopback).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub token: Option<String>,
+}
+
+/// The rig's `hello`: who it is and what it accepts.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RigHello {
+    pub protocol: u32,
+    /// Shown on the console's status line, e.g. `KUKA-lab-3` or `sim wood-rod`.
+    pub name: String,
+    pub kind: RigKind,
+    /// True for a simulation (`swinglab rig serve`); false for hardware.
+    pub simulated: bool,
+    /// Rate of the sampled channels, Hz.
+    pub sensor_rate_hz: f64,
+    pub limits: RigLimits,
+    /// What the rig measures: the channel names of its results (see [`channels`]).
+    pub measures: Vec<String>,
+    /// The rig's clock now, s.
+    pub time_s: f64,
+    /// Period of the rig's heartbeats (and of those it expects), s.
+    pub heartbeat_period_s: f64,
+}
+
+/// The limits a rig accepts; the console never sends a command outside them, and the rig checks
+/// again. Fields for the other kind are absent.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RigLimits {
+    /// Hitter: reachable impact points along the bat, [min, max] measured from the handle end, m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub impact_p_m: Option<[f64; 2]>,
+    /// Hitter: largest joint velocity of a swing, rad/s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joint_velocity_rad_s: Option<f64>,
+    /// Largest |torque|, N·m: the hitter's torque sensor range, the pitcher's motor torque.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub torque_nm: Option<f64>,
+    /// Pitcher: largest |dτ/dt| between consecutive torque steps, N·m/s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub torque_rate_nm_per_s: Option<f64>,
+    /// Pitcher: largest motor speed |q̇m| the rig tolerates, rad/s (it halts beyond it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motor_speed_rad_s: Option<f64>,
+    /// Pitcher: longest torque profile, s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub throw_duration_s: Option<f64>,
+    /// Pitcher: accepted torque step, [min, max], s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt_s: Option<[f64; 2]>,
+}
+
+/// Channel names used in `measures`, `samples` and results.
+pub mod channels {
+    /// Hitter: end-effector torque, N·m.
+    pub const TORQUE_NM: &str = "torque_nm";
+    /// Hitter: joint angle, rad.
+    pub const ANGLE_RAD: &str = "angle_rad";
+    /// Hitter: ball exit speed from motion capture, m/s (a scalar of the result).
+    pub const BALL_SPEED_MPS: &str = "ball_speed_mps";
+    /// Pitcher: applied motor torque, N·m.
+    pub const APPLIED_TORQUE_NM: &str = "torque_nm";
+    /// Pitcher: motor angle qm and speed q̇m.
+    pub const MOTOR_ANGLE_RAD: &str = "motor_angle_rad";
+    pub const MOTOR_SPEED_RAD_S: &str = "motor_speed_rad_s";
+    /// Pitcher: link angles q1, q2 and rates.
+    pub const LINK1_ANGLE_RAD: &str = "link1_angle_rad";
+    pub const LINK2_ANGLE_RAD: &str = "link2_angle_rad";
+    pub const LINK1_RATE_RAD_S: &str = "link1_rate_rad_s";
+    pub const LINK2_RATE_RAD_S: &str = "link2_rate_rad_s";
+    /// Pitcher: release time (a scalar of the result).
+    pub const RELEASE_TIME_S: &str = "release_time_s";
+    /// Pitcher: measured throw distance (a scalar of the result).
+    pub const DISTANCE_M: &str = "distance_m";
+
+    /// Channels a hitter rig must measure.
+    pub const HITTER_REQUIRED: &[&str] = &[TORQUE_NM, ANGLE_RAD];
+    /// Channels a pitcher rig must measure.
+    pub const PITCHER_REQUIRED: &[&str] = &[
+        APPLIED_TORQUE_NM,
+        MOTOR_ANGLE_RAD,
+        MOTOR_SPEED_RAD_S,
+        LINK1_ANGLE_RAD,
+        LINK2_ANGLE_RAD,
+        LINK1_RATE_RAD_S,
+        LINK2_RATE_RAD_S,
+        RELEASE_TIME_S,
+    ];
+}
+
+/// `swing`: hit the ball at `impact_p_m` (from the handle end) with the joint at
+/// `joint_velocity_rad_s` (the console's constant-energy law, hitting paper eq. 32–36).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SwingCommand {
+    pub id: u64,
+    pub impact_p_m: f64,
+    pub joint_velocity_rad_s: f64,
+    /// Simulated rigs draw their sensor noise from this seed (so runs reproduce); hardware
+    /// ignores it. At most [`MAX_NOISE_SEED`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub noise_seed: Option<u64>,
+}
+
+/// `throw`: apply `torque_nm[k]` on [k·dt_s, (k+1)·dt_s) from the motion's start (piecewise
+/// constant, pitching paper Sec. 3) and release the ball at the first crossing of the line
+/// x = `release_x_m` (eq. 27).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ThrowCommand {
+    pub id: u64,
+    pub dt_s: f64,
+    pub torque_nm: Vec<f64>,
+    pub release_x_m: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub noise_seed: Option<u64>,
+}
+
+/// `stop`: halt now (the motion `id`, or whatever moves).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StopCommand {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub id: Option<u64>,
+}
+
+/// `heartbeat`, both ways.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Heartbeat {
+    /// The sender's clock, s (the rig's is the session's time axis; the console's is
+    /// informational).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_s: Option<f64>,
+}
+
+/// `armed` / `disarmed`: the rig's clock when it happened.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Stamp {
+    pub time_s: f64,
+}
+
+/// `accepted`: the motion `id` starts at `time_s` and should take `duration_s`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Accepted {
+    pub id: u64,
+    pub time_s: f64,
+    pub duration_s: f64,
+}
+
+/// `samples`: a preview chunk streamed during motion `id`: sample i of every channel is at
+/// `t0_s + i / rate_hz`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SamplesChunk {
+    pub id: u64,
+    pub t0_s: f64,
+    pub rate_hz: f64,
+    pub channels: BTreeMap<String, Vec<f64>>,
+}
+
+/// `result` of motion `id`, ended at `time_s`: exactly one of `swing` / `throw`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MotionResult {
+    pub id: u64,
+    pub time_s: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub swing: Option<SwingResult>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub throw: Option<ThrowResult>,
+}
+
+/// What a hitter rig measured during one swing. Sample i is at `t0_s + i / rate_hz`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SwingResult {
+    pub t0_s: f64,
+    pub rate_hz: f64,
+    /// When the ball was struck (the rig's contact detection or its commanded impact instant).
+    pub impact_time_s: f64,
+    pub torque_nm: Vec<f64>,
+    pub angle_rad: Vec<f64>,
+    /// Ball exit speed, when the rig has motion capture.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ball_speed_mps: Option<f64>,
+}
+
+/// What a pitcher rig measured during one throw. Sample i is at `t0_s + i / rate_hz`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ThrowResult {
+    pub t0_s: f64,
+    pub rate_hz: f64,
+    pub torque_nm: Vec<f64>,
+    pub motor_angle_rad: Vec<f64>,
+    pub motor_speed_rad_s: Vec<f64>,
+    pub link1_angle_rad: Vec<f64>,
+    pub link2_angle_rad: Vec<f64>,
+    pub link1_rate_rad_s: Vec<f64>,
+    pub link2_rate_rad_s: Vec<f64>,
+    /// When the ball left the hand; absent if it was never released.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub release_time_s: Option<f64>,
+    /// Measured throw distance, when the rig measures landings.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub distance_m: Option<f64>,
+}
+
+/// `error`: something was refused or went wrong; `id` when it concerns a motion.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ErrorFrame {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub id: Option<u64>,
+    pub code: ErrorCode,
+    pub text: String,
+}
+
+/// Why an `error` was sent.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ErrorCode {
+    /// Not JSON, or not an object with a string `type`.
+    BadJson,
+    /// A `type` this peer does not know.
+    UnknownType,
+    /// Missing, unknown or ill-typed fields, or a number that is not finite.
+    BadMessage,
+    /// A line longer than [`MAX_LINE_BYTES`].
+    TooLong,
+    /// The other side speaks another protocol version.
+    Version,
+    /// Missing or wrong token.
+    Unauthorized,
+    /// A message before `hello`, or a second `hello`.
+    NotReady,
+    /// A motion while disarmed.
+    NotArmed,
+    /// A motion while another one runs.
+    Busy,
+    /// A command outside the declared limits.
+    OutOfLimits,
+    /// The rig halted the motion itself (fault, safety stop).
+    Fault,
+    /// Anything else on the rig's side.
+    Internal,
+}
+
+/// `stopped`: the motion `id` (if any was running) halted at `time_s`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Stopped {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub id: Option<u64>,
+    pub time_s: f64,
+}
+
+impl ToRig {
+    /// The `type` of the message.
+    pub fn type_name(&self) -> &'static str {
+        match self {
+            ToRig::Hello(_) => "hello",
+            ToRig::Arm(_) => "arm",
+            ToRig::Disarm(_) => "disarm",
+            ToRig::Swing(_) => "swing",
+            ToRig::Throw(_) => "throw",
+            ToRig::Stop(_) => "stop",
+            ToRig::Heartbeat(_) => "heartbeat",
+        }
+    }
+
+    /// Checks that do not depend on the rig's limits: finite numbers, bounded arrays.
+    pub fn check(&self) -> Result<(), String> {
+        match self {
+            ToRig::Swing(s) => {
+                finite("impact_p_m", s.impact_p_m)?;
+                finite("joint_velocity_rad_s", s.joint_velocity_rad_s)?;
+                seed(s.noise_seed)
+            }
+            ToRig::Throw(t) => {
+                finite("dt_s", t.dt_s)?;
+                finite("release_x_m", t.release_x_m)?;
+                array("torque_nm", &t.torque_nm)?;
+                if t.torque_nm.is_empty() {
+                    return Err("torque_nm: expected at least one torque step".into());
+                }
+                seed(t.noise_seed)
+            }
+            ToRig::Heartbeat(h) => h.time_s.map_or(Ok(()), |t| finite("time_s", t)),
+            ToRig::Hello(_) | ToRig::Arm(_) | ToRig::Disarm(_) | ToRig::Stop(_) => Ok(()),
+        }
+    }
+}
+
+impl FromRig {
+    pub fn type_name(&self) -> &'static str {
+        match self {
+            FromRig::Hello(_) => "hello",
+            FromRig::Armed(_) => "armed",
+            FromRig::Disarmed(_) => "disarmed",
+            FromRig::Accepted(_) => "accepted",
+            FromRig::Samples(_) => "samples",
+            FromRig::Result(_) => "result",
+            FromRig::Error(_) => "error",
+            FromRig::Stopped(_) => "stopped",
+            FromRig::Heartbeat(_) => "heartbeat",
+        }
+    }
+
+    /// The rig's clock carried by the message, if any.
+    pub fn time_s(&self) -> Option<f64> {
+        match self {
+            FromRig::Hello(h) => Some(h.time_s),
+            FromRig::Armed(s) | FromRig::Disarmed(s) => Some(s.time_s),
+            FromRig::Accepted(a) => Some(a.time_s),
+            FromRig::Result(r) => Some(r.time_s),
+            FromRig::Stopped(s) => Some(s.time_s),
+            FromRig::Heartbeat(h) => h.time_s,
+            FromRig::Samples(_) | FromRig::Error(_) => None,
+        }
+    }
+
+    /// Checks that do not depend on what was asked: finite numbers, positive rates, equal
+    /// channel lengths, bounded arrays, a hello that declares what its kind needs.
+    pub fn check(&self) -> Result<(), String> {
+        if let Some(t) = self.time_s() {
+            finite("time_s", t)?;
+        }
+        match self {
+            FromRig::Hello(h) => check_hello(h),
+            FromRig::Accepted(a) => positive_or_zero("duration_s", a.duration_s),
+            FromRig::Samples(c) => {
+                finite("t0_s", c.t0_s)?;
+                positive("rate_hz", c.rate_hz)?;
+                let mut len = None;
+                for (name, v) in &c.channels {
+                    array(name, v)?;
+                    if *len.get_or_insert(v.len()) != v.len() {
+                        return Err(format!(
+                            "channels: `{name}` has {} samples, the others {}",
+                            v.len(),
+                            len.unwrap_or(0)
+                        ));
+                    }
+                }
+                Ok(())
+            }
+            FromRig::Result(r) => match (&r.swing, &r.throw) {
+                (Some(s), None) => {
+                    finite("swing.t0_s", s.t0_s)?;
+                    positive("swing.rate_hz", s.rate_hz)?;
+                    finite("swing.impact_time_s", s.impact_time_s)?;
+                    same_len(&[
+                        ("swing.torque_nm", &s.torque_nm),
+                        ("swing.angle_rad", &s.angle_rad),
+                    ])?;
+                    if s.torque_nm.is_empty() {
+                        return Err("swing: no samples".into());
+                    }
+                    s.ball_speed_mps
+                        .map_or(Ok(()), |v| finite("swing.ball_speed_mps", v))
+                }
+                (None, Some(t)) => {
+                    finite("throw.t0_s", t.t0_s)?;
+                    positive("throw.rate_hz", t.rate_hz)?;
+                    same_len(&[
+                        ("throw.torque_nm", &t.torque_nm),
+                        ("throw.motor_angle_rad", &t.motor_angle_rad),
+                        ("throw.motor_speed_rad_s", &t.motor_speed_rad_s),
+                        ("throw.link1_angle_rad", &t.link1_angle_rad),
+                        ("throw.link2_angle_rad", &t.link2_angle_rad),
+                        ("throw.link1_rate_rad_s", &t.link1_rate_rad_s),
+                        ("throw.link2_rate_rad_s", &t.link2_rate_rad_s),
+                    ])?;
+                    if t.torque_nm.is_empty() {
+                        return Err("throw: no samples".into());
+                    }
+                    if let Some(r) = t.release_time_s {
+                        finite("throw.release_time_s", r)?;
+                    }
+                    t.distance_m
+                        .map_or(Ok(()), |v| finite("throw.distance_m", v))
+                }
+                (Some(_), Some(_)) => Err("result: both `swing` and `throw` given".into()),
+                (None, None) => Err("result: expected a `swing` or a `throw` object".into()),
+            },
+            FromRig::Armed(_)
+            | FromRig::Disarmed(_)
+            | FromRig::Error(_)
+            | FromRig::Stopped(_)
+            | FromRig::Heartbeat(_) => Ok(()),
+        }
+    }
+}
+
+fn check_hello(h: &RigHello) -> Result<(), String> {
+    positive("sensor_rate_hz", h.sensor_rate_hz)?;
+    positive("heartbeat_period_s", h.heartbeat_period_s)?;
+    let l = &h.limits;
+    let need = |name: &str, v: Option<f64>| -> Result<(), String> {
+        match v {
+            Some(x) => positive(&format!("limits.{name}"), x),
+            None => Err(format!(
+                "limits.{name}: a {} rig must declare it",
+                h.kind.name()
+            )),
+        }
+    };
+    let range = |name: &str, v: Option<[f64; 2]>| -> Result<(), String> {
+        match v {
+            Some([a, b]) if a.is_finite() && b.is_finite() && a <= b => Ok(()),
+            Some([a, b]) => Err(format!(
+                "limits.{name}: expected [min, max] with min <= max, found [{a}, {b}]"
+            )),
+            None => Err(format!(
+                "limits.{name}: a {} rig must declare it",
+                h.kind.name()
+            )),
+        }
+    };
+    let required = match h.kind {
+        RigKind::Hitter => {
+            range("impact_p_m", l.impact_p_m)?;
+            need("joint_velocity_rad_s", l.joint_velocity_rad_s)?;
+            channels::HITTER_REQUIRED
+        }
+        RigKind::Pitcher => {
+            need("torque_nm", l.torque_nm)?;
+            need("torque_rate_nm_per_s", l.torque_rate_nm_per_s)?;
+            need("motor_speed_rad_s", l.motor_speed_rad_s)?;
+            need("throw_duration_s", l.throw_duration_s)?;
+            range("dt_s", l.dt_s)?;
+            channels::PITCHER_REQUIRED
+        }
+    };
+    for c in required {
+        if !h.measures.iter().any(|m| m == c) {
+            return Err(format!(
+                "measures: a {} rig must measure `{c}` (it declares {:?})",
+                h.kind.name(),
+                h.measures
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// A swing against the rig's declared limits (the console checks before sending, the rig
+/// again on receipt). The error names the value, the limit and the rig.
+pub fn check_swing(hello: &RigHello, s: &SwingCommand) -> Result<(), String> {
+    if hello.kind != RigKind::Hitter {
+        return Err(format!(
+            "rig `{}` is a {}: it does not swing a bat",
+            hello.name,
+            hello.kind.name()
+        ));
+    }
+    if let Some([lo, hi]) = hello.limits.impact_p_m
+        && !(lo..=hi).contains(&s.impact_p_m)
+    {
+        return Err(format!(
+            "impact point p = {} m is outside rig `{}`'s reach [{lo}, {hi}] m",
+            s.impact_p_m, hello.name
+        ));
+    }
+    if let Some(w) = hello.limits.joint_velocity_rad_s
+        && s.joint_velocity_rad_s.abs() > w
+    {
+        return Err(format!(
+            "joint velocity {} rad/s exceeds rig `{}`'s limit {w} rad/s",
+            s.joint_velocity_rad_s, hello.name
+        ));
+    }
+    Ok(())
+}
+
+/// A throw against the rig's declared limits (torque, torque rate, duration, step).
+pub fn check_throw(hello: &RigHello, t: &ThrowCommand) -> Result<(), String> {
+    if hello.kind != RigKind::Pitcher {
+        return Err(format!(
+            "rig `{}` is a {}: it does not throw",
+            hello.name,
+            hello.kind.name()
+        ));
+    }
+    let l = &hello.limits;
+    if let Some([lo, hi]) = l.dt_s
+        && !(lo..=hi).contains(&t.dt_s)
+    {
+        return Err(format!(
+            "torque step dt = {} s is outside rig `{}`'s accepted [{lo}, {hi}] s",
+            t.dt_s, hello.name
+        ));
+    }
+    let duration = t.dt_s * t.torque_nm.len() as f64;
+    if let Some(d) = l.throw_duration_s
+        && duration > d * (1.0 + 1e-12)
+    {
+        return Err(format!(
+            "torque profile of {duration} s is longer than rig `{}`'s limit {d} s",
+            hello.name
+        ));
+    }
+    if let Some(m) = l.torque_nm
+        && let Some((k, v)) = t
+            .torque_nm
+            .iter()
+            .enumerate()
+            .find(|(_, v)| v.abs() > m * (1.0 + 1e-12))
+    {
+        return Err(format!(
+            "torque {v} N·m at step {k} exceeds rig `{}`'s limit {m} N·m",
+            hello.name
+        ));
+    }
+    if let Some(r) = l.torque_rate_nm_per_s
+        && let Some((k, w)) = t
+            .torque_nm
+            .windows(2)
+            .enumerate()
+            .find(|(_, w)| (w[1] - w[0]).abs() / t.dt_s > r * (1.0 + 1e-9))
+    {
+        return Err(format!(
+            "torque rate {} N·m/s between steps {k} and {} exceeds rig `{}`'s limit {r} N·m/s",
+            (w[1] - w[0]).abs() / t.dt_s,
+            k + 1,
+            hello.name
+        ));
+    }
+    Ok(())
+}
+
+fn finite(name: &str, v: f64) -> Result<(), String> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(format!("{name}: expected a finite number, found {v}"))
+    }
+}
+
+fn positive(name: &str, v: f64) -> Result<(), String> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(format!("{name}: expected a finite number > 0, found {v}"))
+    }
+}
+
+fn positive_or_zero(name: &str, v: f64) -> Result<(), String> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(format!("{name}: expected a finite number >= 0, found {v}"))
+    }
+}
+
+fn array(name: &str, v: &[f64]) -> Result<(), String> {
+    if v.len() > MAX_SAMPLES {
+        return Err(format!(
+            "{name}: {} values, at most {MAX_SAMPLES} accepted",
+            v.len()
+        ));
+    }
+    match v.iter().position(|x| !x.is_finite()) {
+        Some(i) => Err(format!(
+            "{name}[{i}]: expected a finite number, found {}",
+            v[i]
+        )),
+        None => Ok(()),
+    }
+}
+
+fn same_len(arrays: &[(&str, &Vec<f64>)]) -> Result<(), String> {
+    for (name, v) in arrays {
+        array(name, v)?;
+    }
+    if let Some((first, v0)) = arrays.first() {
+        for (name, v) in &arrays[1..] {
+            if v.len() != v0.len() {
+                return Err(format!(
+                    "{name} has {} samples, {first} has {}",
+                    v.len(),
+                    v0.len()
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+fn seed(s: Option<u64>) -> Result<(), String> {
+    match s {
+        Some(v) if v > MAX_NOISE_SEED => Err(format!(
+            "noise_seed: expected at most 2^53 - 1 = {MAX_NOISE_SEED}, found {v}"
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// One message as one line (JSON + `\n`).
+pub fn encode_line<T: Serialize>(msg: &T) -> String {
+    // serde_json cannot fail on these types (string keys, finite numbers are checked before
+    // sending; a non-finite number serialises as `null` and is refused by the peer).
+    let mut s = serde_json::to_string(msg).unwrap_or_else(|e| {
+        format!(
+            r#"{{"type":"error","code":"internal","text":{}}}"#,
+            serde_json::Value::String(format!("cannot encode a message: {e}"))
+        )
+    });
+    s.push('\n');
+    s
+}
+
+/// A line that could not be taken: the error frame to answer with.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DecodeError {
+    pub code: ErrorCode,
+    pub text: String,
+    /// The `id` of the offending message, when it had one.
+    pub id: Option<u64>,
+}
+
+impl DecodeError {
+    pub fn frame(&self) -> ErrorFrame {
+        ErrorFrame {
+            id: self.id,
+            code: self.code,
+            text: self.text.clone(),
+        }
+    }
+}
+
+impl std::fmt::Display for DecodeError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{:?}: {}", self.code, self.text)
+    }
+}
+
+/// Parse one line (without its `\n`) into a message of type `T` ([`ToRig`] or [`FromRig`]),
+/// telling bad JSON, unknown types and bad fields apart, and running the message's own checks.
+pub fn decode_line<T: Message>(line: &str) -> Result<T, DecodeError> {
+    let bad = |code, text: String, id| DecodeError { code, text, id };
+    if line.len() > MAX_LINE_BYTES {
+        return Err(bad(
+            ErrorCode::TooLong,
+            format!(
+                "line of {} bytes, at most {MAX_LINE_BYTES} accepted",
+                line.len()
+            ),
+            None,
+        ));
+    }
+    let value: serde_json::Value = serde_json::from_str(line.trim_end_matches('\r'))
+        .map_err(|e| bad(ErrorCode::BadJson, format!("not JSON: {e}"), None))?;
+    let id = value.get("id").and_then(serde_json::Value::as_u64);
+    let Some(ty) = value
+        .get("type")
+        .and_then(serde_json::Value::as_str)
+        .map(str::to_string)
+    else {
+        return Err(bad(
+            ErrorCode::BadJson,
+            "expected a JSON object with a string `type`".into(),
+            id,
+        ));
+    };
+    let ty = ty.as_str();
+    if !T::TYPES.contains(&ty) {
+        return Err(bad(
+            ErrorCode::UnknownType,
+            format!(
+                "unknown message type `{}`: expected one of {}",
+                abbreviate(ty, 40),
+                T::TYPES.join(", ")
+            ),
+            id,
+        ));
+    }
+    let msg: T = serde_json::from_value(value)
+        .map_err(|e| bad(ErrorCode::BadMessage, format!("`{ty}`: {e}"), id))?;
+    msg.check_message()
+        .map_err(|e| bad(ErrorCode::BadMessage, format!("`{ty}`: {e}"), id))?;
+    Ok(msg)
+}
+
+/// What [`decode_line`] needs of a direction's message type.
+pub trait Message: serde::de::DeserializeOwned + Serialize {
+    /// Every `type` of this direction.
+    const TYPES: &'static [&'static str];
+    fn check_message(&self) -> Result<(), String>;
+}
+
+impl Message for ToRig {
+    const TYPES: &'static [&'static str] = &[
+        "hello",
+        "arm",
+        "disarm",
+        "swing",
+        "throw",
+        "stop",
+        "heartbeat",
+    ];
+    fn check_message(&self) -> Result<(), String> {
+        self.check()
+    }
+}
+
+impl Message for FromRig {
+    const TYPES: &'static [&'static str] = &[
+        "hello",
+        "armed",
+        "disarmed",
+        "accepted",
+        "samples",
+        "result",
+        "error",
+        "stopped",
+        "heartbeat",
+    ];
+    fn check_message(&self) -> Result<(), String> {
+        self.check()
+    }
+}
+
+/// At most `max` characters of `s`, with `…` when cut (for echoing peer input in errors).
+pub fn abbreviate(s: &str, max: usize) -> String {
+    if s.chars().count() <= max {
+        s.to_string()
+    } else {
+        let mut out: String = s.chars().take(max).collect();
+        out.push('…');
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn messages_round_trip_as_one_line_each() {
+        let msgs = vec![
+            ToRig::Hello(ConsoleHello {
+                protocol: PROTOCOL_VERSION,
+                client: "swinglab test".into(),
+                token: None,
+            }),
+            ToRig::Arm(Empty {}),
+            ToRig::Swing(SwingCommand {
+                id: 7,
+                impact_p_m: 0.65,
+                joint_velocity_rad_s: 1.5,
+                noise_seed: Some(MAX_NOISE_SEED),
+            }),
+            ToRig::Stop(StopCommand { id: None }),
+        ];
+        for m in msgs {
+            let line = encode_line(&m);
+            assert!(line.ends_with('\n') && !line[..line.len() - 1].contains('\n'));
+            let back: ToRig = decode_line(line.trim_end()).unwrap();
+            assert_eq!(back, m);
+        }
+        assert_eq!(encode_line(&ToRig::Arm(Empty {})), "{\"type\":\"arm\"}\n");
+    }
+
+    #[test]
+    fn bad_lines_get_the_right_error_code() {
+        let code = |l: &str| decode_line::<ToRig>(l).unwrap_err().code;
+        assert_eq!(code("{not json"), ErrorCode::BadJson);
+        assert_eq!(code("[1,2]"), ErrorCode::BadJson);
+        assert_eq!(code(r#"{"type":"dance"}"#), ErrorCode::UnknownType);
+        assert_eq!(
+            code(r#"{"type":"swing","id":1,"impact_p_m":0.6}"#),
+            ErrorCode::BadMessage
+        );
+        assert_eq!(
+            code(r#"{"type":"swing","id":1,"impact_p_m":0.6,"joint_velocity_rad_s":1,"x":2}"#),
+            ErrorCode::BadMessage
+        );
+        // NaN is not JSON; 1e400 overflows f64
+        assert_eq!(
+            code(r#"{"type":"swing","id":1,"impact_p_m":NaN,"joint_velocity_rad_s":1}"#),
+            ErrorCode::BadJson
+        );
+        let e = decode_line::<ToRig>(
+            r#"{"type":"swing","id":3,"impact_p_m":0.6,"joint_velocity_rad_s":1,"noise_seed":9007199254740992}"#,
+        )
+        .unwrap_err();
+        assert_eq!((e.code, e.id), (ErrorCode::BadMessage, Some(3)));
+    }
+
+    #[test]
+    fn limits_are_checked_with_the_rig_named() {
+        let hello = RigHello {
+            protocol: PROTOCOL_VERSION,
+            name: "lab".into(),
+            kind: RigKind::Hitter,
+            simulated: false,
+            sensor_rate_hz: 5000.0,
+            limits: RigLimits {
+                impact_p_m: Some([0.5, 0.8]),
+                joint_velocity_rad_s: Some(3.0),
+                ..RigLimits::default()
+            },
+            measures: vec!["torque_nm".into(), "angle_rad".into()],
+            time_s: 0.0,
+            heartbeat_period_s: 0.5,
+        };
+        assert!(FromRig::Hello(hello.clone()).check().is_ok());
+        let s = |p, w| SwingCommand {
+            id: 1,
+            impact_p_m: p,
+            joint_velocity_rad_s: w,
+            noise_seed: None,
+        };
+        assert!(check_swing(&hello, &s(0.6, 2.0)).is_ok());
+        let e = check_swing(&hello, &s(0.9, 2.0)).unwrap_err();
+        assert!(
+            e.contains("0.9") && e.contains("lab") && e.contains("[0.5, 0.8]"),
+            "{e}"
+        );
+        assert!(check_swing(&hello, &s(0.6, 3.5)).is_err());
+        let mut no_angle = hello.clone();
+        no_angle.measures = vec!["torque_nm".into()];
+        assert!(FromRig::Hello(no_angle).check().is_err());
+    }
+}
