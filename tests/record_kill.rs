@@ -25,8 +25,8 @@ fn child(path: &str) {
     rec.write(
         "/hitter/signal",
         1 << 50,
-        &json!({"swing": HITS + 1, "rate_hz": 1e3,
-        "t0_s": 0.0, "torque_nm": big, "angle_rad": big}),
+        &json!({"swing": HITS + 1, "rate_hz": 1e3, "t0_s": 0.0, "t0_ns": 1u64 << 50,
+        "t_s": big, "torque_nm": big, "angle_rad": big}),
     )
     .unwrap();
     println!("SWINGLAB-CHILD mid-hit");

@@ -14,7 +14,12 @@ fn python_reads_every_topic_of_a_finished_session() {
     assert_eq!(out["has_summary"], true);
     assert_eq!(out["statistics_count"], w.messages);
     let got = out["topics"].as_object().unwrap();
-    for t in topics::TOPICS {
+    // the topics of a hitter session and a solve (the synthetic session has no per-sample,
+    // 3D or raw rig topics: tests/session_recording.rs covers those on real sessions)
+    for t in topics::TOPICS
+        .iter()
+        .filter(|t| w.per_topic.contains_key(t.name))
+    {
         let g = &got[t.name];
         assert!(g.is_object(), "topic {} missing in {got:?}", t.name);
         assert_eq!(g["count"], w.per_topic[t.name], "{}", t.name);
@@ -24,7 +29,8 @@ fn python_reads_every_topic_of_a_finished_session() {
         assert_eq!(g["message_encoding"], "json", "{}", t.name);
         assert_eq!(g["publish_equals_log"], true, "{}", t.name);
     }
-    assert_eq!(got.len(), topics::TOPICS.len());
+    assert_eq!(got.len(), w.per_topic.len());
+    assert_eq!(got.len(), 10);
     assert_eq!(w.per_topic["/hitter/hit"], 12);
     assert_eq!(w.per_topic["/pitcher/iterate"], 5);
     // The profile texts, byte for byte.

@@ -182,7 +182,8 @@ fn a_killed_writer_is_truncated_in_the_summary_and_recover_says_what_it_dropped(
     r.write(
         "/hitter/signal",
         1,
-        &json!({"swing": 1, "rate_hz": 1e3, "t0_s": 0.0, "torque_nm": big, "angle_rad": big}),
+        &json!({"swing": 1, "rate_hz": 1e3, "t0_s": 0.0, "t0_ns": 0, "t_s": big,
+                "torque_nm": big, "angle_rad": big}),
     )
     .unwrap();
     std::mem::forget(r);
@@ -328,8 +329,9 @@ fn mcap_from_another_tool_or_version_is_reported_not_misread() {
     r.write(
         "/session",
         0,
-        &json!({"tool_version": "9.0.0", "schema_version": 99, "seed": 1,
-        "profile_name": "x", "profile_kind": "bat", "profile_text": ""}),
+        &json!({"tool_version": "9.0.0", "schema_version": 99, "seed": "1",
+        "profile_name": "x", "profile_kind": "bat", "profile_stem": "x",
+        "profile_path": "x.toml", "profile_text": "", "rig_address": "none"}),
     )
     .unwrap();
     r.write("/command", 1, &json!({"line": "swing", "source": "script"}))
@@ -341,7 +343,7 @@ fn mcap_from_another_tool_or_version_is_reported_not_misread() {
     assert_eq!(code, 1);
     let reason = v["reason"].as_str().unwrap();
     assert!(
-        reason.contains("schema version 99") && reason.contains("reads version 1"),
+        reason.contains("schema version 99") && reason.contains("reads version 2"),
         "{reason}"
     );
 }
@@ -352,16 +354,15 @@ fn recorder_rejects_unknown_topics_and_bad_messages() {
     let mut r = Recorder::create(&dir.path().join("x.mcap")).unwrap();
     let e = r.write("/nope", 0, &json!({})).unwrap_err().to_string();
     assert!(e.contains("unknown topic `/nope`"), "{e}");
-    let e = r
-        .write("/event", 0, &json!({"kind": "warning"}))
-        .unwrap_err()
-        .to_string();
+    let log = json!({"timestamp": {"sec": 0, "nsec": 0}, "level": 3, "name": "notice"});
+    let e = r.write("/event", 0, &log).unwrap_err().to_string();
     assert!(
-        e.contains("/event") && e.contains("missing field `text`"),
+        e.contains("/event") && e.contains("missing field `message`"),
         "{e}"
     );
-    r.write("/event", 0, &json!({"kind": "warning", "text": "ok"}))
-        .unwrap();
+    let mut ok = log.clone();
+    ok["message"] = json!("ok");
+    r.write("/event", 0, &ok).unwrap();
     let path = r.finish().unwrap();
     assert_eq!(record::open(&path).unwrap().count("/event"), 1);
 }
@@ -382,9 +383,12 @@ fn export_cli_writes_csv_and_names_missing_topics() {
     assert_eq!(code, 0, "{err}");
     let text = std::fs::read_to_string(&csv).unwrap();
     let mut lines = text.lines();
-    assert_eq!(
-        lines.next().unwrap(),
-        "log_time_ns,after_swing,coefficients.0,coefficients.1,coefficients.2,coefficients.3,x_min_m,p_min_m,next_x_m"
+    let header = lines.next().unwrap();
+    assert!(
+        header.starts_with(
+            "log_time_ns,after_swing,coefficients.0,coefficients.1,coefficients.2,coefficients.3,x_min_m,p_min_m,next_x_m,refit"
+        ),
+        "{header}"
     );
     assert_eq!(lines.count() as u64, w.per_topic["/hitter/fit"]);
     let (code, _, err) = swinglab(&[

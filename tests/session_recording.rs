@@ -94,11 +94,11 @@ fn python_reads_a_recorded_session() {
         .filter(|m| m["profile_kind"] == "bat")
         .collect();
     assert_eq!(bats.len(), 2);
-    assert_eq!(bats[0]["seed"], 0);
+    assert_eq!(bats[0]["seed"], "0");
     let bat = bats[1];
     let text = std::fs::read_to_string(root().join("profiles/bats/wood-rod.toml")).unwrap();
     assert_eq!(bat["profile_text"].as_str().unwrap(), text);
-    assert_eq!(bat["seed"], 5);
+    assert_eq!(bat["seed"], "5");
     let pitcher = sessions
         .iter()
         .find(|m| m["profile_kind"] == "pitcher")
@@ -347,4 +347,675 @@ fn a_replay_goes_on_after_a_command_that_failed_in_the_session() {
     let b: Value = serde_json::from_str(&py(&["hits", replayed.to_str().unwrap()])).unwrap();
     assert_eq!(a.as_array().unwrap().len(), 4);
     assert_eq!(a, b);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Issue 11/12/14: the time axis, the schemas, the encoder's contract, the file's life.
+
+/// `tests/py/validate_mcap.py` (Python's `mcap` + `jsonschema`) on a file.
+fn validate(args: &[&str]) -> Value {
+    let out = Command::new("python3")
+        .arg(root().join("tests/py/validate_mcap.py"))
+        .args(args)
+        .output()
+        .expect("python3 with `mcap` and `jsonschema` (pip install mcap jsonschema; .ci/run does)");
+    assert!(
+        out.status.success(),
+        "validate {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn dump(topic: &str, path: &Path) -> Vec<(u64, Value)> {
+    let v = validate(&["--dump", topic, path.to_str().unwrap()]);
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|p| (p[0].as_u64().unwrap(), p[1].clone()))
+        .collect()
+}
+
+/// The official MCAP CLI (`../shared/tools/mcap` from the project root): `doctor` with strict
+/// message order and `info` must pass without a word of warning.
+fn mcap_tools_accept(path: &Path) {
+    let tool = root().join("../shared/tools/mcap");
+    let out = Command::new(&tool)
+        .args(["doctor", "--strict-message-order"])
+        .arg(path)
+        .output()
+        .expect("the MCAP CLI at ../shared/tools/mcap");
+    let said = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(out.status.success(), "mcap doctor {path:?}: {said}");
+    assert!(
+        !said.to_lowercase().contains("warn") && !said.to_lowercase().contains("error"),
+        "mcap doctor {path:?}: {said}"
+    );
+    let out = Command::new(&tool).arg("info").arg(path).output().unwrap();
+    assert!(
+        out.status.success(),
+        "mcap info {path:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// Runs a script (`--record FILE` plus `extra`) and returns its output.
+fn run_text(dir: &Path, script: &str, mcap: &Path, extra: &[&str]) -> std::process::Output {
+    let s = dir.join("script.swl");
+    std::fs::write(&s, script).unwrap();
+    Command::new(bin())
+        .current_dir(root())
+        .arg("run")
+        .arg(&s)
+        .arg("--record")
+        .arg(mcap)
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+fn is_valid(v: &Value, what: &str) {
+    assert_eq!(v["invalid"], 0, "{what}: {}", v["errors"]);
+    assert_eq!(
+        v["decreasing"], 0,
+        "{what}: log times decrease in file order"
+    );
+    assert_eq!(v["publish_differs"], 0, "{what}: publish_time != log_time");
+    assert!(v["messages"].as_u64().unwrap() > 0, "{what}");
+}
+
+#[test]
+fn every_kind_of_session_validates_against_its_schemas_and_the_mcap_tools() {
+    let dir = tempfile::tempdir().unwrap();
+    // a hitter script: swings, a chosen hit, refits (α, cost form), auto, reset; a seed
+    // beyond 2^53 (exact only as a string)
+    let hitter = dir.path().join("hitter.mcap");
+    let out = run_text(
+        dir.path(),
+        "profile bats/wood-rod\nseed 18446744073709551615\nswing 3\nhit 0.2\nset alpha 0.3\n\
+         set cost paper\nauto max=6 tol=0\nreset\nswing 1\n",
+        &hitter,
+        &[],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v = validate(&[hitter.to_str().unwrap()]);
+    is_valid(&v, "hitter");
+    mcap_tools_accept(&hitter);
+    let c = &v["counts"];
+    assert_eq!(c["/hitter/hit"], 7, "{c}");
+    assert_eq!(c["/rig/result"], 7, "{c}");
+    // one message per sample: as many as the signals hold
+    let samples: usize = dump("/hitter/signal", &hitter)
+        .iter()
+        .map(|(_, s)| s["torque_nm"].as_array().unwrap().len())
+        .sum();
+    assert_eq!(c["/hitter/sample"].as_u64(), Some(samples as u64));
+    let refits = dump("/hitter/fit", &hitter)
+        .iter()
+        .filter(|(_, f)| f["refit"] == true)
+        .count();
+    assert_eq!(refits, 2, "set alpha and set cost refit");
+    let s = &v["sessions"];
+    assert_eq!(s[1]["seed"], "18446744073709551615");
+    assert_eq!(s[1]["rig"]["type"], "hello");
+    let wall = s[0]["wall_start_utc"].as_str().unwrap();
+    assert!(
+        wall.len() == 24 && wall.ends_with('Z') && wall.as_bytes()[10] == b'T',
+        "{wall}"
+    );
+    assert_eq!(
+        v["attachments"],
+        serde_json::json!([[
+            "wood-rod.toml",
+            "application/toml",
+            std::fs::read(root().join("profiles/bats/wood-rod.toml"))
+                .unwrap()
+                .len()
+        ]]),
+        "the profile once (the seed's /session has the same text)"
+    );
+
+    // a pitcher: steps, a solve, a throw, a pitch, exact mode
+    let pitcher = dir.path().join("pitcher.mcap");
+    let out = run_text(
+        dir.path(),
+        "profile pitchers/dlr-pitcher\nstep 3\nsolve\nthrow\npitch\nset exact on\nstep 2\n",
+        &pitcher,
+        &[],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v = validate(&[pitcher.to_str().unwrap()]);
+    is_valid(&v, "pitcher");
+    mcap_tools_accept(&pitcher);
+    let c = &v["counts"];
+    for t in [
+        "/pitcher/iterate",
+        "/pitcher/trajectory",
+        "/pitcher/margins",
+        "/pitcher/throw",
+        "/pitcher/throw_signal",
+        "/pitcher/planned",
+        "/pitcher/measured",
+        "/pitcher/arm",
+        "/pitcher/scene",
+        "/rig/result",
+        "/event",
+        "/command",
+        "/session",
+    ] {
+        assert!(c[t].as_u64().unwrap_or(0) > 0, "{t}: {c}");
+    }
+    assert_eq!(c["/pitcher/trajectory"], 4, "step, solve, pitch, step: {c}");
+    assert_eq!(v["schemas"]["/event"], "foxglove.Log");
+    assert_eq!(v["schemas"]["/pitcher/arm"], "foxglove.FrameTransforms");
+    assert_eq!(v["schemas"]["/pitcher/scene"], "foxglove.SceneUpdate");
+
+    // an error: the failed command is in the log at ERROR (foxglove.LogLevel 4)
+    let error = dir.path().join("error.mcap");
+    let out = run_text(
+        dir.path(),
+        "profile bats/wood-rod\nswing 1\nhit 7\n",
+        &error,
+        &[],
+    );
+    assert_eq!(out.status.code(), Some(1));
+    let v = validate(&[error.to_str().unwrap()]);
+    is_valid(&v, "error");
+    mcap_tools_accept(&error);
+    let log = dump("/event", &error);
+    assert!(
+        log.iter().any(|(_, l)| l["level"] == 4
+            && l["message"]
+                .as_str()
+                .unwrap()
+                .contains("expected an impact coordinate x in [0, 0.3] m")),
+        "{log:?}"
+    );
+}
+
+#[test]
+fn a_hitter_session_spans_the_modelled_duration_of_its_swings() {
+    let dir = tempfile::tempdir().unwrap();
+    let mcap = dir.path().join("h.mcap");
+    let n = 4u64;
+    let out = run_text(dir.path(), "profile bats/wood-rod\nswing 4\n", &mcap, &[]);
+    assert!(out.status.success());
+    // the simulated rig: each swing takes DEFAULT_SWING_DURATION_S, the contact at its middle
+    let d_ns = (swinglab::rig::sim::DEFAULT_SWING_DURATION_S * 1e9) as u64;
+    let v = validate(&[mcap.to_str().unwrap()]);
+    assert_eq!(v["first_ns"], 0);
+    assert_eq!(v["last_ns"].as_u64(), Some(n * d_ns), "{v}");
+    let hits = dump("/hitter/hit", &mcap);
+    let signals = dump("/hitter/signal", &mcap);
+    let samples = dump("/hitter/sample", &mcap);
+    let results = dump("/rig/result", &mcap);
+    let mut k = 0;
+    for (i, ((t, h), (_, s))) in hits.iter().zip(&signals).enumerate() {
+        let start = h["motion_start_ns"].as_u64().unwrap();
+        let end = h["motion_end_ns"].as_u64().unwrap();
+        assert_eq!(
+            start,
+            i as u64 * d_ns,
+            "hits follow each other, never overlap"
+        );
+        assert_eq!(end, start + d_ns);
+        assert_eq!(*t, end, "a hit is logged when its swing ends");
+        assert_eq!(h["contact_ns"].as_u64(), Some(start + d_ns / 2));
+        // every sample at its own time, inside its swing, on the signal's time array
+        let rate = s["rate_hz"].as_f64().unwrap();
+        let t0 = s["t0_ns"].as_u64().unwrap();
+        let torque = s["torque_nm"].as_array().unwrap();
+        let t_s = s["t_s"].as_array().unwrap();
+        for (j, q) in torque.iter().enumerate() {
+            let (ts, m) = &samples[k];
+            k += 1;
+            assert_eq!(*ts, t0 + (j as f64 * 1e9 / rate).round() as u64);
+            assert!(start <= *ts && *ts <= end);
+            assert_eq!(&m["torque_nm"], q);
+            let from_contact = (*ts as f64 - (start + d_ns / 2) as f64) / 1e9;
+            assert!((from_contact - t_s[j].as_f64().unwrap()).abs() < 1e-6);
+        }
+        // the rig's frame as received: the same samples
+        let (rt, r) = &results[i];
+        assert_eq!(*rt, end);
+        assert_eq!(&r["swing"]["torque_nm"], &s["torque_nm"]);
+        assert_eq!(r["id"], h["motion_id"]);
+    }
+    assert_eq!(k, samples.len());
+}
+
+#[test]
+fn a_throw_records_plan_measurement_and_a_3d_view_that_lands_where_measured() {
+    let dir = tempfile::tempdir().unwrap();
+    let mcap = dir.path().join("p.mcap");
+    let out = run_text(
+        dir.path(),
+        "profile pitchers/dlr-pitcher\nsolve\nthrow\n",
+        &mcap,
+        &[],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let throw = &dump("/pitcher/throw", &mcap)[0].1;
+    let (start, end) = (
+        throw["motion_start_ns"].as_u64().unwrap(),
+        throw["motion_end_ns"].as_u64().unwrap(),
+    );
+    let traj = &dump("/pitcher/trajectory", &mcap)[0].1;
+    let signal = &dump("/pitcher/throw_signal", &mcap)[0].1;
+    let planned = dump("/pitcher/planned", &mcap);
+    let measured = dump("/pitcher/measured", &mcap);
+    let t_plan = traj["t_s"].as_array().unwrap();
+    assert_eq!(planned.len(), t_plan.len());
+    for ((t, p), ts) in planned.iter().zip(t_plan) {
+        assert_eq!(*t, start + (ts.as_f64().unwrap() * 1e9).round() as u64);
+        assert!(*t <= end);
+        assert_eq!(p["throw"], 1);
+    }
+    assert_eq!(planned[0].1["tau_nm"], traj["tau"][0]);
+    assert_eq!(measured.len(), signal["t_s"].as_array().unwrap().len());
+    assert_eq!(measured[5].1["q1_rad"], signal["q1_rad"][5]);
+    // 3D: every pose inside the throw; the ball's last pose on the ground at the measured
+    // distance (the flight from the measured release state, eq. 4-7)
+    let arm = dump("/pitcher/arm", &mcap);
+    let throw_poses: Vec<&(u64, Value)> = arm.iter().filter(|(t, _)| *t >= start).collect();
+    assert!(throw_poses.iter().all(|(t, _)| *t <= end));
+    let (t_last, last) = throw_poses.last().unwrap();
+    // the simulated throw ends when the ball lands (its landing from its own release state;
+    // ours from the measured samples around the release: within a millisecond)
+    assert!(end - *t_last < 1_000_000, "{t_last} vs {end}");
+    let ball = last["transforms"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|t| t["child_frame_id"] == "ball")
+        .unwrap();
+    let distance = throw["distance_m"].as_f64().unwrap();
+    assert!(
+        (ball["translation"]["x"].as_f64().unwrap() + distance).abs() < 0.01,
+        "{ball} vs {distance}"
+    );
+    assert!(ball["translation"]["y"].as_f64().unwrap().abs() < 1e-9);
+    // the planned flight drawn ends exactly at the plan's landing
+    let scene = &dump("/pitcher/scene", &mcap)[0].1;
+    let flight = scene["entities"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|e| e["id"] == "flight_planned")
+        .unwrap();
+    let end_point = flight["lines"][0]["points"]
+        .as_array()
+        .unwrap()
+        .last()
+        .unwrap();
+    assert!((end_point["x"].as_f64().unwrap() + traj["distance_m"].as_f64().unwrap()).abs() < 1e-9);
+}
+
+#[test]
+fn the_file_holds_exactly_what_the_encoder_publishes() {
+    use std::sync::{Arc, Mutex};
+    use swinglab::session::encode::encode;
+    use swinglab::session::recording::{SessionRecorder, Target};
+    use swinglab::session::{Command as Cmd, Engine, files::fs_loader};
+    let dir = tempfile::tempdir().unwrap();
+    let mcap = dir.path().join("enc.mcap");
+    let published = Arc::new(Mutex::new(Vec::new()));
+    {
+        let mut e = Engine::new(fs_loader());
+        let (rec, handle) = SessionRecorder::new(Target::File(mcap.clone()));
+        e.subscribe(Box::new(rec));
+        let p = published.clone();
+        e.subscribe(Box::new(move |ev: &swinglab::session::Event| {
+            p.lock().unwrap().extend(encode(ev));
+        }));
+        let g = handle.clone();
+        e.set_gate(Box::new(move |w| g.gate(w)));
+        for c in [
+            Cmd::Profile("bats/wood-rod".into()),
+            Cmd::Swing(2),
+            Cmd::Profile("pitchers/dlr-pitcher".into()),
+            Cmd::Step(2),
+            Cmd::Throw,
+        ] {
+            e.handle(&c).unwrap();
+            e.wait().unwrap();
+        }
+        handle.finish().unwrap();
+    }
+    let rec = swinglab::record::open(&mcap).unwrap();
+    let file: Vec<(String, u64, Value)> = rec
+        .iter(None)
+        .map(|m| {
+            let (topic, t, v) = m.unwrap();
+            (topic.to_string(), t, v)
+        })
+        .collect();
+    let enc: Vec<(String, u64, Value)> = published
+        .lock()
+        .unwrap()
+        .iter()
+        .map(|o| (o.topic.to_string(), o.log_time_ns, o.payload.clone()))
+        .collect();
+    assert_eq!(file.len(), enc.len());
+    assert!(
+        file == enc,
+        "the file is the encoder's output, in its order"
+    );
+    assert!(
+        enc.windows(2).all(|w| w[0].1 <= w[1].1),
+        "in log-time order"
+    );
+}
+
+#[test]
+fn chunks_close_after_every_hit_and_batch_optimiser_iterations() {
+    let dir = tempfile::tempdir().unwrap();
+    let hitter = dir.path().join("h.mcap");
+    assert!(
+        run_text(dir.path(), "profile bats/wood-rod\nswing 6\n", &hitter, &[])
+            .status
+            .success()
+    );
+    let v = validate(&[hitter.to_str().unwrap()]);
+    assert!(v["chunks"].as_u64().unwrap() >= 6, "a chunk per hit: {v}");
+    let solve = dir.path().join("s.mcap");
+    assert!(
+        run_text(
+            dir.path(),
+            "profile pitchers/dlr-pitcher\nsolve\n",
+            &solve,
+            &[]
+        )
+        .status
+        .success()
+    );
+    let v = validate(&[solve.to_str().unwrap()]);
+    let iterations = v["counts"]["/pitcher/iterate"].as_u64().unwrap();
+    let chunks = v["chunks"].as_u64().unwrap();
+    assert!(iterations >= 100, "{v}");
+    // at most one chunk per second of solving, plus the header's and the end's: far fewer
+    // than one per iteration
+    assert!(
+        chunks * 4 < iterations,
+        "{chunks} chunks for {iterations} iterations"
+    );
+}
+
+/// Runs a script in `cwd` with the project's profiles and the default recording target.
+fn run_in(cwd: &Path, script: &str, extra: &[&str]) -> std::process::Output {
+    let s = cwd.join("script.swl");
+    std::fs::write(&s, script).unwrap();
+    Command::new(bin())
+        .current_dir(cwd)
+        .env("SWINGLAB_PROFILES", root().join("profiles"))
+        .arg("run")
+        .arg(&s)
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+fn logs(cwd: &Path) -> Vec<String> {
+    match std::fs::read_dir(cwd.join("logs")) {
+        Ok(d) => d
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect(),
+        Err(_) => Vec::new(),
+    }
+}
+
+#[test]
+fn a_session_without_work_leaves_no_file_and_files_are_named_after_what_was_recorded() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = run_in(dir.path(), "profile bats/wood-rod\nset alpha 0.1\n", &[]);
+    assert!(out.status.success());
+    assert_eq!(logs(dir.path()), Vec::<String>::new());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("nothing recorded"));
+    let named = dir.path().join("named.mcap");
+    let out = run_in(
+        dir.path(),
+        "profile bats/wood-rod\n",
+        &["--record", named.to_str().unwrap()],
+    );
+    assert!(out.status.success());
+    assert!(!named.exists());
+    // the session moved on to the pitcher before any work: named after the pitcher's file
+    // (`dlr-pitcher`, not its TOML name `DLR pitcher`, nor the first profile)
+    let out = run_in(
+        dir.path(),
+        "profile bats/wood-rod\nprofile pitchers/dlr-pitcher\nstep 1\n",
+        &[],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let files = logs(dir.path());
+    assert_eq!(files.len(), 1, "{files:?}");
+    assert!(files[0].ends_with("-dlr-pitcher.mcap"), "{files:?}");
+    // everything before the first work is in it, in order
+    let f = dir.path().join("logs").join(&files[0]);
+    let v = validate(&[f.to_str().unwrap()]);
+    assert_eq!(v["counts"]["/session"], 2);
+    assert_eq!(v["counts"]["/command"], 3);
+}
+
+/// The first work is refused with one message naming the path and the cause; nothing ran.
+fn refused(out: &std::process::Output, path: &str, cause: &str) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        !stdout.contains("\nswing "),
+        "a swing ran unrecorded: {stdout}"
+    );
+    assert_eq!(
+        err.matches("cannot record the session").count(),
+        1,
+        "one message: {err}"
+    );
+    assert!(err.contains(path) && err.contains(cause), "{err}");
+}
+
+#[test]
+fn a_recording_that_cannot_be_created_refuses_the_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let script = "profile bats/wood-rod\nswing 2\n";
+    // --record at a directory
+    let d = dir.path().join("adir");
+    std::fs::create_dir(&d).unwrap();
+    let out = run_in(dir.path(), script, &["--record", d.to_str().unwrap()]);
+    refused(&out, "adir", "directory");
+    // a directory nobody may write (sysfs refuses even root)
+    let out = run_in(dir.path(), script, &["--record", "/sys/swinglab-test.mcap"]);
+    refused(&out, "/sys/swinglab-test.mcap", "Permission denied");
+    // `logs` is a file
+    let cwd = dir.path().join("logs-file");
+    std::fs::create_dir(&cwd).unwrap();
+    std::fs::write(cwd.join("logs"), "not a directory").unwrap();
+    let out = run_in(&cwd, script, &[]);
+    refused(&out, "logs", "directory");
+    // an existing file: refused unless --overwrite
+    let existing = dir.path().join("existing.mcap");
+    std::fs::write(&existing, "keep me").unwrap();
+    let out = run_in(
+        dir.path(),
+        script,
+        &["--record", existing.to_str().unwrap()],
+    );
+    refused(&out, "existing.mcap", "exists");
+    assert_eq!(std::fs::read_to_string(&existing).unwrap(), "keep me");
+    let out = run_in(
+        dir.path(),
+        script,
+        &["--record", existing.to_str().unwrap(), "--overwrite"],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        validate(&[existing.to_str().unwrap()])["counts"]["/hitter/hit"],
+        2
+    );
+}
+
+#[test]
+fn a_read_only_logs_directory_refuses_the_work() {
+    // as root, permissions do not stop writes: run as `nobody` (setpriv) when root
+    let dir = tempfile::tempdir().unwrap();
+    let cwd = dir.path();
+    let ro = cwd.join("logs");
+    std::fs::create_dir(&ro).unwrap();
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::set_permissions(cwd, std::fs::Permissions::from_mode(0o755)).unwrap();
+    std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o555)).unwrap();
+    let script = cwd.join("s.swl");
+    std::fs::write(&script, "profile bats/wood-rod\nswing 2\n").unwrap();
+    std::fs::set_permissions(&script, std::fs::Permissions::from_mode(0o644)).unwrap();
+    let uid = Command::new("id").arg("-u").output().unwrap();
+    let root_user = String::from_utf8_lossy(&uid.stdout).trim() == "0";
+    let mut cmd = if root_user {
+        let mut c = Command::new("setpriv");
+        c.args(["--reuid=65534", "--regid=65534", "--clear-groups"])
+            .arg(bin());
+        c
+    } else {
+        Command::new(bin())
+    };
+    let out = cmd
+        .current_dir(cwd)
+        .env("SWINGLAB_PROFILES", root().join("profiles"))
+        .arg("run")
+        .arg(&script)
+        .output()
+        .unwrap();
+    refused(&out, "logs/", "Permission denied");
+    assert_eq!(logs(cwd), Vec::<String>::new());
+}
+
+#[test]
+fn a_full_disk_stops_the_session_with_one_message() {
+    // /dev/full: every write fails with ENOSPC, as on a full disk
+    let dir = tempfile::tempdir().unwrap();
+    let out = run_in(
+        dir.path(),
+        "profile bats/wood-rod\nswing 5\nswing 5\n",
+        &["--record", "/dev/full", "--overwrite"],
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert_eq!(
+        err.matches("No space left on device").count(),
+        1,
+        "one message naming the cause: {err}"
+    );
+    assert!(err.lines().count() <= 3, "{err}");
+}
+
+#[test]
+fn a_write_failure_keeps_everything_flushed_before_it_readable() {
+    // a file-size limit (ulimit -f, SIGXFSZ ignored): writes beyond it fail with EFBIG
+    let dir = tempfile::tempdir().unwrap();
+    let mcap = dir.path().join("limited.mcap");
+    let script = dir.path().join("s.swl");
+    std::fs::write(&script, "profile bats/wood-rod\nswing 40\n").unwrap();
+    let out = Command::new("bash")
+        .arg("-c")
+        .arg(format!(
+            "trap '' XFSZ; ulimit -f 1024; exec '{}' run '{}' --record '{}'",
+            bin(),
+            script.display(),
+            mcap.display()
+        ))
+        .current_dir(root())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert_eq!(err.matches("File too large").count(), 1, "{err}");
+    let printed = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .filter(|l| l.starts_with("swing "))
+        .count();
+    assert!(printed < 40, "the session stopped: {printed} swings");
+    let v = validate(&["--linear", mcap.to_str().unwrap()]);
+    assert_eq!(v["invalid"], 0, "{v}");
+    let kept = v["counts"]["/hitter/hit"].as_u64().unwrap_or(0) as usize;
+    assert!(kept >= 1 && kept <= printed, "{kept} of {printed}: {v}");
+}
+
+#[test]
+fn every_hit_printed_before_sigterm_or_sigint_is_in_the_finished_file() {
+    // the race of issue 12: a signal finishing the file between recording a hit and printing
+    // it; repeated many times, at varying moments
+    let dir = tempfile::tempdir().unwrap();
+    let script = dir.path().join("long.swl");
+    std::fs::write(&script, "profile bats/wood-rod\nswing 10000\n").unwrap();
+    for run in 0..30 {
+        let signal = if run % 2 == 0 { "TERM" } else { "INT" };
+        let mcap = dir.path().join(format!("run{run}.mcap"));
+        let mut child = Command::new(bin())
+            .current_dir(root())
+            .arg("run")
+            .arg(&script)
+            .arg("--record")
+            .arg(&mcap)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+        let kill_after = 1 + run % 5;
+        let mut printed = 0;
+        for line in lines.by_ref() {
+            if line.unwrap().starts_with("swing ") {
+                printed += 1;
+                if printed == kill_after {
+                    break;
+                }
+            }
+        }
+        assert_eq!(printed, kill_after, "run {run}: the session ended early");
+        let st = Command::new("kill")
+            .arg(format!("-{signal}"))
+            .arg(child.id().to_string())
+            .status()
+            .unwrap();
+        assert!(st.success());
+        // whatever it still printed before it exited
+        for line in lines {
+            if line.unwrap().starts_with("swing ") {
+                printed += 1;
+            }
+        }
+        assert_eq!(child.wait().unwrap().code(), Some(130), "SIG{signal}");
+        let hits = dump("/hitter/hit", &mcap);
+        assert!(
+            hits.len() >= printed,
+            "run {run} (SIG{signal}): {printed} hits printed, {} in the file",
+            hits.len()
+        );
+        for (i, (_, h)) in hits.iter().enumerate() {
+            assert_eq!(h["swing"].as_u64(), Some(i as u64 + 1));
+        }
+    }
 }

@@ -27,9 +27,13 @@ pub struct Cli {
     /// Console only: plot marker for terminals without Braille fonts.
     #[arg(long, value_parser = ["braille", "halfblock", "dot"])]
     pub marker: Option<String>,
-    /// Console only: record to this file instead of `logs/<UTC time>-<profile>.mcap`.
+    /// Console only: record to this file instead of `logs/<UTC time>-<profile>.mcap` (an
+    /// existing file is refused unless --overwrite).
     #[arg(long, conflicts_with = "no_record")]
     pub record: Option<std::path::PathBuf>,
+    /// Console only: replace the --record FILE if it exists.
+    #[arg(long, requires = "record")]
+    pub overwrite: bool,
     /// Console only: do not record this session.
     #[arg(long)]
     pub no_record: bool,
@@ -70,6 +74,7 @@ pub fn main() -> ExitCode {
             marker: cli.marker,
             profile: cli.profile,
             record: cli.record,
+            overwrite: cli.overwrite,
             no_record: cli.no_record,
         }),
     };

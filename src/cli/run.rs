@@ -4,15 +4,18 @@
 //! - `SCRIPT` is a file or `-` for stdin; the script language is in `docs/script.md`.
 //! - Events go to stdout, one per line: human text, or one JSON object each with `--json`.
 //!   Progress (the file being recorded, expectation results) goes to stderr.
-//! - Recording: `logs/<UTC time>-<profile>.mcap` by default, `--record FILE`, or none.
-//!   The file is finished on normal exit, on Ctrl-C/SIGTERM and on a panic.
-//! - Exit status: 0 all good, 1 a command failed (or the script does not parse), 2 an
-//!   `expect` failed.
+//! - Recording (`session::recording`): `logs/<UTC time>-<profile>.mcap` by default,
+//!   `--record FILE` (an existing file is refused unless `--overwrite`), or `--no-record`. The
+//!   file is created at the first swing, throw or solve (a script without any leaves none); if
+//!   it cannot be created, that first work is refused with the path and the cause. The file is
+//!   finished on normal exit, on Ctrl-C/SIGTERM and on a panic; every event printed is in it.
+//! - Exit status: 0 all good, 1 a command failed (or the script does not parse, or the
+//!   recording failed), 2 an `expect` failed.
 
 use crate::session::files::fs_loader;
 use crate::session::recording::{
     SessionRecorder, Target, default_logs_dir, install_panic_hook, install_signal_handlers,
-    utc_stamp,
+    rfc3339_utc,
 };
 use crate::session::{Engine, Event, script};
 use clap::Args;
@@ -25,9 +28,13 @@ pub struct RunArgs {
     /// Script file, `-` to read it from stdin, or a recorded session (`.mcap`) to replay its
     /// `/command` topic.
     pub script: String,
-    /// Record the session to this MCAP file (default: logs/<UTC time>-<profile>.mcap).
+    /// Record the session to this MCAP file (default: logs/<UTC time>-<profile>.mcap); an
+    /// existing file is refused unless --overwrite.
     #[arg(long, value_name = "FILE", conflicts_with = "no_record")]
     pub record: Option<PathBuf>,
+    /// Replace the --record FILE if it exists.
+    #[arg(long, requires = "record")]
+    pub overwrite: bool,
     /// Do not record the session.
     #[arg(long)]
     pub no_record: bool,
@@ -66,18 +73,24 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     if replay {
         engine.set_source("replay");
     }
+    let started = std::time::SystemTime::now();
+    engine.set_wall_start(&rfc3339_utc(started));
     let handle = if a.no_record {
         None
     } else {
         let target = match &a.record {
+            Some(p) if a.overwrite => Target::Overwrite(p.clone()),
             Some(p) => Target::File(p.clone()),
             None => Target::Default {
                 logs_dir: default_logs_dir(),
-                utc_time: utc_stamp(),
+                started,
             },
         };
         let (rec, handle) = SessionRecorder::new(target);
         engine.subscribe(Box::new(rec));
+        // the file is created at the first swing, throw or solve; refused work if it cannot be
+        let gate = handle.clone();
+        engine.set_gate(Box::new(move |w| gate.gate(w)));
         if let Err(e) = install_signal_handlers(handle.clone()) {
             eprintln!("swinglab: warning: {e}");
         }
@@ -85,22 +98,30 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         Some(handle)
     };
 
-    // The printer subscribes after the recorder: when a hit's line appears on stdout it is
-    // already flushed to the file (the SIGKILL test relies on that order).
+    // The printer subscribes after the recorder, and prints under the recording's lock only
+    // while it is open: when a hit's line appears on stdout it is already flushed to the file,
+    // and a signal finishing the file cannot come in between (tested with repeated kills).
     let json = a.json;
+    let printing = handle.clone();
     engine.subscribe(Box::new(move |ev: &Event| {
         // preview chunks stream many times a second: they are for live views, not the log
         if matches!(ev.kind, crate::session::EventKind::MotionSamples(_)) {
             return;
         }
-        let mut out = std::io::stdout().lock();
-        let line = if json {
-            ev.to_json().to_string()
-        } else {
-            ev.human()
+        let print = || {
+            let mut out = std::io::stdout().lock();
+            let line = if json {
+                ev.to_json().to_string()
+            } else {
+                ev.human()
+            };
+            let _ = writeln!(out, "{line}");
+            let _ = out.flush();
         };
-        let _ = writeln!(out, "{line}");
-        let _ = out.flush();
+        match &printing {
+            Some(h) => h.if_recording(print),
+            None => print(),
+        }
     }));
 
     let outcome = script::run_with(
@@ -110,27 +131,31 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         replay,
     );
     engine.shutdown();
-    for e in &outcome.skipped {
+    // A failed recording refuses every later work item with the same message: say it once.
+    let failure = handle.as_ref().and_then(|h| h.failure());
+    let is_failure = |m: &str| failure.as_deref() == Some(m);
+    let refused = outcome
+        .skipped
+        .iter()
+        .filter(|e| is_failure(&e.message))
+        .count();
+    for e in outcome.skipped.iter().filter(|e| !is_failure(&e.message)) {
         eprintln!("swinglab: warning: replayed command failed (as in the recording?): {e}");
     }
-
     if let Some(e) = &outcome.error {
         eprintln!("swinglab: error: {e}");
     }
+    let mut recording_failed = false;
     if let Some(h) = &handle {
-        match h.finish() {
-            Ok(Some(p)) => {
-                let (hits, iterations) = h.counts();
-                eprintln!(
-                    "recorded {} ({hits} hits, {iterations} iterations)",
-                    p.display()
-                );
-            }
-            Ok(None) => eprintln!("nothing recorded (no profile was selected)"),
-            Err(e) => eprintln!("swinglab: error: finishing the recording: {e}"),
-        }
-        for e in h.errors() {
-            eprintln!("swinglab: recording error: {e}");
+        let shown = outcome
+            .error
+            .as_ref()
+            .is_some_and(|e| is_failure(&e.message));
+        let (line, failed) = h.finish_line(shown);
+        recording_failed = failed;
+        eprintln!("{line}");
+        if refused > 0 {
+            eprintln!("swinglab: {refused} later replayed command(s) were refused for it");
         }
     }
     let failed = outcome.failed_expects();
@@ -140,7 +165,12 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
             outcome.expects.len()
         );
     }
-    Ok(ExitCode::from(outcome.exit_code()))
+    let code = outcome.exit_code();
+    Ok(ExitCode::from(if recording_failed && code == 0 {
+        1
+    } else {
+        code
+    }))
 }
 
 /// The `/command` lines of a recording, one per line: a script that replays the session (line

@@ -122,7 +122,10 @@ impl SessionInfo {
             log_time_ns,
             tool_version: s("tool_version"),
             schema_version: v.get("schema_version").and_then(Value::as_u64),
-            seed: v.get("seed").and_then(Value::as_u64),
+            // a string since schema 2 (exact beyond 2^53)
+            seed: v
+                .get("seed")
+                .and_then(|s| s.as_u64().or_else(|| s.as_str()?.parse().ok())),
             profile_name: s("profile_name"),
             profile_kind: s("profile_kind"),
             profile_text: s("profile_text"),

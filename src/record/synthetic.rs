@@ -1,5 +1,5 @@
-//! A synthetic session (random but seeded values on every topic), for the recording tests and
-//! the open-time benchmark. It exercises the recording layer only: the numbers are not physics.
+//! A synthetic session (random but seeded values on the topics of a hitter session and a solve;
+//! no per-sample, 3D or raw rig topics), for the recording tests and the open-time benchmark. It exercises the recording layer only: the numbers are not physics.
 
 use super::{RecordError, Recorder};
 use rand::{Rng, SeedableRng};
@@ -78,13 +78,17 @@ impl W<'_> {
 }
 
 fn session(kind: &str, name: &str, text: &str, seed: u64) -> Value {
+    let dir = if kind == "bat" { "bats" } else { "pitchers" };
     json!({
         "tool_version": env!("CARGO_PKG_VERSION"),
         "schema_version": super::SCHEMA_VERSION,
-        "seed": seed,
+        "seed": seed.to_string(),
         "profile_name": name,
         "profile_kind": kind,
+        "profile_stem": name,
+        "profile_path": format!("profiles/{dir}/{name}.toml"),
         "profile_text": text,
+        "rig_address": "in process",
     })
 }
 
@@ -138,19 +142,23 @@ pub fn write_into(rec: &mut Recorder, spec: &Spec) -> Result<Written, RecordErro
             "/hitter/hit",
             t + ms,
             json!({
-                "swing": swing, "x_m": x, "p_m": p,
+                "swing": swing, "motion_id": swing, "rig": "sim wood-rod", "x_m": x, "p_m": p,
                 "joint_velocity_rad_s": rng.random_range(1.0..2.0),
                 "jerk": rng.random_range(0.0..1e4), "jerk_normalised": rng.random_range(0.0..1.0),
                 "tau_ratio": rng.random_range(0.0..1.0), "tau_total": rng.random_range(0.0..50.0),
                 "cost": rng.random_range(-1.0..1.0), "ball_speed_mps": rng.random_range(10.0..40.0),
                 "bat_speed_mps": rng.random_range(5.0..30.0), "coefficients": coeffs,
-                "x_min_m": x * 0.9, "p_min_m": 0.5 + x * 0.9,
+                "x_min_m": x * 0.9, "p_min_m": 0.5 + x * 0.9, "next_x_m": x * 0.8,
+                "cutoff_hz": 200.0, "motion_start_ns": t - 1000 * ms, "motion_end_ns": t,
+                "contact_ns": t - 500 * ms,
             }),
         )?;
         w.put(
             "/hitter/signal",
             t + ms,
-            json!({"swing": swing, "rate_hz": 1000.0, "t0_s": -0.1, "torque_nm": torque, "angle_rad": angle}),
+            json!({"swing": swing, "rate_hz": 1000.0, "t0_s": -0.1, "t0_ns": t - 600 * ms,
+                   "t_s": (0..spec.signal_len).map(|i| -0.1 + i as f64 * 1e-3).collect::<Vec<_>>(),
+                   "torque_nm": torque, "angle_rad": angle}),
         )?;
         let nbins = spec.signal_len / 2 + 1;
         let freq: Vec<f64> = (0..nbins)
@@ -167,7 +175,7 @@ pub fn write_into(rec: &mut Recorder, spec: &Spec) -> Result<Written, RecordErro
             "/hitter/fit",
             t + 2 * ms,
             json!({"after_swing": swing, "coefficients": coeffs, "x_min_m": x * 0.9,
-                   "p_min_m": 0.5 + x * 0.9, "next_x_m": x * 0.8}),
+                   "p_min_m": 0.5 + x * 0.9, "next_x_m": x * 0.8, "refit": false}),
         )?;
         if spec.flush_each {
             w.rec.flush()?;
@@ -187,7 +195,9 @@ pub fn write_into(rec: &mut Recorder, spec: &Spec) -> Result<Written, RecordErro
                 "/pitcher/iterate",
                 t,
                 json!({"iteration": it, "objective": -(it as f64), "distance_m": 15.0 + it as f64 * 0.5,
-                       "constraint_violation": 1.0 / it as f64, "step_size": 0.5}),
+                       "constraint_violation": 1.0 / it as f64, "step_size": 0.5,
+                       "forward_passes": 2 * it, "adjoint_passes": it, "mu": 1e-3,
+                       "kkt_error": 1.0 / it as f64}),
             )?;
             if spec.flush_each {
                 w.rec.flush()?;
@@ -200,11 +210,15 @@ pub fn write_into(rec: &mut Recorder, spec: &Spec) -> Result<Written, RecordErro
         let ts: Vec<f64> = (0..n).map(|i| i as f64 * 1e-3).collect();
         let distance = 15.0 + spec.iterations as f64 * 0.5;
         let traj = json!({
+            "status": "converged", "converged": true, "iterations": spec.iterations,
             "t_s": ts, "tau": arr(&mut rng), "qm_dot": arr(&mut rng), "power": arr(&mut rng),
             "q1": arr(&mut rng), "q2": arr(&mut rng), "qm": arr(&mut rng),
+            "q1_dot": arr(&mut rng), "q2_dot": arr(&mut rng),
             "ball_x_m": arr(&mut rng), "ball_y_m": arr(&mut rng),
             "distance_m": distance, "t_r_s": 0.2, "x_r_m": 1.1,
             "release_speed_mps": 14.2, "release_angle_deg": 41.0,
+            "max_qm_dot_rad_s": 5.0, "max_tau_nm": 179.5, "max_power_w": 260.0,
+            "warnings": [],
         });
         w.put("/pitcher/trajectory", t + ms, traj)?;
         w.put(
@@ -218,7 +232,9 @@ pub fn write_into(rec: &mut Recorder, spec: &Spec) -> Result<Written, RecordErro
         w.put(
             "/event",
             t + 2 * ms,
-            json!({"kind": "info", "text": "converged, \"quoted\", comma"}),
+            json!({"timestamp": {"sec": (t + 2 * ms) / 1_000_000_000,
+                                 "nsec": (t + 2 * ms) % 1_000_000_000},
+                   "level": 2, "message": "converged, \"quoted\", comma", "name": "solved"}),
         )?;
         if spec.flush_each {
             w.rec.flush()?;

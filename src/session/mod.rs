@@ -24,7 +24,9 @@
 //!   [`Engine::hitter`] / [`Engine::pitcher`] / [`Engine::rig`], so shells draw it without
 //!   recomputing anything.
 
+pub mod arm3d;
 pub mod command;
+pub mod encode;
 pub mod files;
 pub mod hitter;
 pub mod pitcher;
@@ -246,12 +248,17 @@ pub enum EventKind {
     /// One optimiser iteration.
     Iterate(crate::pitch::Progress),
     /// The optimiser stopped: `status` is `converged`, `continue` (after `step`) or a reason.
+    /// `profile` is the pitcher it was solved for (its arm, for the 3D view of the recording).
     Solved {
         status: String,
         solution: Arc<crate::pitch::Solution>,
+        profile: Arc<PitcherProfile>,
     },
     /// The current torque profile simulated (the plan, in the model: no rig, no time).
-    Pitched(Arc<crate::pitch::Solution>),
+    Pitched {
+        solution: Arc<crate::pitch::Solution>,
+        profile: Arc<PitcherProfile>,
+    },
     /// A throw executed on the rig: planned against measured.
     Thrown(Arc<ThrowRecord>),
     /// The rig's connection state changed (connecting, armed, lost, …).
@@ -296,7 +303,7 @@ impl Event {
             EventKind::SolveStarted { .. } => "solve_started",
             EventKind::Iterate(_) => "iterate",
             EventKind::Solved { .. } => "solved",
-            EventKind::Pitched(_) => "pitched",
+            EventKind::Pitched { .. } => "pitched",
             EventKind::Thrown(_) => "thrown",
             EventKind::Rig { .. } => "rig",
             EventKind::MotionStarted { .. } => "motion_started",
@@ -346,12 +353,14 @@ impl Event {
                 iterations,
             } => json!({"exact": exact, "warm_start": warm_start, "iterations": iterations}),
             EventKind::Iterate(p) => pitcher::progress_json(p),
-            EventKind::Solved { status, solution } => {
+            EventKind::Solved {
+                status, solution, ..
+            } => {
                 let mut s = pitcher::solution_summary_json(solution);
                 s["status"] = json!(status);
                 s
             }
-            EventKind::Pitched(s) => pitcher::solution_summary_json(s),
+            EventKind::Pitched { solution, .. } => pitcher::solution_summary_json(solution),
             EventKind::Thrown(t) => t.summary_json(),
             EventKind::Rig {
                 status,
@@ -445,10 +454,14 @@ impl Event {
                 "iteration {:>3}: distance {:.3} m, objective {:.4}, violation {:.3e}, step {:.3e}",
                 p.iteration, p.distance_m, p.objective, p.constraint_violation, p.step_size
             ),
-            EventKind::Solved { status, solution } => {
+            EventKind::Solved {
+                status, solution, ..
+            } => {
                 format!("optimiser {status}: {}", pitcher::solution_line(solution))
             }
-            EventKind::Pitched(s) => format!("pitch: {}", pitcher::solution_line(s)),
+            EventKind::Pitched { solution, .. } => {
+                format!("pitch: {}", pitcher::solution_line(solution))
+            }
             EventKind::Thrown(t) => t.human(),
             EventKind::Rig { text, .. } => format!("rig: {text}"),
             EventKind::MotionStarted {
@@ -932,7 +945,11 @@ impl Engine {
             Command::Pitch => {
                 let p = self.need_pitcher()?;
                 let s = p.pitch().map_err(EngineError)?;
-                self.emit(EventKind::Pitched(s));
+                let profile = p.profile.clone();
+                self.emit(EventKind::Pitched {
+                    solution: s,
+                    profile,
+                });
                 Ok(())
             }
             Command::Throw => {

@@ -385,6 +385,7 @@ impl PitcherState {
                         out.push(EventKind::Solved {
                             status: name,
                             solution: sol,
+                            profile: self.profile.clone(),
                         });
                     }
                     Err(e) => {
@@ -541,6 +542,8 @@ pub struct ThrowRecord {
     /// What the rig sent, as received.
     pub rig_result: Arc<crate::rig::protocol::MotionResult>,
     pub rig_samples: Vec<Arc<crate::rig::protocol::SamplesChunk>>,
+    /// The pitcher profile thrown with (its arm, for the 3D view of the recording).
+    pub profile: Arc<PitcherProfile>,
 }
 
 impl ThrowRecord {
@@ -640,6 +643,7 @@ impl PitcherState {
             rig_name: rig_name.to_string(),
             rig_result: result.clone(),
             rig_samples: samples,
+            profile: self.profile.clone(),
         });
         self.throws.push(rec.clone());
         Ok(rec)

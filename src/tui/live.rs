@@ -326,16 +326,6 @@ impl Shell for Live {
     fn finish(&mut self, _app: &mut App) -> Option<String> {
         self.engine.shutdown();
         let h = self.recording.as_ref()?;
-        Some(match h.finish() {
-            Ok(Some(p)) => {
-                let (hits, iterations) = h.counts();
-                format!(
-                    "recorded {} ({hits} hits, {iterations} iterations)",
-                    p.display()
-                )
-            }
-            Ok(None) => "nothing recorded (no profile was selected)".to_string(),
-            Err(e) => format!("swinglab: error: finishing the recording: {e}"),
-        })
+        Some(h.finish_line(false).0)
     }
 }

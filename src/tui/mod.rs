@@ -37,6 +37,8 @@ pub struct TuiOptions {
     pub profile: Option<String>,
     /// Where to record; `None`: `SWINGLAB_RECORD` or `logs/<UTC time>-<profile>.mcap`.
     pub record: Option<std::path::PathBuf>,
+    /// Replace `record` if it exists (otherwise an existing file is refused).
+    pub overwrite: bool,
     /// Do not record this session.
     pub no_record: bool,
 }
@@ -56,13 +58,15 @@ pub fn run(opts: TuiOptions) -> anyhow::Result<ExitCode> {
     use crate::session::Engine;
     use crate::session::files::fs_loader;
     use crate::session::recording::{
-        SessionRecorder, Target, default_logs_dir, install_panic_hook, utc_stamp,
+        SessionRecorder, Target, default_logs_dir, install_panic_hook, rfc3339_utc,
     };
     let theme = make_theme(&opts)?;
     // Fails with a clear error (no panic, no file created) when there is no terminal.
     let guard = term::TerminalGuard::enter()?;
     let (tx, rx) = std::sync::mpsc::channel();
     let mut engine = Engine::new(fs_loader());
+    let started = std::time::SystemTime::now();
+    engine.set_wall_start(&rfc3339_utc(started));
     let record_env = match (&opts.record, opts.no_record) {
         (_, true) => Ok("off".to_string()),
         (Some(p), false) => Ok(p.display().to_string()),
@@ -70,28 +74,38 @@ pub fn run(opts: TuiOptions) -> anyhow::Result<ExitCode> {
     };
     let target = match record_env {
         Ok(v) if v == "off" || v.is_empty() => None,
+        Ok(v) if opts.overwrite => Some(Target::Overwrite(v.into())),
         Ok(v) => Some(Target::File(v.into())),
         Err(_) => Some(Target::Default {
             logs_dir: default_logs_dir(),
-            utc_time: utc_stamp(),
+            started,
         }),
     };
     let handle = target.map(|t| {
         let (rec, h) = SessionRecorder::new(t);
         engine.subscribe(Box::new(rec));
+        // created at the first swing, throw or solve, named after its profile; the work is
+        // refused (with the path and the cause) when it cannot be recorded
+        let gate = h.clone();
+        engine.set_gate(Box::new(move |w| gate.gate(w)));
         // Ctrl-C arrives as a key in raw mode; SIGTERM (and SIGINT from elsewhere) restore the
         // terminal and finish the recording.
         let hs = h.clone();
         let _ = ctrlc::set_handler(move || {
             term::restore();
-            match hs.finish() {
-                Ok(Some(p)) => {
-                    eprintln!("swinglab: terminated; recording finished: {}", p.display())
+            // exits holding the recording's lock (see RecordingHandle::finish_then)
+            hs.finish_then(|r| {
+                match r {
+                    Ok(Some(p)) => {
+                        eprintln!("swinglab: terminated; recording finished: {}", p.display())
+                    }
+                    Ok(None) => eprintln!("swinglab: terminated (nothing recorded)"),
+                    Err(e) => {
+                        eprintln!("swinglab: terminated; finishing the recording failed: {e}")
+                    }
                 }
-                Ok(None) => eprintln!("swinglab: terminated"),
-                Err(e) => eprintln!("swinglab: terminated; finishing the recording failed: {e}"),
-            }
-            std::process::exit(130);
+                std::process::exit(130);
+            })
         });
         // chained after the terminal hook: finishes the file on a panic in any thread
         install_panic_hook(h.clone());

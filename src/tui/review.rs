@@ -130,7 +130,11 @@ impl Review {
                         .and_then(Value::as_str)
                         .unwrap_or("")
                         .to_string();
-                    let seed = v.get("seed").and_then(Value::as_u64).unwrap_or(0);
+                    // a string since schema 2 (exact beyond 2^53)
+                    let seed = v
+                        .get("seed")
+                        .and_then(|s| s.as_u64().or_else(|| s.as_str()?.parse().ok()))
+                        .unwrap_or(0);
                     if v.get("profile_kind").and_then(Value::as_str) == Some("pitcher") {
                         let keep_same = pv.profile == name;
                         if !keep_same {
@@ -234,7 +238,14 @@ impl Review {
                     }
                 }
                 "/event" => {
-                    let text = v.get("text").and_then(Value::as_str).unwrap_or("");
+                    // foxglove.Log since schema 2: `message`, `level` 3 = WARNING
+                    let text = v
+                        .get("message")
+                        .or_else(|| v.get("text"))
+                        .and_then(Value::as_str)
+                        .unwrap_or("");
+                    let warning = v.get("level").and_then(Value::as_u64) == Some(3)
+                        || v.get("kind").and_then(Value::as_str) == Some("warning");
                     if text.starts_with("reset:") {
                         hv.hits.clear();
                         hit_msgs.clear();
@@ -258,7 +269,7 @@ impl Review {
                         pv.status = "running".into();
                     } else if let Some(rest) = text.strip_prefix("optimiser ") {
                         pv.status = rest.split(':').next().unwrap_or("").to_string();
-                    } else if v.get("kind").and_then(Value::as_str) == Some("warning") {
+                    } else if warning {
                         warnings.push(text.to_string());
                     }
                 }

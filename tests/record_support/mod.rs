@@ -73,7 +73,8 @@ pub fn killed(dir: &Path, hits: usize) -> (PathBuf, Written, u64) {
     rec.write(
         "/hitter/signal",
         9_000_000_000_001,
-        &json!({"swing": swing, "rate_hz": 1000.0, "t0_s": 0.0, "torque_nm": torque, "angle_rad": torque}),
+        &json!({"swing": swing, "rate_hz": 1000.0, "t0_s": 0.0, "t0_ns": 9_000_000_000_001u64,
+                "t_s": torque, "torque_nm": torque, "angle_rad": torque}),
     )
     .unwrap();
     // The process dies: no Drop, no finish, the BufWriter's buffer is lost.
