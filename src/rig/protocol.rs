@@ -45,6 +45,10 @@ pub const MAX_SAMPLES: usize = 1_000_000;
 /// A peer silent for this many heartbeat periods is lost.
 pub const HEARTBEAT_TIMEOUT_PERIODS: f64 = 4.0;
 
+/// Slack of the reach check, m: a nanometre, far below any robot's positioning accuracy, so that
+/// `0.55 + 0.3 = 0.8500000000000001` is inside a declared reach ending at 0.85.
+pub const REACH_TOLERANCE_M: f64 = 1e-9;
+
 /// Largest noise seed: seeds stay below 2⁵³ so every JSON reader (JavaScript included) keeps
 /// them exact.
 pub const MAX_NOISE_SEED: u64 = (1 << 53) - 1;
@@ -571,7 +575,7 @@ pub fn check_swing(hello: &RigHello, s: &SwingCommand) -> Result<(), String> {
         ));
     }
     if let Some([lo, hi]) = hello.limits.impact_p_m
-        && !(lo..=hi).contains(&s.impact_p_m)
+        && !(lo - REACH_TOLERANCE_M..=hi + REACH_TOLERANCE_M).contains(&s.impact_p_m)
     {
         return Err(format!(
             "impact point p = {} m is outside rig `{}`'s reach [{lo}, {hi}] m",
