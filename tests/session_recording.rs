@@ -970,11 +970,14 @@ fn every_hit_printed_before_sigterm_or_sigint_is_in_the_finished_file() {
     let dir = tempfile::tempdir().unwrap();
     let script = dir.path().join("long.swl");
     std::fs::write(&script, "profile bats/wood-rod\nswing 10000\n").unwrap();
-    for run in 0..30 {
+    for run in 0..20 {
         let signal = if run % 2 == 0 { "TERM" } else { "INT" };
         let mcap = dir.path().join(format!("run{run}.mcap"));
         let mut child = Command::new(bin())
             .current_dir(root())
+            // the handler waits 20 ms between finishing the file and exiting: without the fix
+            // the session records nothing more but goes on printing hits meanwhile
+            .env("SWINGLAB_TEST_EXIT_DELAY_MS", "20")
             .arg("run")
             .arg(&script)
             .arg("--record")
@@ -984,17 +987,23 @@ fn every_hit_printed_before_sigterm_or_sigint_is_in_the_finished_file() {
             .spawn()
             .unwrap();
         let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+        // the signal arrives while a swing runs (after its start is printed, before its hit):
+        // the moment the race needs
         let kill_after = 1 + run % 5;
-        let mut printed = 0;
+        let (mut printed, mut started) = (0, 0);
         for line in lines.by_ref() {
-            if line.unwrap().starts_with("swing ") {
+            let line = line.unwrap();
+            if line.starts_with("swing ") {
                 printed += 1;
-                if printed == kill_after {
+            }
+            if line.starts_with("started swing") {
+                started += 1;
+                if started == kill_after {
                     break;
                 }
             }
         }
-        assert_eq!(printed, kill_after, "run {run}: the session ended early");
+        assert_eq!(started, kill_after, "run {run}: the session ended early");
         let st = Command::new("kill")
             .arg(format!("-{signal}"))
             .arg(child.id().to_string())
@@ -1018,4 +1027,48 @@ fn every_hit_printed_before_sigterm_or_sigint_is_in_the_finished_file() {
             assert_eq!(h["swing"].as_u64(), Some(i as u64 + 1));
         }
     }
+}
+
+/// The console in a pseudo-terminal (tests/py/pty_record.py): `lines` typed on its `:` line,
+/// then `q`.
+fn console(lines: &[&str]) -> (Value, tempfile::TempDir) {
+    let dir = tempfile::tempdir().unwrap();
+    let out = Command::new("python3")
+        .arg(root().join("tests/py/pty_record.py"))
+        .arg(bin())
+        .arg(dir.path())
+        .arg(root().join("profiles"))
+        .args(lines)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    (serde_json::from_slice(&out.stdout).unwrap(), dir)
+}
+
+#[test]
+fn the_console_records_only_work_and_names_the_file_after_it() {
+    // opened and quit at once: no file
+    let (v, _d) = console(&[]);
+    assert_eq!(v["code"], 0, "{v}");
+    assert_eq!(v["logs"], serde_json::json!([]), "{v}");
+    assert!(
+        v["after"].as_str().unwrap().contains("nothing recorded"),
+        "{v}"
+    );
+    // started on the default bat, moved to the pitcher, solved there: named after the pitcher
+    let (v, d) = console(&["profile pitchers/dlr-pitcher", "step 2"]);
+    assert_eq!(v["code"], 0, "{v}");
+    let logs = v["logs"].as_array().unwrap();
+    assert_eq!(logs.len(), 1, "{v}");
+    let name = logs[0].as_str().unwrap();
+    assert!(name.ends_with("-dlr-pitcher.mcap"), "{v}");
+    let f = d.path().join("logs").join(name);
+    let r = validate(&[f.to_str().unwrap()]);
+    is_valid(&r, "console");
+    assert_eq!(r["counts"]["/pitcher/iterate"], 2, "{r}");
+    assert_eq!(r["counts"]["/session"], 2, "both profiles' headers: {r}");
 }

@@ -459,10 +459,23 @@ pub fn install_signal_handlers(handle: RecordingHandle) -> Result<(), String> {
                 Ok(None) => eprintln!("swinglab: interrupted (nothing recorded)"),
                 Err(e) => eprintln!("swinglab: interrupted; finishing the recording failed: {e}"),
             }
+            exit_delay_for_tests();
             std::process::exit(130);
         })
     })
     .map_err(|e| format!("cannot install the Ctrl-C/SIGTERM handler: {e}"))
+}
+
+/// `SWINGLAB_TEST_EXIT_DELAY_MS`: the signal handler waits this long between finishing the file
+/// and exiting, widening the window in which the rest of the session could still run (the
+/// repeated-kill test uses it; with the handler holding the lock, nothing can).
+fn exit_delay_for_tests() {
+    if let Some(ms) = std::env::var("SWINGLAB_TEST_EXIT_DELAY_MS")
+        .ok()
+        .and_then(|v| v.parse::<u64>().ok())
+    {
+        std::thread::sleep(std::time::Duration::from_millis(ms.min(1000)));
+    }
 }
 
 /// Chain a panic hook that finishes the recording (when the lock is free; otherwise the
