@@ -92,8 +92,11 @@ fn nan_value() {
     let (e, s) = err(&t);
     assert_eq!(e.key.as_deref(), Some("joint.stiffness_nm_per_rad"), "{s}");
     assert_eq!(e.line, Some(line_of(&t, "stiffness_nm_per_rad")), "{s}");
-    assert_eq!(e.value.as_deref(), Some("NaN"), "{s}");
-    assert!(s.contains("> 0"), "{s}");
+    assert_eq!(e.value.as_deref(), Some("nan"), "{s}");
+    assert!(
+        s.contains("expected 10 ≤ stiffness_nm_per_rad ≤ 1e7 N·m/rad ("),
+        "{s}"
+    );
 }
 
 #[test]
@@ -117,7 +120,8 @@ fn non_positive_length_modulus_density() {
             .and_then(|v| v.parse().ok())
             .expect("value");
         assert!(v <= 0.0, "{s}");
-        assert!(s.contains("expected") && s.contains("> 0"), "{s}");
+        let leaf = key.rsplit('.').next().unwrap();
+        assert!(s.contains(&format!(" ≤ {leaf} ≤ ")), "{s}");
     }
 }
 
@@ -132,7 +136,12 @@ fn inner_diameter_not_below_outer() {
     );
     assert_eq!(e.line, Some(line_of(&t, "inner_diameter_m")), "{s}");
     assert_eq!(e.value.as_deref(), Some("0.02"), "{s}");
-    assert!(s.contains("< diameter_m (0.02)"), "{s}");
+    assert!(
+        s.contains(
+            "expected 0 ≤ inner_diameter_m ≤ 0.0198 m (0 for solid; below diameter_m = 0.02 m"
+        ),
+        "{s}"
+    );
 }
 
 fn baseball() -> &'static str {
@@ -189,7 +198,10 @@ fn station_inner_not_below_outer() {
         .collect();
     let e = BatProfile::from_toml(&out.join("\n"), Path::new("bb.toml")).expect_err("must fail");
     assert_eq!(e.key.as_deref(), Some("bat.stations[0].inner_diameter_m"));
-    assert!(e.to_string().contains("< outer_diameter_m"), "{e}");
+    assert!(
+        e.to_string().contains("below outer_diameter_m = 0.0571 m"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -216,7 +228,10 @@ fn range_beyond_the_tip() {
     let t = replace_line(base(), "start_m", "start_m = 0.6");
     let (e, s) = err(&t);
     assert_eq!(e.key.as_deref(), Some("range.start_m"), "{s}");
-    assert!(s.contains("<= bat.length_m"), "{s}");
+    assert!(
+        s.contains("expected 0 ≤ start_m ≤ 0.45 m") && s.contains("bat.length_m = 0.75 m"),
+        "{s}"
+    );
 }
 
 #[test]

@@ -1,8 +1,9 @@
 //! Bat profiles (`profiles/bats/*.toml`): parsing and validation.
 //!
 //! SI units everywhere, units in the key names. Every struct denies unknown fields, so a typo
-//! is an error naming the file, the line and the key. Values are checked after parsing, each
-//! error names the file, the dotted key, its line, the value and what was expected.
+//! is an error naming the file, the line and the key. Values are checked after parsing against
+//! the physical ranges of [`ranges`]; each error names the file, the line, the dotted key, the
+//! value as written and the range with its reason.
 //!
 //! Tables (required unless marked optional):
 //! - `name`, optional `description`;
@@ -22,15 +23,15 @@
 //!   |---|---|---|
 //!   | `amplitude` | `"energy"` \| `"peak"` (`energy`) | "‖·‖" of eq. 29–31 (ERRATA 3) |
 //!   | `source` | `"modal"` \| `"sampled"` (`modal`) | where `bat sweep` takes the features from |
-//!   | `cutoff_hz` | > 0 (√(f1·f2)) | c of eq. 31 (ERRATA 6) |
+//!   | `cutoff_hz` | 0.1–50000, f1 < c < the highest mode (√(f1·f2)) | c of eq. 31 (ERRATA 6) |
 //!   | `modes` | 2–40 (10) | modes kept (Sec. III: ten) |
 //!   | `model` | `"analytic"` \| `"fe"` (analytic if uniform) | modal model |
-//!   | `elements` | 4–2000 (100) | FE elements |
+//!   | `elements` | 4–1000, ≥ 2 × modes (100) | FE elements |
 //!   | `contact` | `"spring-dashpot"` \| `"impulsive"` (`spring-dashpot`) | impact model |
-//!   | `window_s` | > 0 (one period of mode 1) | analysis window of sampled features |
-//!   | `impulse_moment_nm_s` | > 0 (none) | impulsive only: fix p × J as in Fig. 3 |
+//!   | `window_s` | 0.005–2 (one period of mode 1) | analysis window of sampled features |
+//!   | `impulse_moment_nm_s` | 0.01–1000 (none) | impulsive only: fix p × J as in Fig. 3 |
 
-use crate::profile::{Checker, ProfileError, line_of_key, parse_toml, read_text};
+use crate::profile::{Checker, ProfileError, parse_toml, read_text};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -449,6 +450,233 @@ impl Default for ControllerSettings {
     }
 }
 
+/// The physical range of every numeric key of a bat profile, checked when the profile is read
+/// (`FILE:LINE: key KEY = VALUE: expected A ≤ KEY ≤ B UNIT (why)`). Keys whose bounds depend
+/// on other keys are cross-checked after their own range (see [`BatProfile::from_toml`]):
+/// `range.start_m + range.length_m ≤ bat.length_m`, inner diameters below the outer ones by two
+/// walls of [`MIN_WALL_M`], stations from 0 to `bat.length_m`, `features.elements ≥ 2 ×
+/// features.modes`, `features.cutoff_hz` below the sensor's Nyquist frequency,
+/// `controller.tolerance_m < range.length_m`, the robot's inertia ≥ 0 over the range; and,
+/// once the modes are known (`Rig::new`), the cut-off between f1 and the highest mode with the
+/// first mode above it below Nyquist, and the work budgets of `rig.rs`.
+pub mod ranges {
+    use crate::profile::Range;
+
+    pub const LENGTH_M: Range = Range::new(
+        0.1,
+        3.0,
+        "m",
+        "a 10 cm test bar to 3 m, beyond any bat (MLB Rule 3.02: at most 42 in = 1.07 m)",
+    );
+    pub const YOUNGS_MODULUS_PA: Range = Range::new(
+        1e6,
+        1.2e12,
+        "Pa",
+        "rubber (≈1 MPa) to diamond (1.2 TPa), the stiffest bulk solid",
+    );
+    pub const DENSITY_KG_M3: Range = Range::new(
+        10.0,
+        22_600.0,
+        "kg/m³",
+        "a rigid foam (≈10 kg/m³) to osmium (22,590 kg/m³), the densest element",
+    );
+    pub const DAMPING_RATIO: Range = Range::new(
+        0.0,
+        0.5,
+        "",
+        "bats' modal tests give 0.001–0.02; the free-vibration features assume underdamped modes",
+    );
+    pub const SECOND_MOMENT_M4: Range = Range::new(
+        1e-14,
+        1e-3,
+        "m⁴",
+        "the second moments of the allowed sections, 2 mm to 0.3 m across (πd⁴/64: 7.9e-13 to 4e-4)",
+    );
+    /// Diameters, widths and depths of sections and stations.
+    pub const SIZE_M: Range = Range::new(
+        0.002,
+        0.3,
+        "m",
+        "a 2 mm wire to 30 cm, 4.5 times the MLB barrel limit (Rule 3.02: 2.61 in = 6.6 cm)",
+    );
+    pub const STATIONS: Range = Range::new(
+        2.0,
+        200.0,
+        "",
+        "one station every 5 mm of a 1 m bat; every interval becomes at least one FE element",
+    );
+    pub const JOINT_STIFFNESS_NM_PER_RAD: Range = Range::new(
+        10.0,
+        1e7,
+        "N·m/rad",
+        "a compliant series-elastic joint (≈10 N·m/rad) to a rigid industrial joint; Sec. III: 500",
+    );
+    pub const RANGE_LENGTH_M: Range = Range::new(
+        0.02,
+        3.0,
+        "m",
+        "at least the paper's 2 cm test grid (Sec. IV-C); the robot's range is 0.3 m (Sec. IV-A)",
+    );
+    pub const BALL_MASS_KG: Range = Range::new(
+        0.001,
+        1.0,
+        "kg",
+        "a 1 g pellet to 1 kg; a baseball is 0.145 kg (MLB Rule 3.01), a tennis ball 0.058 kg",
+    );
+    pub const BALL_RADIUS_M: Range = Range::new(
+        0.005,
+        0.15,
+        "m",
+        "a 1 cm marble to a 30 cm ball; a baseball is 0.037 m, a football 0.11 m",
+    );
+    pub const RESTITUTION: Range = Range::new(
+        0.01,
+        1.0,
+        "",
+        "a nearly dead ball to a perfectly elastic one; e → 0 makes the contact dashpot critical",
+    );
+    pub const CONTACT_TIME_S: Range = Range::new(
+        1e-5,
+        0.05,
+        "s",
+        "steel on steel (tens of µs, Hertz) to a soft foam ball; a tennis ball 4–5 ms (Brody)",
+    );
+    pub const RATE_HZ: Range = Range::new(
+        100.0,
+        100_000.0,
+        "Hz",
+        "slow industrial F/T sensors (100 Hz) to laboratory DAQ (100 kHz); ATI Net F/T: 7 kHz",
+    );
+    pub const TORQUE_NOISE_NM: Range = Range::new(
+        0.0,
+        10.0,
+        "N·m",
+        "none to the size of the impact torques themselves (p × J = 10 N·m, Sec. III)",
+    );
+    pub const ANGLE_NOISE_RAD: Range = Range::new(
+        0.0,
+        0.1,
+        "rad",
+        "none to a 6-bit encoder's step; a 20-bit encoder's quantisation noise is 1.7e-6 rad",
+    );
+    pub const REFERENCE_VELOCITY_RAD_S: Range = Range::new(
+        0.01,
+        20.0,
+        "rad/s",
+        "Sec. IV-B: π/2 rad/s; 20 rad/s is a professional swing (≈35 m/s at 1.7 m from the axis)",
+    );
+    pub const ROBOT_INERTIA_KG_M2: Range = Range::new(
+        0.0,
+        100.0,
+        "kg·m²",
+        "the bat alone to a large industrial arm; an LWR III is ≈2 kg·m² about joint 1",
+    );
+    pub const ROBOT_INERTIA_GRADIENT_KG_M: Range = Range::new(
+        -100.0,
+        100.0,
+        "kg·m",
+        "dZ/dx of an arm extending along the bat: ±100 kg·m is ±30 kg·m² over a 0.3 m range",
+    );
+    pub const SWING_RADIUS_M: Range = Range::new(
+        0.0,
+        3.0,
+        "m",
+        "the swing axis to the handle end: 0 (on the axis) to an arm's reach (LWR III: ≈1 m)",
+    );
+    pub const ALPHA: Range = Range::new(
+        0.0,
+        10.0,
+        "",
+        "the jerk weight of eq. (37); Jerk is normalised by the first hit's, so α ≫ 1 ignores τ_ratio",
+    );
+    pub const TOLERANCE_M: Range = Range::new(
+        0.0,
+        0.1,
+        "m",
+        "0 stops on the swing budget only; the paper tests on a 2 cm grid (Sec. IV-C)",
+    );
+    pub const MAX_SWINGS: Range = Range::new(
+        3.0,
+        10_000.0,
+        "",
+        "the controller needs 3 initial swings (Sec. IV-C); at most the per-command cap",
+    );
+    pub const CUTOFF_HZ: Range = Range::new(
+        0.1,
+        50_000.0,
+        "Hz",
+        "bats bend at 1 Hz–10 kHz; 50 kHz is the Nyquist frequency of the fastest sensor allowed",
+    );
+    pub const MODES: Range = Range::new(
+        2.0,
+        40.0,
+        "",
+        "mode 1 and at least one above the cut-off; the paper keeps ten (Sec. III)",
+    );
+    pub const ELEMENTS: Range = Range::new(
+        4.0,
+        1000.0,
+        "",
+        "the dense FE eigensolver's work grows as elements³: 1000 elements take ≈10 s",
+    );
+    pub const WINDOW_S: Range = Range::new(
+        0.005,
+        2.0,
+        "s",
+        "a period of a 200 Hz mode to 2 s, the default's upper clamp (bounds a hit's samples)",
+    );
+    pub const IMPULSE_MOMENT_NM_S: Range = Range::new(
+        0.01,
+        1000.0,
+        "N·m·s",
+        "p × J held fixed along the bat; Sec. III: 10",
+    );
+
+    /// Every numeric key with its range (for the docs and the tests). Stations use
+    /// `bat.stations[i].…`; `range.start_m` and the inner diameters are cross-checked only.
+    pub const KEYS: &[(&str, &Range)] = &[
+        ("bat.length_m", &LENGTH_M),
+        ("bat.youngs_modulus_pa", &YOUNGS_MODULUS_PA),
+        ("bat.density_kg_m3", &DENSITY_KG_M3),
+        ("bat.damping_ratio", &DAMPING_RATIO),
+        ("bat.second_moment_m4", &SECOND_MOMENT_M4),
+        ("bat.section.diameter_m", &SIZE_M),
+        ("bat.section.width_m", &SIZE_M),
+        ("bat.section.depth_m", &SIZE_M),
+        ("bat.stations[i].outer_diameter_m", &SIZE_M),
+        ("joint.stiffness_nm_per_rad", &JOINT_STIFFNESS_NM_PER_RAD),
+        ("range.length_m", &RANGE_LENGTH_M),
+        ("ball.mass_kg", &BALL_MASS_KG),
+        ("ball.radius_m", &BALL_RADIUS_M),
+        ("ball.restitution", &RESTITUTION),
+        ("ball.contact_time_s", &CONTACT_TIME_S),
+        ("sensor.rate_hz", &RATE_HZ),
+        ("sensor.torque_noise_nm", &TORQUE_NOISE_NM),
+        ("sensor.angle_noise_rad", &ANGLE_NOISE_RAD),
+        ("swing.reference_velocity_rad_s", &REFERENCE_VELOCITY_RAD_S),
+        ("swing.robot_inertia_kg_m2", &ROBOT_INERTIA_KG_M2),
+        (
+            "swing.robot_inertia_gradient_kg_m",
+            &ROBOT_INERTIA_GRADIENT_KG_M,
+        ),
+        ("swing.swing_radius_m", &SWING_RADIUS_M),
+        ("controller.alpha", &ALPHA),
+        ("controller.tolerance_m", &TOLERANCE_M),
+        ("controller.max_swings", &MAX_SWINGS),
+        ("features.cutoff_hz", &CUTOFF_HZ),
+        ("features.modes", &MODES),
+        ("features.elements", &ELEMENTS),
+        ("features.window_s", &WINDOW_S),
+        ("features.impulse_moment_nm_s", &IMPULSE_MOMENT_NM_S),
+    ];
+}
+
+/// Thinnest tube wall: 0.1 mm, a drink can's (thinner is foil, not a bat).
+pub const MIN_WALL_M: f64 = 1e-4;
+
+/// Longest `description`.
+pub const MAX_DESCRIPTION_CHARS: usize = 1000;
+
 impl BatProfile {
     /// Read and validate a profile file.
     pub fn load(path: &Path) -> Result<Self, ProfileError> {
@@ -456,27 +684,41 @@ impl BatProfile {
         Self::from_toml(&text, path)
     }
 
+    /// An error about `key` of this profile (file, line and value as written), for the checks
+    /// that need the modes (`Rig::new`).
+    pub fn error(&self, key: &str, value: impl std::fmt::Display, expected: &str) -> ProfileError {
+        Checker::new(&self.source_text, &self.path).error(key, value, expected)
+    }
+
     /// Parse and validate profile text; `path` names the file in errors.
     pub fn from_toml(text: &str, path: &Path) -> Result<Self, ProfileError> {
-        let raw: RawProfile = parse_toml(text, path).map_err(|e| enrich_parse_error(e, text))?;
+        use ranges as r;
+        let raw: RawProfile = parse_toml(text, path)?;
         let c = Checker::new(text, path);
-        let name = raw.name.trim().to_string();
-        if name.is_empty() {
-            return Err(c.error("name", "\"\"", "expected a non-empty name"));
-        }
+        let name = crate::profile::check_name(&c, "name", &raw.name)?;
+        let description = match raw.description {
+            Some(d) if d.chars().count() > MAX_DESCRIPTION_CHARS => {
+                return Err(c.error(
+                    "description",
+                    format!("{d:?}"),
+                    &format!("expected at most {MAX_DESCRIPTION_CHARS} characters"),
+                ));
+            }
+            d => d,
+        };
 
         // [bat]
         let b = &raw.bat;
-        let length_m = c.positive("bat.length_m", b.length_m, "a length in metres")?;
-        let youngs = c.positive(
+        let length_m = c.range("bat.length_m", b.length_m, &r::LENGTH_M)?;
+        let youngs = c.range(
             "bat.youngs_modulus_pa",
             b.youngs_modulus_pa,
-            "a Young's modulus in Pa",
+            &r::YOUNGS_MODULUS_PA,
         )?;
-        let density = c.positive("bat.density_kg_m3", b.density_kg_m3, "a density in kg/m³")?;
-        let damping = c.in_range("bat.damping_ratio", b.damping_ratio, 0.0, 0.5)?;
+        let density = c.range("bat.density_kg_m3", b.density_kg_m3, &r::DENSITY_KG_M3)?;
+        let damping = c.range("bat.damping_ratio", b.damping_ratio, &r::DAMPING_RATIO)?;
         let i_override = match b.second_moment_m4 {
-            Some(v) => Some(c.positive("bat.second_moment_m4", v, "a second moment in m⁴")?),
+            Some(v) => Some(c.range("bat.second_moment_m4", v, &r::SECOND_MOMENT_M4)?),
             None => None,
         };
         let geometry = match (&b.section, &b.stations) {
@@ -488,21 +730,18 @@ impl BatProfile {
                 ));
             }
             (None, None) => {
-                return Err(ProfileError {
-                    file: path.to_path_buf(),
-                    key: Some("bat.section".into()),
-                    line: line_of_key(text, "bat.length_m"),
-                    value: None,
-                    expected: "missing: expected a uniform [bat.section] or [[bat.stations]]"
-                        .into(),
-                });
+                return Err(c.missing(
+                    "bat.section",
+                    "bat",
+                    "missing: expected a uniform [bat.section] or [[bat.stations]]",
+                ));
             }
             (Some(s), None) => Geometry::Uniform(section(&c, s)?),
             (None, Some(st)) => {
-                if i_override.is_some() {
+                if let Some(v) = i_override {
                     return Err(c.error(
                         "bat.second_moment_m4",
-                        i_override.unwrap_or(0.0),
+                        v,
                         "an override of the second moment applies to a uniform [bat.section] only",
                     ));
                 }
@@ -511,56 +750,56 @@ impl BatProfile {
         };
 
         // [joint]
-        let gamma = c.positive(
+        let gamma = c.range(
             "joint.stiffness_nm_per_rad",
             raw.joint.stiffness_nm_per_rad,
-            "a rotational stiffness in N·m/rad",
+            &r::JOINT_STIFFNESS_NM_PER_RAD,
         )?;
 
         // [range]
-        let range_start_m = c.non_negative("range.start_m", raw.range.start_m, "a position")?;
-        let range_length_m = c.positive("range.length_m", raw.range.length_m, "a length")?;
-        if range_start_m + range_length_m > length_m + 1e-12 {
-            return Err(c.error(
-                "range.start_m",
-                range_start_m,
-                &format!(
-                    "expected start_m + length_m ({}) <= bat.length_m ({length_m})",
-                    range_start_m + range_length_m
-                ),
-            ));
-        }
+        let range_length_m = c.range("range.length_m", raw.range.length_m, &r::RANGE_LENGTH_M)?;
+        let range_length_m = c.within(
+            "range.length_m",
+            range_length_m,
+            (r::RANGE_LENGTH_M.min, length_m),
+            "m",
+            &format!("the range lies on the bat, bat.length_m = {length_m} m"),
+        )?;
+        let range_start_m = c.within(
+            "range.start_m",
+            raw.range.start_m,
+            (0.0, length_m - range_length_m),
+            "m",
+            &format!(
+                "from the handle end; the range of length_m = {range_length_m} m must end on the \
+                 bat, bat.length_m = {length_m} m"
+            ),
+        )?;
 
         // [ball]
         let ball = BallSettings {
-            mass_kg: c.positive("ball.mass_kg", raw.ball.mass_kg, "a mass in kg")?,
-            radius_m: c.positive("ball.radius_m", raw.ball.radius_m, "a radius in metres")?,
-            restitution: {
-                let e = raw.ball.restitution;
-                if !(e.is_finite() && e > 0.0 && e <= 1.0) {
-                    return Err(c.error("ball.restitution", e, "expected 0 < restitution <= 1"));
-                }
-                e
-            },
-            contact_time_s: c.positive(
+            mass_kg: c.range("ball.mass_kg", raw.ball.mass_kg, &r::BALL_MASS_KG)?,
+            radius_m: c.range("ball.radius_m", raw.ball.radius_m, &r::BALL_RADIUS_M)?,
+            restitution: c.range("ball.restitution", raw.ball.restitution, &r::RESTITUTION)?,
+            contact_time_s: c.range(
                 "ball.contact_time_s",
                 raw.ball.contact_time_s,
-                "a contact time in seconds",
+                &r::CONTACT_TIME_S,
             )?,
         };
 
         // [sensor]
         let sensor = SensorSettings {
-            rate_hz: c.positive("sensor.rate_hz", raw.sensor.rate_hz, "a sample rate in Hz")?,
-            torque_noise_nm: c.non_negative(
+            rate_hz: c.range("sensor.rate_hz", raw.sensor.rate_hz, &r::RATE_HZ)?,
+            torque_noise_nm: c.range(
                 "sensor.torque_noise_nm",
                 raw.sensor.torque_noise_nm,
-                "a noise level",
+                &r::TORQUE_NOISE_NM,
             )?,
-            angle_noise_rad: c.non_negative(
+            angle_noise_rad: c.range(
                 "sensor.angle_noise_rad",
                 raw.sensor.angle_noise_rad,
-                "a noise level",
+                &r::ANGLE_NOISE_RAD,
             )?,
             anti_aliasing: raw.sensor.anti_aliasing,
         };
@@ -569,45 +808,78 @@ impl BatProfile {
         let d = SwingSettings::default();
         let s = &raw.swing;
         let swing = SwingSettings {
-            reference_velocity_rad_s: opt_pos(
-                &c,
+            reference_velocity_rad_s: c.range_or(
                 "swing.reference_velocity_rad_s",
                 s.reference_velocity_rad_s,
                 d.reference_velocity_rad_s,
+                &r::REFERENCE_VELOCITY_RAD_S,
             )?,
-            robot_inertia_kg_m2: opt_nonneg(
-                &c,
+            robot_inertia_kg_m2: c.range_or(
                 "swing.robot_inertia_kg_m2",
                 s.robot_inertia_kg_m2,
                 d.robot_inertia_kg_m2,
+                &r::ROBOT_INERTIA_KG_M2,
             )?,
-            robot_inertia_gradient_kg_m: match s.robot_inertia_gradient_kg_m {
-                Some(v) => c.finite("swing.robot_inertia_gradient_kg_m", v)?,
-                None => d.robot_inertia_gradient_kg_m,
-            },
-            swing_radius_m: opt_nonneg(
-                &c,
+            robot_inertia_gradient_kg_m: c.range_or(
+                "swing.robot_inertia_gradient_kg_m",
+                s.robot_inertia_gradient_kg_m,
+                d.robot_inertia_gradient_kg_m,
+                &r::ROBOT_INERTIA_GRADIENT_KG_M,
+            )?,
+            swing_radius_m: c.range_or(
                 "swing.swing_radius_m",
                 s.swing_radius_m,
                 d.swing_radius_m,
+                &r::SWING_RADIUS_M,
             )?,
         };
+        // The robot's own inertia Z_robot + dZ/dx·x stays ≥ 0 over the range (eq. 36).
+        let z_end = swing.robot_inertia_kg_m2 + swing.robot_inertia_gradient_kg_m * range_length_m;
+        if z_end < 0.0 {
+            let key = if s.robot_inertia_gradient_kg_m.is_some() {
+                "swing.robot_inertia_gradient_kg_m"
+            } else {
+                "swing.robot_inertia_kg_m2"
+            };
+            return Err(c.error(
+                key,
+                crate::profile::number(swing.robot_inertia_gradient_kg_m),
+                &format!(
+                    "expected robot_inertia_kg_m2 + robot_inertia_gradient_kg_m × range.length_m \
+                     ≥ 0 (an inertia is never negative), found {} kg·m² at the end of the range",
+                    crate::profile::number(z_end)
+                ),
+            ));
+        }
 
         // [controller]
         let d = ControllerSettings::default();
         let k = &raw.controller;
+        let tolerance_m = c.range_or(
+            "controller.tolerance_m",
+            k.tolerance_m,
+            d.tolerance_m,
+            &r::TOLERANCE_M,
+        )?;
+        if tolerance_m >= range_length_m {
+            return Err(c.error(
+                if k.tolerance_m.is_some() {
+                    "controller.tolerance_m"
+                } else {
+                    "range.length_m"
+                },
+                tolerance_m,
+                &format!(
+                    "expected controller.tolerance_m ({tolerance_m} m) < range.length_m \
+                     ({range_length_m} m): a tolerance as wide as the range stops before searching"
+                ),
+            ));
+        }
         let controller = ControllerSettings {
-            alpha: opt_nonneg(&c, "controller.alpha", k.alpha, d.alpha)?,
-            tolerance_m: opt_pos(&c, "controller.tolerance_m", k.tolerance_m, d.tolerance_m)?,
+            alpha: c.range_or("controller.alpha", k.alpha, d.alpha, &r::ALPHA)?,
+            tolerance_m,
             max_swings: match k.max_swings {
-                Some(n) if (3..=1000).contains(&n) => n as usize,
-                Some(n) => {
-                    return Err(c.error(
-                        "controller.max_swings",
-                        n,
-                        "expected an integer in [3, 1000] (the controller needs 3 initial swings)",
-                    ));
-                }
+                Some(n) => c.count("controller.max_swings", n, &r::MAX_SWINGS)?,
                 None => d.max_swings,
             },
         };
@@ -620,7 +892,7 @@ impl BatProfile {
             Some(o) => {
                 return Err(c.error(
                     "features.amplitude",
-                    format!("\"{o}\""),
+                    format!("{o:?}"),
                     "expected \"energy\" or \"peak\"",
                 ));
             }
@@ -631,7 +903,7 @@ impl BatProfile {
             Some(o) => {
                 return Err(c.error(
                     "features.source",
-                    format!("\"{o}\""),
+                    format!("{o:?}"),
                     "expected \"modal\" or \"sampled\"",
                 ));
             }
@@ -653,7 +925,7 @@ impl BatProfile {
             Some(o) => {
                 return Err(c.error(
                     "features.model",
-                    format!("\"{o}\""),
+                    format!("{o:?}"),
                     "expected \"analytic\" or \"fe\"",
                 ));
             }
@@ -664,7 +936,7 @@ impl BatProfile {
             Some(o) => {
                 return Err(c.error(
                     "features.contact",
-                    format!("\"{o}\""),
+                    format!("{o:?}"),
                     "expected \"impulsive\" or \"spring-dashpot\"",
                 ));
             }
@@ -672,31 +944,28 @@ impl BatProfile {
         let modes = match f.modes {
             // Sec. III: "We considered the first ten natural frequencies".
             None => 10,
-            Some(n) if (2..=40).contains(&n) => n as usize,
-            Some(n) => {
-                return Err(c.error(
-                    "features.modes",
-                    n,
-                    "expected an integer in [2, 40] (mode 1 and at least one above the cut-off)",
-                ));
-            }
+            Some(n) => c.count("features.modes", n, &r::MODES)?,
         };
         let elements = match f.elements {
             None => 100,
-            Some(n) if (4..=2000).contains(&n) => n as usize,
-            Some(n) => {
-                return Err(c.error("features.elements", n, "expected an integer in [4, 2000]"));
-            }
+            Some(n) => c.count("features.elements", n, &r::ELEMENTS)?,
         };
         if elements < 2 * modes {
             return Err(c.error(
-                "features.elements",
+                if f.elements.is_some() {
+                    "features.elements"
+                } else {
+                    "features.modes"
+                },
                 elements,
-                &format!("expected at least 2 elements per mode kept ({})", 2 * modes),
+                &format!(
+                    "expected features.elements ({elements}) ≥ 2 × features.modes ({modes}): \
+                     an FE mesh resolves about one mode per two elements"
+                ),
             ));
         }
         let cutoff_hz = match f.cutoff_hz {
-            Some(v) => Some(c.positive("features.cutoff_hz", v, "a cut-off frequency in Hz")?),
+            Some(v) => Some(c.range("features.cutoff_hz", v, &r::CUTOFF_HZ)?),
             None => None,
         };
         let impulse_moment_nm_s = match f.impulse_moment_nm_s {
@@ -708,16 +977,12 @@ impl BatProfile {
                         "applies to contact = \"impulsive\" only",
                     ));
                 }
-                Some(c.positive(
-                    "features.impulse_moment_nm_s",
-                    v,
-                    "a moment of impulse in N·m·s",
-                )?)
+                Some(c.range("features.impulse_moment_nm_s", v, &r::IMPULSE_MOMENT_NM_S)?)
             }
             None => None,
         };
         let window_s = match f.window_s {
-            Some(v) => Some(c.positive("features.window_s", v, "a window in seconds")?),
+            Some(v) => Some(c.range("features.window_s", v, &r::WINDOW_S)?),
             None => None,
         };
         if let Some(cut) = cutoff_hz
@@ -727,15 +992,16 @@ impl BatProfile {
                 "features.cutoff_hz",
                 cut,
                 &format!(
-                    "expected a cut-off below the sensor's Nyquist frequency {} Hz",
-                    sensor.rate_hz / 2.0
+                    "expected a cut-off below the sensor's Nyquist frequency, sensor.rate_hz / 2 \
+                     = {} Hz (the high band must be sampled)",
+                    crate::profile::number(sensor.rate_hz / 2.0)
                 ),
             ));
         }
 
         Ok(BatProfile {
             name,
-            description: raw.description,
+            description,
             path: path.to_path_buf(),
             source_text: text.to_string(),
             range_start_m,
@@ -770,30 +1036,18 @@ impl BatProfile {
     }
 }
 
-fn opt_pos(c: &Checker, key: &str, v: Option<f64>, default: f64) -> Result<f64, ProfileError> {
-    match v {
-        Some(v) => c.positive(key, v, "a value"),
-        None => Ok(default),
-    }
-}
-
-fn opt_nonneg(c: &Checker, key: &str, v: Option<f64>, default: f64) -> Result<f64, ProfileError> {
-    match v {
-        Some(v) => c.non_negative(key, v, "a value"),
-        None => Ok(default),
-    }
-}
-
+/// A size the shape needs.
 fn need(c: &Checker, key: &str, v: Option<f64>, shape: &str) -> Result<f64, ProfileError> {
     match v {
-        Some(v) => c.positive(key, v, "a size in metres"),
-        None => Err(ProfileError {
-            file: c.file.to_path_buf(),
-            key: Some(key.to_string()),
-            line: line_of_key(c.text, "bat.section.shape"),
-            value: None,
-            expected: format!("missing: shape \"{shape}\" needs `{key}`"),
-        }),
+        Some(v) => c.range(key, v, &ranges::SIZE_M),
+        None => Err(c.missing(
+            key,
+            "bat.section.shape",
+            &format!(
+                "missing: shape \"{shape}\" needs `{}`",
+                crate::profile::leaf(key)
+            ),
+        )),
     }
 }
 
@@ -802,6 +1056,19 @@ fn forbid(c: &Checker, key: &str, v: Option<f64>, shape: &str) -> Result<(), Pro
         Some(v) => Err(c.error(key, v, &format!("not a size of shape \"{shape}\""))),
         None => Ok(()),
     }
+}
+
+/// An inner diameter: 0 (solid) up to the outer one less two walls of [`MIN_WALL_M`].
+fn inner(c: &Checker, key: &str, di: f64, outer_key: &str, d: f64) -> Result<f64, ProfileError> {
+    c.within(
+        key,
+        di,
+        (0.0, d - 2.0 * MIN_WALL_M),
+        "m",
+        &format!(
+            "0 for solid; below {outer_key} = {d} m by two walls of at least 0.1 mm, a drink can's"
+        ),
+    )
 }
 
 fn section(c: &Checker, s: &RawSection) -> Result<Section, ProfileError> {
@@ -823,14 +1090,16 @@ fn section(c: &Checker, s: &RawSection) -> Result<Section, ProfileError> {
             forbid(c, W, s.width_m, sh)?;
             forbid(c, H, s.depth_m, sh)?;
             let d = need(c, D, s.diameter_m, sh)?;
-            let di = need(c, DI, s.inner_diameter_m, sh)?;
-            if di >= d {
-                return Err(c.error(
-                    DI,
-                    di,
-                    &format!("expected inner_diameter_m < diameter_m ({d})"),
-                ));
-            }
+            let di = match s.inner_diameter_m {
+                Some(v) => inner(c, DI, v, "diameter_m", d)?,
+                None => {
+                    return Err(c.missing(
+                        DI,
+                        "bat.section.shape",
+                        "missing: shape \"tube\" needs `inner_diameter_m`",
+                    ));
+                }
+            };
             Section::Tube {
                 diameter_m: d,
                 inner_diameter_m: di,
@@ -863,7 +1132,7 @@ fn section(c: &Checker, s: &RawSection) -> Result<Section, ProfileError> {
         other => {
             return Err(c.error(
                 "bat.section.shape",
-                format!("\"{other}\""),
+                format!("{other:?}"),
                 "expected one of \"circle\", \"tube\", \"rectangle\", \"square\", \"semicircle\"",
             ));
         }
@@ -871,129 +1140,89 @@ fn section(c: &Checker, s: &RawSection) -> Result<Section, ProfileError> {
     Ok(out)
 }
 
+/// Station positions must be within this of 0 and of `bat.length_m` at the ends.
+const STATION_END_TOLERANCE_M: f64 = 1e-9;
+
 fn stations(c: &Checker, st: &[RawStation], length_m: f64) -> Result<Vec<Station>, ProfileError> {
-    if st.len() < 2 {
+    let r = &ranges::STATIONS;
+    if !r.contains(st.len() as f64) {
         return Err(c.error(
             "bat.stations",
             st.len(),
-            "expected at least two [[bat.stations]]",
+            &format!("expected {}", r.describe("number of [[bat.stations]]")),
         ));
     }
-    let mut out = Vec::with_capacity(st.len());
+    let mut out: Vec<Station> = Vec::with_capacity(st.len());
+    let last = st.len() - 1;
     for (i, s) in st.iter().enumerate() {
         let k = |leaf: &str| format!("bat.stations[{i}].{leaf}");
-        let x = c.non_negative(&k("x_m"), s.x_m, "a position in metres")?;
-        let d = c.positive(
-            &k("outer_diameter_m"),
-            s.outer_diameter_m,
-            "a diameter in metres",
-        )?;
-        let di = c.non_negative(
-            &k("inner_diameter_m"),
-            s.inner_diameter_m,
-            "a diameter in metres",
-        )?;
-        if di >= d {
-            return Err(c.error(
-                &k("inner_diameter_m"),
-                di,
-                &format!("expected inner_diameter_m < outer_diameter_m ({d})"),
-            ));
-        }
-        if let Some(prev) = out.last().map(|p: &Station| p.x_m)
-            && x <= prev
-        {
+        let x = match out.last() {
+            None => c.within(
+                &k("x_m"),
+                s.x_m,
+                (0.0, STATION_END_TOLERANCE_M),
+                "m",
+                "the first station is at the handle end",
+            )?,
+            Some(prev) => {
+                let x = s.x_m;
+                if !(x.is_finite() && x > prev.x_m && x <= length_m + STATION_END_TOLERANCE_M) {
+                    return Err(c.error(
+                        &k("x_m"),
+                        x,
+                        &format!(
+                            "expected stations in increasing x_m: {} < x_m ≤ {length_m} m (the \
+                             previous station, the bat's length_m)",
+                            prev.x_m
+                        ),
+                    ));
+                }
+                x
+            }
+        };
+        if i == last && (x - length_m).abs() > STATION_END_TOLERANCE_M {
             return Err(c.error(
                 &k("x_m"),
                 x,
-                &format!("expected stations in increasing x_m (previous station at {prev})"),
+                &format!("expected the last station at bat.length_m = {length_m} m"),
             ));
         }
+        let d = c.range(&k("outer_diameter_m"), s.outer_diameter_m, &ranges::SIZE_M)?;
+        let di = inner(
+            c,
+            &k("inner_diameter_m"),
+            s.inner_diameter_m,
+            "outer_diameter_m",
+            d,
+        )?;
         out.push(Station {
             x_m: x,
             outer_diameter_m: d,
             inner_diameter_m: di,
         });
     }
-    if out[0].x_m.abs() > 1e-9 {
-        return Err(c.error(
-            "bat.stations[0].x_m",
-            out[0].x_m,
-            "expected the first station at x_m = 0 (the handle end)",
-        ));
-    }
-    let last = out.len() - 1;
-    if (out[last].x_m - length_m).abs() > 1e-9 {
-        return Err(c.error(
-            &format!("bat.stations[{last}].x_m"),
-            out[last].x_m,
-            &format!("expected the last station at bat.length_m = {length_m}"),
-        ));
-    }
     Ok(out)
 }
 
-/// The generic parser error knows the line; add the key and the value where they can be read
-/// off that line (unknown field, wrong type) or off the message (missing field).
-fn enrich_parse_error(mut e: ProfileError, text: &str) -> ProfileError {
-    let msg = e.expected.clone();
-    let backticked = msg
-        .split('`')
-        .nth(1)
-        .filter(|_| msg.matches('`').count() >= 2)
-        .map(str::to_string);
-    let line_text = e
-        .line
-        .and_then(|l| text.lines().nth(l.saturating_sub(1)))
-        .unwrap_or("")
-        .to_string();
-    let table = e.line.map(|l| table_at_line(text, l)).unwrap_or_default();
-    let qualify = |leaf: &str, table: &str| {
-        if table.is_empty() {
-            leaf.to_string()
-        } else {
-            format!("{table}.{leaf}")
-        }
-    };
-    if msg.starts_with("missing field") {
-        if let Some(k) = backticked {
-            // The span covers the table that lacks the key; its header names the table.
-            let hdr = line_text.trim();
-            let t = hdr
-                .trim_start_matches('[')
-                .trim_end_matches(']')
-                .trim()
-                .to_string();
-            let t = if hdr.starts_with('[') {
-                t
-            } else {
-                table.clone()
-            };
-            e.key = Some(qualify(&k, &t));
-            e.expected = format!("missing key: {msg}");
-        }
-    } else if let Some((k, v)) = line_text.split('#').next().unwrap_or("").split_once('=') {
-        let k = k.trim().trim_matches('"');
-        if !k.is_empty() && !k.starts_with('[') {
-            e.key = Some(qualify(k, &table));
-            e.value = Some(v.trim().to_string());
-        }
-    } else if let Some(k) = backticked {
-        e.key = Some(qualify(&k, &table));
-    }
-    e
-}
+#[cfg(test)]
+mod tests {
+    use super::*;
 
-/// The table header in force at 1-based `line` (e.g. `bat.section`; arrays without index).
-fn table_at_line(text: &str, line: usize) -> String {
-    let mut current = String::new();
-    for raw in text.lines().take(line) {
-        let l = raw.split('#').next().unwrap_or("").trim();
-        if let Some(h) = l.strip_prefix("[[").and_then(|l| l.strip_suffix("]]")) {
-            current = h.trim().to_string();
-        } else if let Some(h) = l.strip_prefix('[').and_then(|l| l.strip_suffix(']')) {
-            current = h.trim().to_string();
+    #[test]
+    fn defaults_lie_in_their_ranges() {
+        let s = SwingSettings::default();
+        assert!(ranges::REFERENCE_VELOCITY_RAD_S.contains(s.reference_velocity_rad_s));
+        assert!(ranges::ROBOT_INERTIA_KG_M2.contains(s.robot_inertia_kg_m2));
+        assert!(ranges::ROBOT_INERTIA_GRADIENT_KG_M.contains(s.robot_inertia_gradient_kg_m));
+        assert!(ranges::SWING_RADIUS_M.contains(s.swing_radius_m));
+        let k = ControllerSettings::default();
+        assert!(ranges::ALPHA.contains(k.alpha));
+        assert!(ranges::TOLERANCE_M.contains(k.tolerance_m));
+        assert!(ranges::MAX_SWINGS.contains(k.max_swings as f64));
+        assert!(ranges::MODES.contains(10.0) && ranges::ELEMENTS.contains(100.0));
+        for (key, r) in ranges::KEYS {
+            assert!(r.min < r.max, "{key}");
+            assert!(!r.why.is_empty() && r.why.len() < 120, "{key}: one line");
         }
     }
-    current
 }
