@@ -11,6 +11,7 @@ fn sweep(name: &str, points: usize) -> swinglab::bat::Sweep {
     Rig::new(&profile(name))
         .unwrap()
         .sweep(points, FeatureSource::Modal, 1)
+        .unwrap()
 }
 
 #[test]
@@ -48,7 +49,10 @@ fn fig4_bats_ratio_max_and_total_min_inside_their_range() {
         "fig4-square-aluminium",
     ] {
         let p = profile(name);
-        let s = Rig::new(&p).unwrap().sweep(101, FeatureSource::Modal, 1);
+        let s = Rig::new(&p)
+            .unwrap()
+            .sweep(101, FeatureSource::Modal, 1)
+            .unwrap();
         let (lo, hi) = (p.range_start_m, p.range_start_m + p.range_length_m);
         assert!(
             s.sweet_spot_m > lo && s.sweet_spot_m < hi,
@@ -97,7 +101,10 @@ fn wood_rod_ball_speed_peak_near_the_paper() {
 fn robot_bats_sweet_spot_inside_their_range() {
     for name in ["wood-rod", "copper-tube", "baseball-bat"] {
         let p = profile(name);
-        let s = Rig::new(&p).unwrap().sweep(61, FeatureSource::Modal, 1);
+        let s = Rig::new(&p)
+            .unwrap()
+            .sweep(61, FeatureSource::Modal, 1)
+            .unwrap();
         let (lo, hi) = (p.range_start_m, p.range_start_m + p.range_length_m);
         assert!(
             s.sweet_spot_m > lo && s.sweet_spot_m < hi,
@@ -215,7 +222,7 @@ fn vibration_costs_ball_speed_off_the_sweet_spot() {
     // higher at the sweet spot than at the tip, where mode 2 takes energy.
     let p = profile("wood-rod");
     let rig = Rig::new(&p).unwrap();
-    let s = rig.sweep(61, FeatureSource::Modal, 1);
+    let s = rig.sweep(61, FeatureSource::Modal, 1).unwrap();
     let eff = |pm: f64| {
         let w = 1.0 / (p.swing.swing_radius_m + pm); // bat speed 1 m/s at p
         let h = rig.modal_hit(pm, w);
@@ -254,8 +261,11 @@ fn sampled_features_track_the_modal_ones() {
     // 2 cm of the noise-free modal one.
     let p = profile("wood-rod");
     let rig = Rig::new(&p).unwrap();
-    let m = rig.sweep(61, FeatureSource::Modal, 1).sweet_spot_m;
-    let s = rig.sweep(61, FeatureSource::Sampled, 1).sweet_spot_m;
+    let m = rig.sweep(61, FeatureSource::Modal, 1).unwrap().sweet_spot_m;
+    let s = rig
+        .sweep(61, FeatureSource::Sampled, 1)
+        .unwrap()
+        .sweet_spot_m;
     assert!((m - s).abs() < 0.02, "modal {m} vs sampled {s}");
 }
 
@@ -269,7 +279,7 @@ fn a_1khz_sensor_narrows_the_ratio_peak_onto_the_mode_2_node() {
         let mut rig = Rig::new(&p).unwrap();
         rig.sensor.rate_hz = rate;
         rig.sensor.anti_aliasing = true;
-        let s = rig.sweep(61, FeatureSource::Sampled, 1);
+        let s = rig.sweep(61, FeatureSource::Sampled, 1).unwrap();
         let mx = s.tau_ratio.iter().cloned().fold(0.0, f64::max);
         let width =
             s.tau_ratio.iter().filter(|v| **v > 0.5 * mx).count() as f64 * (s.p_m[1] - s.p_m[0]);

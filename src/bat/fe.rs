@@ -43,7 +43,16 @@ pub enum FeError {
     Eigen(String),
     #[error("FE model has only {have} modes, {want} requested (use more elements)")]
     TooFewModes { have: usize, want: usize },
+    #[error(
+        "FE mesh of {elements} elements is over the budget of {FE_ELEMENT_BUDGET} (the dense \
+         eigensolver's work grows as elements³): use fewer features.elements or stations"
+    )]
+    Budget { elements: usize },
 }
+
+/// Most elements of a mesh: `features.elements` (≤ 1000) plus one per station interval
+/// (≤ 199) fit; the dense eigendecomposition of 1000 elements takes ≈10 s, of 2000 ≈80 s.
+pub const FE_ELEMENT_BUDGET: usize = 1200;
 
 /// Node positions: a node at every breakpoint, about `elements` elements in total.
 pub fn mesh(bat: &BatGeometry, elements: usize) -> Vec<f64> {
@@ -112,7 +121,15 @@ pub fn modes(
     elements: usize,
     n: usize,
 ) -> Result<Vec<Mode>, FeError> {
+    if elements > FE_ELEMENT_BUDGET {
+        return Err(FeError::Budget { elements });
+    }
     let nodes = mesh(bat, elements);
+    if nodes.len() - 1 > FE_ELEMENT_BUDGET {
+        return Err(FeError::Budget {
+            elements: nodes.len() - 1,
+        });
+    }
     let (mut k, m) = assemble(bat, &nodes);
     let ndof = 2 * nodes.len();
     // Free DOFs after the constraint.

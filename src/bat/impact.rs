@@ -37,6 +37,25 @@
 
 use super::profile::BallSettings;
 
+/// Most RK4 steps one contact may take: the hard stop of [`spring_dashpot`]'s loop (its usual
+/// stop is the separation, after ≈300–700 steps on the shipped profiles with ten modes).
+/// `Rig::new` refuses a profile whose contact could need more (see [`contact_step_cap`]), so
+/// this stop is a last resort, not a result.
+pub const CONTACT_STEP_BUDGET: usize = 1_000_000;
+
+/// The RK4 step of the contact simulation: resolve the contact (≥ 300 steps) and the fastest
+/// mode (≤ 0.5 rad per step: RK4's amplitude error is ≈ (ω dt)⁶/144 ≈ 1e-4 per step there, on
+/// the least excited mode; the sweep results move < 0.1 mm against 0.1 rad per step).
+pub fn contact_dt(contact_time_s: f64, omega_max_rad_s: f64) -> f64 {
+    (contact_time_s / 300.0).min(0.5 / omega_max_rad_s.max(1e-9))
+}
+
+/// The contact loop's step cap: 50 rigid-wall contact times (a contact against the compliant
+/// bat lasts a little longer than against the wall, never 50 times). Saturates at `usize::MAX`.
+pub fn contact_step_cap(contact_time_s: f64, omega_max_rad_s: f64) -> usize {
+    (50.0 * contact_time_s / contact_dt(contact_time_s, omega_max_rad_s)).ceil() as usize
+}
+
 /// Contact spring and dashpot for the finite-duration model.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ContactParams {
@@ -83,6 +102,10 @@ pub struct ImpactResult {
     pub contact_duration_s: f64,
     /// Peak contact force (0 for the impulsive model, whose force is a Dirac pulse).
     pub peak_force_n: f64,
+    /// RK4 steps taken (0 for the impulsive model).
+    pub steps: usize,
+    /// False when the contact loop stopped at its cap before the ball separated.
+    pub separated: bool,
     /// Modal displacements and velocities at separation.
     pub q: Vec<f64>,
     pub qdot: Vec<f64>,
@@ -112,6 +135,8 @@ pub fn impulsive(
         impulse_ns: j,
         contact_duration_s: 0.0,
         peak_force_n: 0.0,
+        steps: 0,
+        separated: true,
         q: vec![0.0; m.sigma_p.len()],
         // eq. (26): ψ̇_n(0⁺) = J σ_n(p) / (ρA H_n) with the force opposing the swing.
         qdot: m.sigma_p.iter().map(|s| -j * s).collect(),
@@ -129,10 +154,7 @@ pub fn spring_dashpot(
 ) -> ImpactResult {
     let n = m.sigma_p.len();
     let w_max = m.omega_rad_s.iter().fold(0.0f64, |a, b| a.max(*b));
-    // Resolve the contact (≥ 300 steps) and the fastest mode (≤ 0.5 rad per step: RK4's
-    // amplitude error is ≈ (ω dt)⁶/144 ≈ 1e-4 per step there, on the least excited mode; the
-    // sweep results move < 0.1 mm against 0.1 rad per step).
-    let dt = (c.contact_time_s / 300.0).min(0.5 / w_max.max(1e-9));
+    let dt = contact_dt(c.contact_time_s, w_max);
     let zeta = m.damping_ratio;
     let (k, cc, mb) = (c.stiffness_n_per_m, c.damping_ns_per_m, c.ball_mass_kg);
     let v = bat_speed_mps;
@@ -179,11 +201,14 @@ pub fn spring_dashpot(
         hist_t.push(0.0);
         hist_q.extend_from_slice(&y[2..2 + n]);
     }
-    let max_steps = ((50.0 * c.contact_time_s) / dt).ceil() as usize;
+    let max_steps = contact_step_cap(c.contact_time_s, w_max).min(CONTACT_STEP_BUDGET);
+    let mut steps = 0usize;
+    let mut separated = false;
     let mut end_t = 0.0;
     let mut prev = vec![0.0; dim];
     let mut d_prev = compression(0.0, &y);
     for _ in 0..max_steps {
+        steps += 1;
         let f = deriv(t, &y, &mut k1);
         peak = peak.max(f);
         for i in 0..dim {
@@ -215,6 +240,7 @@ pub fn spring_dashpot(
                 y[i] = prev[i] + s * (y[i] - prev[i]);
             }
             end_t = t - dt + s * dt;
+            separated = true;
             if record {
                 hist_t.push(end_t);
                 hist_q.extend_from_slice(&y[2..2 + n]);
@@ -233,6 +259,8 @@ pub fn spring_dashpot(
         impulse_ns: mb * y[1],
         contact_duration_s: end_t,
         peak_force_n: peak,
+        steps,
+        separated,
         q: y[2..2 + n].to_vec(),
         qdot: y[2 + n..].to_vec(),
         history_t_s: hist_t,

@@ -9,6 +9,7 @@ use super::profile::{
     AmplitudeDefinition, BallSettings, BatProfile, ContactModel, FeatureSource, ModelKind,
     SensorSettings, SwingSettings,
 };
+use crate::profile::{ProfileError, number};
 use crate::signal::{self, Features, SampledSignals};
 use rand::{RngCore, SeedableRng};
 
@@ -16,6 +17,19 @@ use rand::{RngCore, SeedableRng};
 const PRE_IMPACT_S: f64 = 0.02;
 /// Fine-grid oversampling for the emulated analog anti-aliasing filter.
 const ANTI_ALIAS_OVERSAMPLING: usize = 8;
+
+/// Work budgets of the rig, in work units: one mode advanced by one RK4 step of the contact,
+/// or evaluated at one fine sample of a sampled hit (≈ 15–40 ns each on the 2-core CI machine:
+/// a 2001-point modal sweep of copper-tube is ≈ 1.4e7 units and takes ≈ 0.4 s there).
+/// A hit of the shipped profiles is ≈ 3e3 (modal) to 3e5 (sampled) units.
+///
+/// One hit (profile load, `set rate`, `set cutoff`): ≈ 1–2 s at most.
+pub const HIT_WORK_BUDGET: f64 = 5e7;
+/// One sweep (`bat sweep --points`): ≈ 10–20 s at most.
+pub const SWEEP_WORK_BUDGET: f64 = 5e8;
+/// Per fine sample of a sampled hit, the work besides the modes (anti-aliasing filter,
+/// band filters, jerk: ≈ 8 modes' worth).
+const SAMPLE_OVERHEAD_UNITS: f64 = 8.0;
 
 #[derive(Debug, thiserror::Error)]
 pub enum RigError {
@@ -29,6 +43,12 @@ pub enum RigError {
         have: usize,
         want: usize,
     },
+    /// A key inconsistent with the bat's modes, or over a work budget (names file:line:key).
+    #[error("{0}")]
+    Profile(Box<ProfileError>),
+    /// A computation over its work budget.
+    #[error("{0}")]
+    Budget(String),
 }
 
 /// One simulated hit.
@@ -157,7 +177,7 @@ impl Rig {
             .features
             .window_s
             .unwrap_or_else(|| (1.0 / freqs_hz[0]).clamp(0.05, 2.0));
-        Ok(Self {
+        let rig = Self {
             name: profile.name.clone(),
             length_m: profile.bat.length_m,
             gamma_nm_per_rad: gamma,
@@ -182,7 +202,170 @@ impl Rig {
             first_moment_kg_m: m1,
             inertia_kg_m2: m2,
             model,
+        };
+        rig.check_profile(profile)?;
+        Ok(rig)
+    }
+
+    /// The checks of a profile that need its modes (the profile reader cannot know them):
+    /// the cut-off between f1 and the highest mode, the first mode above it below the
+    /// sensor's Nyquist frequency, and the work budgets of a contact and of a hit.
+    fn check_profile(&self, p: &BatProfile) -> Result<(), RigError> {
+        let err = |key: &str, value: String, expected: String| {
+            RigError::Profile(Box::new(p.error(key, value, &expected)))
+        };
+        if let Some(c) = p.features.cutoff_hz {
+            self.check_cutoff(c)
+                .map_err(|e| err("features.cutoff_hz", number(c), e))?;
+        }
+        self.check_rate(p.sensor.rate_hz, self.cutoff_hz)
+            .map_err(|e| err("sensor.rate_hz", number(p.sensor.rate_hz), e))?;
+        if self.contact_model == ContactModel::SpringDashpot {
+            let t = self.ball.contact_time_s;
+            let cap = impact::contact_step_cap(t, self.omega_max());
+            if cap > impact::CONTACT_STEP_BUDGET {
+                // cap ≈ 100·T·ω_max once the modes set the step.
+                let t_max = impact::CONTACT_STEP_BUDGET as f64 / (100.0 * self.omega_max());
+                return Err(err(
+                    "ball.contact_time_s",
+                    number(t),
+                    format!(
+                        "expected contact_time_s ≤ {} s with modes up to {:.0} Hz: the contact \
+                         simulation would need up to {} RK4 steps, over its budget of {} \
+                         (fewer features.modes raise the limit)",
+                        number(float_3(t_max)),
+                        self.freqs_hz[self.freqs_hz.len() - 1],
+                        number(cap as f64),
+                        number(impact::CONTACT_STEP_BUDGET as f64)
+                    ),
+                ));
+            }
+        }
+        self.check_hit_budget(&p.sensor).map_err(|e| {
+            if p.features.window_s.is_some() {
+                err("features.window_s", number(self.window_s), e)
+            } else {
+                err("sensor.rate_hz", number(p.sensor.rate_hz), e)
+            }
         })
+    }
+
+    fn omega_max(&self) -> f64 {
+        self.omegas.iter().fold(0.0f64, |a, b| a.max(*b))
+    }
+
+    /// The cut-off c of eq. (31) splits the modes: f1 < c < the highest mode kept, so that the
+    /// low band holds mode 1 and the high band at least one mode.
+    pub fn check_cutoff(&self, cutoff_hz: f64) -> Result<(), String> {
+        let f = &self.freqs_hz;
+        let (f1, last) = (f[0], f[f.len() - 1]);
+        if cutoff_hz.is_finite() && cutoff_hz > f1 && cutoff_hz < last {
+            Ok(())
+        } else {
+            Err(format!(
+                "expected f1 = {f1:.1} Hz < cut-off < f{} = {last:.1} Hz (the highest mode kept): \
+                 τ_ratio (eq. 31) needs mode 1 below the cut-off and a mode above it",
+                f.len(),
+            ))
+        }
+    }
+
+    /// The sensor samples the first mode above the cut-off: it lies below the Nyquist
+    /// frequency rate/2, else τ_ratio's high band holds no mode (and the ratio is noise).
+    pub fn check_rate(&self, rate_hz: f64, cutoff_hz: f64) -> Result<(), String> {
+        let Some((k, fk)) = self
+            .freqs_hz
+            .iter()
+            .copied()
+            .enumerate()
+            .find(|(_, f)| *f > cutoff_hz)
+        else {
+            return self.check_cutoff(cutoff_hz);
+        };
+        if rate_hz.is_finite() && fk < rate_hz / 2.0 {
+            Ok(())
+        } else {
+            Err(format!(
+                "expected a sample rate above {:.1} Hz: f{} = {fk:.1} Hz, the first mode above the \
+                 cut-off ({cutoff_hz:.1} Hz), must be below the sensor's Nyquist frequency rate/2, \
+                 or τ_ratio's high band (eq. 31) holds no mode",
+                2.0 * fk,
+                k + 1,
+            ))
+        }
+    }
+
+    /// (pre-impact samples, samples, fine samples) of one hit with `sensor`.
+    fn samples(&self, sensor: &SensorSettings) -> (f64, f64, f64) {
+        let rate = sensor.rate_hz;
+        let k = if sensor.anti_aliasing {
+            ANTI_ALIAS_OVERSAMPLING
+        } else {
+            1
+        };
+        let pre = (PRE_IMPACT_S * rate).round();
+        let duration = self.window_s * 1.1 + 0.02;
+        let n_out = pre + (duration * rate).ceil();
+        (pre, n_out, n_out * k as f64)
+    }
+
+    /// Work units of the contact of one hit (an estimate: two rigid-wall contact times).
+    pub fn contact_work(&self) -> f64 {
+        let n = self.modes.len() as f64;
+        match self.contact_model {
+            ContactModel::Impulsive => n,
+            ContactModel::SpringDashpot => {
+                let t = self.ball.contact_time_s;
+                2.0 * (t / impact::contact_dt(t, self.omega_max())).ceil() * n
+            }
+        }
+    }
+
+    /// Work units of one sampled hit with `sensor` (contact plus sampling).
+    pub fn hit_work(&self, sensor: &SensorSettings) -> f64 {
+        let (_, _, fine) = self.samples(sensor);
+        self.contact_work() + fine * (self.modes.len() as f64 + SAMPLE_OVERHEAD_UNITS)
+    }
+
+    /// A hit with `sensor` stays within [`HIT_WORK_BUDGET`].
+    pub fn check_hit_budget(&self, sensor: &SensorSettings) -> Result<(), String> {
+        let w = self.hit_work(sensor);
+        if w <= HIT_WORK_BUDGET {
+            return Ok(());
+        }
+        let (_, n_out, _) = self.samples(sensor);
+        Err(format!(
+            "a hit would record {} samples over the analysis window of {} s and take ≈{} work \
+             units, over the budget of {} (≈1–2 s): use a lower rate, a shorter \
+             features.window_s or fewer features.modes",
+            number(n_out),
+            number(float_3(self.window_s)),
+            number(float_3(w)),
+            number(HIT_WORK_BUDGET)
+        ))
+    }
+
+    /// A sensor the session may switch to (`set rate`, `set noise`): Nyquist and the budget.
+    pub fn check_sensor(&self, sensor: &SensorSettings) -> Result<(), String> {
+        self.check_rate(sensor.rate_hz, self.cutoff_hz)?;
+        self.check_hit_budget(sensor)
+    }
+
+    fn point_work(&self, source: FeatureSource) -> f64 {
+        match source {
+            FeatureSource::Modal => self.contact_work(),
+            FeatureSource::Sampled => self.hit_work(&self.sensor),
+        }
+    }
+
+    /// Work units of a sweep of `points` (at least 3) with features from `source`.
+    pub fn sweep_work(&self, points: usize, source: FeatureSource) -> f64 {
+        points.max(3) as f64 * self.point_work(source)
+    }
+
+    /// Most sweep points within [`SWEEP_WORK_BUDGET`].
+    pub fn max_sweep_points(&self, source: FeatureSource) -> usize {
+        (SWEEP_WORK_BUDGET / self.point_work(source)).floor() as usize
     }
 
     pub fn frequencies_hz(&self) -> &[f64] {
@@ -332,10 +515,10 @@ impl Rig {
             1
         };
         let fine_rate = rate * k as f64;
-        let pre = (PRE_IMPACT_S * rate).round();
+        // Sized from the sensor: the shells check it first (`check_sensor`, `Rig::new`).
+        let (pre, n_out, _) = self.samples(sensor);
         let t0 = -pre / rate;
-        let duration = self.window_s * 1.1 + 0.02;
-        let n_out = (pre + (duration * rate).ceil()) as usize;
+        let n_out = n_out as usize;
         let n_fine = n_out * k;
         let nm = self.modes.len();
         let z = self.damping_ratio;
@@ -419,9 +602,29 @@ impl Rig {
 
     /// Sweep p over (0, l] in `points` steps (from 2 % of the length to the tip), each swung at
     /// the equal-energy joint velocity of eq. (35). Features from `source`; a sampled sweep
-    /// draws its sensor noise from a ChaCha8 generator seeded with `seed`.
-    pub fn sweep(&self, points: usize, source: FeatureSource, seed: u64) -> Sweep {
+    /// draws its sensor noise from a ChaCha8 generator seeded with `seed`. Refused before any
+    /// work when it would exceed [`SWEEP_WORK_BUDGET`].
+    pub fn sweep(
+        &self,
+        points: usize,
+        source: FeatureSource,
+        seed: u64,
+    ) -> Result<Sweep, RigError> {
         let points = points.max(3);
+        let work = self.sweep_work(points, source);
+        if work > SWEEP_WORK_BUDGET {
+            return Err(RigError::Budget(format!(
+                "a sweep of {points} points would take ≈{} work units, over the budget of {} \
+                 (≈10–20 s): this profile allows at most {} points with {} features",
+                number(float_3(work)),
+                number(SWEEP_WORK_BUDGET),
+                self.max_sweep_points(source),
+                match source {
+                    FeatureSource::Modal => "modal",
+                    FeatureSource::Sampled => "sampled",
+                }
+            )));
+        }
         let l = self.length_m;
         let p0 = 0.02 * l;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
@@ -463,8 +666,13 @@ impl Rig {
         s.tau_total_min_m = extremum(&s.p_m, &s.tau_total, false);
         s.ball_speed_max_m = extremum(&s.p_m, &s.ball_speed_mps, true);
         s.jerk_min_m = extremum(&s.p_m, &s.jerk, false);
-        s
+        Ok(s)
     }
+}
+
+/// `v` to 3 significant digits (for estimates in messages).
+fn float_3(v: f64) -> f64 {
+    format!("{v:.2e}").parse().unwrap_or(v)
 }
 
 /// The analytic beam of a uniform profile (EI with the `second_moment_m4` override).

@@ -5,9 +5,35 @@ use crate::bat::modal::{Mode, nodes_of};
 use crate::bat::profile::{FeatureSource, ModelKind};
 use crate::bat::rig::uniform_beam;
 use crate::bat::{BatProfile, Rig};
+use crate::cli::outln;
+use crate::profile::{Range, number};
 use anyhow::Context;
 use clap::{Args, Subcommand, ValueEnum};
 use std::process::ExitCode;
+
+/// Help of the profile arguments.
+const PROFILE_HELP: &str = concat!(
+    "Profile: a path, or a name under profiles/bats/ (looked up in $SWINGLAB_PROFILES, else \
+     ./profiles, else ",
+    env!("CARGO_MANIFEST_DIR"),
+    "/profiles)"
+);
+
+/// `--count` of `bat modes`.
+const COUNT: Range = Range::new(
+    1.0,
+    60.0,
+    "",
+    "modes of one bat; the analytic root scan and the FE mesh stay below a second",
+);
+
+/// `--points` of `bat sweep` (the work budget of `rig.rs` may allow fewer).
+const POINTS: Range = Range::new(
+    3.0,
+    100_000.0,
+    "",
+    "a parabola needs 3 points; 100,000 resolve 10 µm on a 1 m bat",
+);
 
 #[derive(Subcommand, Debug)]
 pub enum BatCommand {
@@ -19,7 +45,7 @@ pub enum BatCommand {
 
 #[derive(Args, Debug)]
 pub struct ModesArgs {
-    /// Profile: a path, or a name under profiles/bats/.
+    #[arg(help = PROFILE_HELP)]
     pub profile: String,
     /// Print JSON (key `frequencies_hz`, ascending).
     #[arg(long)]
@@ -33,7 +59,7 @@ pub struct ModesArgs {
     /// Use the analytic model (uniform bats only).
     #[arg(long)]
     pub analytic: bool,
-    /// Number of modes (default: the profile's `[features] modes`).
+    /// Number of modes, 1–60 (default: the profile's `[features] modes`).
     #[arg(long)]
     pub count: Option<usize>,
 }
@@ -46,9 +72,10 @@ pub enum SourceArg {
 
 #[derive(Args, Debug)]
 pub struct SweepArgs {
-    /// Profile: a path, or a name under profiles/bats/.
+    #[arg(help = PROFILE_HELP)]
     pub profile: String,
-    /// Number of impact positions from 2 % of the length to the tip.
+    /// Number of impact positions from 2 % of the length to the tip (3–100000, and within the
+    /// sweep's work budget).
     #[arg(long, default_value_t = 101)]
     pub points: usize,
     /// Print JSON.
@@ -72,14 +99,32 @@ pub fn run(c: BatCommand) -> anyhow::Result<ExitCode> {
     }
 }
 
+/// Find and load a bat profile; a note on stderr when the name resolved to the build tree.
 fn load(arg: &str) -> anyhow::Result<BatProfile> {
-    let path = crate::profile::resolve(arg, "bats");
-    BatProfile::load(&path).map_err(|e| anyhow::anyhow!("{e}"))
+    let found = crate::profile::find(arg, "bats").map_err(|e| anyhow::anyhow!("{e}"))?;
+    if let Some(note) = found.note(arg) {
+        eprintln!("swinglab: note: {note}");
+    }
+    BatProfile::load(&found.path).map_err(|e| anyhow::anyhow!("{e}"))
+}
+
+/// An option's value within its range: `--NAME VALUE: expected A ≤ NAME ≤ B (why)`.
+fn check_option(name: &str, value: f64, r: &Range) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        r.contains(value),
+        "--{name} {}: expected {}",
+        number(value),
+        r.describe(name)
+    );
+    Ok(())
 }
 
 fn modes(a: ModesArgs) -> anyhow::Result<ExitCode> {
+    if let Some(n) = a.count {
+        check_option("count", n as f64, &COUNT)?;
+    }
     let p = load(&a.profile)?;
-    let n = a.count.unwrap_or(p.features.modes).clamp(1, 60);
+    let n = a.count.unwrap_or(p.features.modes);
     let model = if a.fe {
         ModelKind::FiniteElement
     } else if a.analytic {
@@ -127,54 +172,62 @@ fn modes(a: ModesArgs) -> anyhow::Result<ExitCode> {
     if a.json {
         let v = serde_json::json!({
             "profile": p.name,
+            "path": p.path.display().to_string(),
             "model": model_name,
             "support": support,
             "length_m": p.bat.length_m,
             "frequencies_hz": freqs,
             "nodes_m": nodes,
         });
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        outln!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        println!(
+        outln!(
             "{}  ({model_name}, {support}, l = {} m)",
-            p.name, p.bat.length_m
+            p.name,
+            p.bat.length_m
         );
-        println!(
+        outln!(
             "{:>4}  {:>12}  nodes from the handle end (m)",
-            "mode", "f (Hz)"
+            "mode",
+            "f (Hz)"
         );
         for (i, (f, nd)) in freqs.iter().zip(&nodes).enumerate() {
             let list: Vec<String> = nd.iter().map(|x| format!("{x:.4}")).collect();
-            println!("{:>4}  {:>12.3}  {}", i + 1, f, list.join(" "));
+            outln!("{:>4}  {:>12.3}  {}", i + 1, f, list.join(" "));
         }
     }
     Ok(ExitCode::SUCCESS)
 }
 
 fn sweep(a: SweepArgs) -> anyhow::Result<ExitCode> {
+    // Options first: a typo costs no model build.
+    check_option("points", a.points as f64, &POINTS)?;
+    if let Some(c) = a.cutoff_hz {
+        check_option("cutoff-hz", c, &crate::bat::profile::ranges::CUTOFF_HZ)?;
+    }
     let p = load(&a.profile)?;
     let mut rig = Rig::new(&p).map_err(|e| anyhow::anyhow!("{e}"))?;
-    if let Some(c) = a.cutoff_hz {
-        anyhow::ensure!(
-            c.is_finite() && c > 0.0,
-            "--cutoff-hz {c}: expected a frequency > 0"
-        );
-        rig.set_cutoff_hz(c);
-    }
     let source = match a.source {
         Some(SourceArg::Modal) => FeatureSource::Modal,
         Some(SourceArg::Sampled) => FeatureSource::Sampled,
         None => p.features.source,
     };
-    anyhow::ensure!(
-        (3..=100_000).contains(&a.points),
-        "--points {}: expected 3..=100000",
-        a.points
-    );
-    let s = rig.sweep(a.points, source, a.seed);
+    if let Some(c) = a.cutoff_hz {
+        rig.check_cutoff(c)
+            .and_then(|()| match source {
+                FeatureSource::Sampled => rig.check_rate(p.sensor.rate_hz, c),
+                FeatureSource::Modal => Ok(()),
+            })
+            .map_err(|e| anyhow::anyhow!("--cutoff-hz {}: {e}", number(c)))?;
+        rig.set_cutoff_hz(c);
+    }
+    let s = rig
+        .sweep(a.points, source, a.seed)
+        .map_err(|e| anyhow::anyhow!("--points {}: {e}", a.points))?;
     if a.json {
         let v = serde_json::json!({
             "profile": p.name,
+            "path": p.path.display().to_string(),
             "source": format!("{source:?}").to_lowercase(),
             "cutoff_hz": rig.cutoff_hz(),
             "frequencies_hz": rig.frequencies_hz(),
@@ -190,10 +243,10 @@ fn sweep(a: SweepArgs) -> anyhow::Result<ExitCode> {
             "ball_speed_max_m": s.ball_speed_max_m,
             "jerk_min_m": s.jerk_min_m,
         });
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        outln!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(ExitCode::SUCCESS);
     }
-    println!(
+    outln!(
         "{}  ({:?} features, cut-off {:.1} Hz, f1..f3 = {})",
         p.name,
         source,
@@ -205,13 +258,18 @@ fn sweep(a: SweepArgs) -> anyhow::Result<ExitCode> {
             .collect::<Vec<_>>()
             .join(" / ")
     );
-    println!(
+    outln!(
         "{:>8} {:>12} {:>12} {:>12} {:>9} {:>9}",
-        "p (m)", "tau_total", "tau_ratio", "jerk", "ball m/s", "bat m/s"
+        "p (m)",
+        "tau_total",
+        "tau_ratio",
+        "jerk",
+        "ball m/s",
+        "bat m/s"
     );
     let step = (s.p_m.len() / 25).max(1);
     for i in (0..s.p_m.len()).step_by(step) {
-        println!(
+        outln!(
             "{:>8.3} {:>12.4e} {:>12.4e} {:>12.4e} {:>9.3} {:>9.3}",
             s.p_m[i],
             s.tau_total[i],
@@ -221,9 +279,9 @@ fn sweep(a: SweepArgs) -> anyhow::Result<ExitCode> {
             s.bat_speed_mps[i]
         );
     }
-    println!("sweet spot (tau_ratio max): {:.4} m", s.sweet_spot_m);
-    println!("tau_total minimum:          {:.4} m", s.tau_total_min_m);
-    println!("ball speed maximum:         {:.4} m", s.ball_speed_max_m);
-    println!("jerk minimum:               {:.4} m", s.jerk_min_m);
+    outln!("sweet spot (tau_ratio max): {:.4} m", s.sweet_spot_m);
+    outln!("tau_total minimum:          {:.4} m", s.tau_total_min_m);
+    outln!("ball speed maximum:         {:.4} m", s.ball_speed_max_m);
+    outln!("jerk minimum:               {:.4} m", s.jerk_min_m);
     Ok(ExitCode::SUCCESS)
 }

@@ -53,7 +53,12 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         } else {
             format!("{:>12}", "-")
         };
-        println!("{name:<44} {time}  {note}");
+        // The report callback cannot return the error: a closed stdout ends the benchmark
+        // here, quietly (nothing to finish), as `outln!` would (see `cli`).
+        use std::io::Write as _;
+        if writeln!(std::io::stdout().lock(), "{name:<44} {time}  {note}").is_err() {
+            std::process::exit(i32::from(crate::cli::EXIT_BROKEN_PIPE));
+        }
     };
     for (group, f) in GROUPS {
         if args.only.is_empty() || args.only.contains(group) {

@@ -1,5 +1,12 @@
 //! Command-line shell: parses arguments and dispatches to the subcommand modules.
 //! Every subcommand returns an exit code; errors are printed once, here, never as a panic.
+//!
+//! Subcommand output goes through [`outln!`]/[`out!`], which return the write error instead of
+//! panicking as `println!` does: when stdout is closed early (`swinglab bat modes X | head -1`)
+//! the command stops quietly with exit status 141 (128 + SIGPIPE, what a shell reports for a
+//! program stopped by SIGPIPE, e.g. `seq` under `set -o pipefail`), as ripgrep stops quietly.
+//! `run` is the exception: its events are a side channel and the session (and its recording)
+//! goes on when nobody reads them.
 
 pub mod bat;
 pub mod bench;
@@ -10,18 +17,54 @@ pub mod run;
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+/// Exit status when stdout was closed before the output was written (see the module docs).
+pub const EXIT_BROKEN_PIPE: u8 = 141;
+
+/// `println!` for subcommand output: `?`-propagates the write error (see the module docs).
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout().lock(), $($arg)*)?
+    }};
+}
+/// `print!` for subcommand output (see [`outln!`]).
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        write!(std::io::stdout().lock(), $($arg)*)?
+    }};
+}
+pub(crate) use {out, outln};
+
+/// Is `e` (or its cause) a write to a closed pipe?
+pub fn is_broken_pipe(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        c.downcast_ref::<std::io::Error>()
+            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+    })
+}
+
 #[derive(Parser, Debug)]
 #[command(
     name = "swinglab",
     version,
     about = "Terminal console for a sweet-spot hitting robot and an optimal-control pitching robot",
     long_about = "Terminal console for a sweet-spot hitting robot and an optimal-control pitching \
-robot.\n\nWith no subcommand, opens the operator console (TUI) on the default profile."
+robot.\n\nWith no subcommand, opens the operator console (TUI) on the default profile.",
+    after_long_help = concat!(
+        "Profiles: a path, or a name (wood-rod, bats/wood-rod, pitchers/dlr-pitcher) looked up \
+         in $SWINGLAB_PROFILES, else ./profiles, else the build tree's ",
+        env!("CARGO_MANIFEST_DIR"),
+        "/profiles (a note on stderr says when that one was used).\n\n\
+         Exit status: 0 success; 1 an error; 2 a failed `expect` (run); 3 data lost (review \
+         --summary, recover); 141 stdout closed before the output was written (e.g. piped into head)."
+    )
 )]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Option<Command>,
-    /// Console only: the profile to open (`bats/NAME`, `pitchers/NAME` or a path).
+    /// Console only: the profile to open (`bats/NAME`, `pitchers/NAME` or a path; names are
+    /// looked up as `--help` says).
     #[arg(long, global = false)]
     pub profile: Option<String>,
     /// Console only: plot marker for terminals without Braille fonts.
@@ -75,6 +118,7 @@ pub fn main() -> ExitCode {
     };
     match result {
         Ok(code) => code,
+        Err(e) if is_broken_pipe(&e) => ExitCode::from(EXIT_BROKEN_PIPE),
         Err(e) => {
             eprintln!("swinglab: error: {e:#}");
             ExitCode::from(1)

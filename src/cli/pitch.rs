@@ -1,5 +1,6 @@
 //! `swinglab pitch ...` (pitcher-core issue): solve one optimal control problem or the paper's
 //! Table 2, headless. Progress goes to stderr; results to stdout (human or `--json`).
+use crate::cli::outln;
 use crate::pitch::solver::{PAPER_TABLE2, SolveOptions, TABLE2_QMAX, solve_table};
 use crate::pitch::{Limits, PitcherProfile, Progress, Solution, solve};
 use clap::{Args, Subcommand};
@@ -56,8 +57,11 @@ pub fn run(c: PitchCommand) -> anyhow::Result<ExitCode> {
 }
 
 fn load(arg: &str) -> anyhow::Result<PitcherProfile> {
-    let path = crate::profile::resolve(arg, "pitchers");
-    Ok(PitcherProfile::load(&path)?)
+    let found = crate::profile::find(arg, "pitchers")?;
+    if let Some(note) = found.note(arg) {
+        eprintln!("swinglab: note: {note}");
+    }
+    Ok(PitcherProfile::load(&found.path)?)
 }
 
 fn progress_printer() -> impl FnMut(&Progress) {
@@ -124,13 +128,13 @@ fn run_solve(a: SolveArgs) -> anyhow::Result<ExitCode> {
     let dt = t0.elapsed().as_secs_f64();
     eprintln!();
     if a.json {
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(&solution_json(&sol, dt))?
         );
         return Ok(ExitCode::SUCCESS);
     }
-    println!(
+    outln!(
         "{} — Q_max {} rad/s, P_max {} W, {} constraints{}",
         profile.name,
         limits.qm_dot_max_rad_s,
@@ -142,32 +146,45 @@ fn run_solve(a: SolveArgs) -> anyhow::Result<ExitCode> {
             ""
         }
     );
-    println!("  distance        {:8.3} m", sol.distance_m);
-    println!(
+    outln!("  distance        {:8.3} m", sol.distance_m);
+    outln!(
         "  release time    {:8.3} s   line x_r = {:.3} m",
-        sol.t_r_s, sol.x_r_m
+        sol.t_r_s,
+        sol.x_r_m
     );
-    println!(
+    outln!(
         "  release speed   {:8.3} m/s at {:.2}° above the horizontal",
-        sol.release_speed_mps, sol.release_angle_deg
+        sol.release_speed_mps,
+        sol.release_angle_deg
     );
-    println!(
+    outln!(
         "  max |q̇m| {:.3} rad/s   max |τ| {:.2} Nm   max |τ q̇m| {:.2} W",
-        sol.max_qm_dot, sol.max_tau, sol.max_power
+        sol.max_qm_dot,
+        sol.max_tau,
+        sol.max_power
     );
-    println!("  margins (limit − peak, checked pointwise up to the release):");
+    outln!("  margins (limit − peak, checked pointwise up to the release):");
     for m in &sol.margins {
-        println!(
+        outln!(
             "    {:13} limit {:9.3}  peak {:9.3}  margin {:9.3}  at t = {:.3} s",
-            m.name, m.limit, m.peak, m.margin, m.worst_time_s
+            m.name,
+            m.limit,
+            m.peak,
+            m.margin,
+            m.worst_time_s
         );
     }
-    println!(
+    outln!(
         "  {} iterations, {} forward / {} adjoint passes, {:.2} s, converged: {}, start: {}",
-        sol.iterations, sol.forward_passes, sol.adjoint_passes, dt, sol.converged, sol.start_label
+        sol.iterations,
+        sol.forward_passes,
+        sol.adjoint_passes,
+        dt,
+        sol.converged,
+        sol.start_label
     );
     for w in &sol.warnings {
-        println!("  warning: {w}");
+        outln!("  warning: {w}");
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -218,17 +235,17 @@ fn run_table(a: TableArgs) -> anyhow::Result<ExitCode> {
                 j
             })
             .collect();
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(&json!({"rows": v, "total_time_s": total}))?
         );
         return Ok(ExitCode::SUCCESS);
     }
-    println!(
+    outln!(
         "Table 2 ({} constraints) — ours / paper (difference)",
         if a.exact { "pointwise" } else { "Lᵖ" }
     );
-    println!(
+    outln!(
         "{:>6} | {:>15} | {:>17} | {:>17} | {:>15} | {:>15} | {:>22} | {:>5} {:>6} | winning start",
         "Q_max",
         "max|q̇m| rad/s",
@@ -241,7 +258,7 @@ fn run_table(a: TableArgs) -> anyhow::Result<ExitCode> {
         "time s",
     );
     for ((q, s, dt), p) in rows.iter().zip(PAPER_TABLE2.iter()) {
-        println!(
+        outln!(
             "{:>6} | {:6.3} / {:6.3} | {:7.2} / {:7.2} | {:7.2} / {:7.2} | {:6.2} / {:6.2} | {:6.2} / {:6.2} | {:6.2} / {:6.2} ({:+5.2}) | {:>5} {:6.2} | {}",
             q,
             s.max_qm_dot,
@@ -262,6 +279,6 @@ fn run_table(a: TableArgs) -> anyhow::Result<ExitCode> {
             s.start_label
         );
     }
-    println!("total {:.2} s", total);
+    outln!("total {:.2} s", total);
     Ok(ExitCode::SUCCESS)
 }

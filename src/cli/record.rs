@@ -1,4 +1,5 @@
 //! `swinglab recover | review | export`: thin shells over [`crate::record`].
+use crate::cli::{out, outln};
 use crate::record::{self, export, summary::ReviewSummary};
 use anyhow::Context;
 use clap::Args;
@@ -64,7 +65,7 @@ pub fn recover(a: RecoverArgs) -> anyhow::Result<ExitCode> {
         3 => "some data lost",
         _ => "nothing readable",
     };
-    println!(
+    outln!(
         "{} -> {}: {} ({verdict})",
         a.input.display(),
         a.output.display(),
@@ -77,9 +78,9 @@ pub fn review(a: ReviewArgs) -> anyhow::Result<ExitCode> {
     if a.summary {
         let s = ReviewSummary::of_path(&a.file);
         if a.json {
-            println!("{}", s.to_json());
+            outln!("{}", s.to_json());
         } else {
-            print!("{}", s.to_text());
+            out!("{}", s.to_text());
         }
         return Ok(ExitCode::from(s.exit_code()));
     }
