@@ -180,7 +180,11 @@ fn commands_for_the_wrong_experiment_fail_cleanly() {
             .contains("expected an impact coordinate x in [0, 0.3] m")
     );
     let r = e.handle(&Command::Set(Param::Rate, -1.0));
-    assert!(r.unwrap_err().0.contains("expected a number > 0"));
+    assert!(
+        r.unwrap_err()
+            .0
+            .contains("set rate -1: expected 100 ≤ rate ≤ 100000 Hz (")
+    );
     assert!(e.quantity("nope").is_err());
     assert!(e.quantity("distance_m").is_err());
 }

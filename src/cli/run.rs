@@ -16,7 +16,7 @@ use crate::session::recording::{
 };
 use crate::session::{Engine, Event, script};
 use clap::Args;
-use std::io::{Read, Write};
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -37,21 +37,33 @@ pub struct RunArgs {
 }
 
 pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
+    // Scripts are read with a size cap (`script::read_script`): stdin or a FIFO may not end.
     let (name, text) = if a.script == "-" {
-        let mut s = String::new();
-        std::io::stdin()
-            .read_to_string(&mut s)
-            .map_err(|e| anyhow::anyhow!("cannot read the script from stdin: {e}"))?;
-        ("-".to_string(), s)
+        match script::read_script(std::io::stdin().lock(), "-") {
+            Ok(s) => ("-".to_string(), s),
+            Err(e) => {
+                eprintln!("swinglab: error: {e}");
+                return Ok(ExitCode::from(1));
+            }
+        }
     } else if a.script.ends_with(".mcap") {
         (
             format!("{}#/command", a.script),
             commands_of_recording(&a.script)?,
         )
     } else {
-        let t = std::fs::read_to_string(&a.script)
+        if std::fs::metadata(&a.script).is_ok_and(|m| m.is_dir()) {
+            anyhow::bail!("cannot read script {}: it is a directory", a.script);
+        }
+        let f = std::fs::File::open(&a.script)
             .map_err(|e| anyhow::anyhow!("cannot read script {}: {e}", a.script))?;
-        (a.script.clone(), t)
+        match script::read_script(f, &a.script) {
+            Ok(t) => (a.script.clone(), t),
+            Err(e) => {
+                eprintln!("swinglab: error: {e}");
+                return Ok(ExitCode::from(1));
+            }
+        }
     };
     let replay = a.script.ends_with(".mcap");
     let parsed = match script::parse(&name, &text) {

@@ -1,6 +1,9 @@
 //! Engine commands and their script syntax (one line each). `Display` writes a command back in
 //! the syntax [`Command::parse`] reads, so the `/command` topic of a recording replays.
 
+use crate::bat::profile::ranges as bat;
+use crate::pitch::profile::ranges as pitch;
+use crate::profile::{Range, number, show};
 use std::fmt;
 
 /// A parameter of `set NAME VALUE`.
@@ -39,46 +42,122 @@ pub enum Switch {
     Exact,
 }
 
+/// The `set` parameters: name, help, and the physical range each value is checked against
+/// when a command is read (the same ranges as the profile keys they override, so `set rate V`
+/// accepts what `[sensor] rate_hz = V` accepts). Cross-checks that need the bat's modes
+/// (Nyquist, the cut-off between f1 and the highest mode, the hit's work budget) are the
+/// engine's, when the command runs (`Rig::check_sensor`, `Rig::check_cutoff`).
+///
+/// | name | unit | range | key it overrides |
+/// |---|---|---|---|
+/// | `alpha` | – | 0 – 10 | `controller.alpha` |
+/// | `cutoff` | Hz | 0.1 – 50000 | `features.cutoff_hz` |
+/// | `rate` | Hz | 100 – 100000 | `sensor.rate_hz` |
+/// | `noise` | N·m | 0 – 10 | `sensor.torque_noise_nm` |
+/// | `angle_noise` | rad | 0 – 0.1 | `sensor.angle_noise_rad` |
+/// | `tol` | m | 0 – 0.1 | `controller.tolerance_m` |
+/// | `max` | – | 3 – 10000 | `controller.max_swings` |
+/// | `qmax` | rad/s | 1 – 20 | `limits.qm_dot_max_rad_s` |
+/// | `pmax` | W | 1 – 10000 | `limits.power_max_w` |
+/// | `taumax` | N·m | 1 – 10000 | `limits.tau_max_nm` |
+/// | `taurate` | N·m/s | 1 – 1e6 | `limits.tau_rate_max_nm_per_s` |
 impl Param {
-    pub const ALL: &'static [(Param, &'static str, &'static str)] = &[
+    pub const ALL: &'static [(Param, &'static str, &'static str, &'static Range)] = &[
         (
             Param::Alpha,
             "alpha",
             "weight of the normalised jerk in the cost",
+            &bat::ALPHA,
         ),
-        (Param::Cutoff, "cutoff", "low-pass cut-off of τ_ratio, Hz"),
-        (Param::Rate, "rate", "sensor sample rate, Hz"),
-        (Param::Noise, "noise", "torque noise (std per sample), N·m"),
+        (
+            Param::Cutoff,
+            "cutoff",
+            "low-pass cut-off of τ_ratio, Hz",
+            &bat::CUTOFF_HZ,
+        ),
+        (Param::Rate, "rate", "sensor sample rate, Hz", &bat::RATE_HZ),
+        (
+            Param::Noise,
+            "noise",
+            "torque noise (std per sample), N·m",
+            &bat::TORQUE_NOISE_NM,
+        ),
         (
             Param::AngleNoise,
             "angle_noise",
             "joint-angle noise (std per sample), rad",
+            &bat::ANGLE_NOISE_RAD,
         ),
-        (Param::Tolerance, "tol", "stop-rule tolerance, m"),
-        (Param::MaxSwings, "max", "swing budget"),
-        (Param::Qmax, "qmax", "pitcher motor-speed limit, rad/s"),
-        (Param::Pmax, "pmax", "pitcher power limit, W"),
-        (Param::Taumax, "taumax", "pitcher torque limit, N·m"),
+        (
+            Param::Tolerance,
+            "tol",
+            "stop-rule tolerance, m",
+            &bat::TOLERANCE_M,
+        ),
+        (Param::MaxSwings, "max", "swing budget", &bat::MAX_SWINGS),
+        (
+            Param::Qmax,
+            "qmax",
+            "pitcher motor-speed limit, rad/s",
+            &pitch::QM_DOT_MAX_RAD_S,
+        ),
+        (
+            Param::Pmax,
+            "pmax",
+            "pitcher power limit, W",
+            &pitch::POWER_MAX_W,
+        ),
+        (
+            Param::Taumax,
+            "taumax",
+            "pitcher torque limit, N·m",
+            &pitch::TAU_MAX_NM,
+        ),
         (
             Param::Taurate,
             "taurate",
             "pitcher torque-rate limit, N·m/s",
+            &pitch::TAU_RATE_MAX_NM_PER_S,
         ),
     ];
 
     pub fn name(self) -> &'static str {
         Self::ALL
             .iter()
-            .find(|(p, _, _)| *p == self)
-            .map(|(_, n, _)| *n)
+            .find(|(p, ..)| *p == self)
+            .map(|(_, n, ..)| *n)
             .unwrap_or("?")
     }
 
     pub fn from_name(s: &str) -> Option<Self> {
         Self::ALL
             .iter()
-            .find(|(_, n, _)| *n == s)
-            .map(|(p, _, _)| *p)
+            .find(|(_, n, ..)| *n == s)
+            .map(|(p, ..)| *p)
+    }
+
+    /// The physical range of the parameter (see the table above).
+    pub fn range(self) -> &'static Range {
+        Self::ALL
+            .iter()
+            .find(|(p, ..)| *p == self)
+            .map(|(.., r)| *r)
+            .unwrap_or(&bat::ALPHA)
+    }
+
+    /// The one check of `set NAME VALUE`: `set rate 1e12: expected 100 ≤ rate ≤ 100000 Hz (…)`.
+    pub fn check(self, v: f64) -> Result<f64, String> {
+        let r = self.range();
+        if r.contains(v) {
+            Ok(v)
+        } else {
+            Err(format!(
+                "set {} {}: expected {}",
+                self.name(),
+                number(v),
+                r.describe(self.name())
+            ))
+        }
     }
 }
 
@@ -147,25 +226,42 @@ pub const COMMAND_WORDS: &[&str] = &[
     "profile", "seed", "swing", "auto", "hit", "reset", "set", "solve", "step", "pitch", "cancel",
 ];
 
-/// Split a line into words with their 1-based start columns (comments already removed).
+/// Longest command line, in characters (a command is a few words; a longer line is not one,
+/// and is refused before it is split).
+pub const MAX_LINE_CHARS: usize = 4096;
+
+/// Split a line into words with their 1-based start columns (comments already removed), in
+/// one pass (columns counted as it goes: linear in the line's length).
 pub(crate) fn words(line: &str) -> Vec<(usize, &str)> {
     let mut out = Vec::new();
-    let mut start = None;
-    for (i, ch) in line.char_indices() {
+    let mut start: Option<(usize, usize)> = None;
+    for (col, (i, ch)) in line.char_indices().enumerate() {
         if ch.is_whitespace() {
-            if let Some(s) = start.take() {
-                out.push((s, &line[s..i]));
+            if let Some((c, s)) = start.take() {
+                out.push((c, &line[s..i]));
             }
         } else if start.is_none() {
-            start = Some(i);
+            start = Some((col + 1, i));
         }
     }
-    if let Some(s) = start {
-        out.push((s, &line[s..]));
+    if let Some((c, s)) = start {
+        out.push((c, &line[s..]));
     }
-    out.into_iter()
-        .map(|(b, w)| (line[..b].chars().count() + 1, w))
-        .collect()
+    out
+}
+
+/// A line over [`MAX_LINE_CHARS`]: the error points at the first character past the limit.
+pub(crate) fn check_line_length(line: &str) -> Result<(), ParseError> {
+    match line.char_indices().nth(MAX_LINE_CHARS) {
+        None => Ok(()),
+        Some(_) => Err(ParseError {
+            column: MAX_LINE_CHARS + 1,
+            expected: format!(
+                "line of {} characters: expected a command of at most {MAX_LINE_CHARS} characters",
+                line.chars().count()
+            ),
+        }),
+    }
 }
 
 pub(crate) fn parse_number(col: usize, w: &str, what: &str) -> Result<f64, ParseError> {
@@ -173,7 +269,7 @@ pub(crate) fn parse_number(col: usize, w: &str, what: &str) -> Result<f64, Parse
         Ok(v) if v.is_finite() => Ok(v),
         _ => Err(ParseError {
             column: col,
-            expected: format!("expected {what}, found `{w}`"),
+            expected: format!("expected {what}, found `{}`", show(w)),
         }),
     }
 }
@@ -181,13 +277,30 @@ pub(crate) fn parse_number(col: usize, w: &str, what: &str) -> Result<f64, Parse
 fn parse_count(col: usize, w: &str, what: &str) -> Result<usize, ParseError> {
     w.parse::<usize>().map_err(|_| ParseError {
         column: col,
-        expected: format!("expected {what} (a whole number), found `{w}`"),
+        expected: format!("expected {what} (a whole number), found `{}`", show(w)),
     })
 }
+
+/// A value read for a quantity with a physical range: the error names the range and why.
+fn in_range(col: usize, v: f64, w: &str, name: &str, r: &Range) -> Result<f64, ParseError> {
+    if r.contains(v) {
+        Ok(v)
+    } else {
+        Err(ParseError {
+            column: col,
+            expected: format!("expected {}, found `{}`", r.describe(name), show(w)),
+        })
+    }
+}
+
+/// Largest `step N` (a solve converges in well under 1000 iterations; the solver's own
+/// iteration cap is 800).
+pub const MAX_STEPS_PER_COMMAND: usize = 10_000;
 
 impl Command {
     /// Parse one command line (no comment, no `expect`: see `script`).
     pub fn parse(line: &str) -> Result<Command, ParseError> {
+        check_line_length(line)?;
         let ws = words(line);
         let end_col = line.chars().count() + 1;
         let Some(&(c0, head)) = ws.first() else {
@@ -199,14 +312,18 @@ impl Command {
         let arg = |i: usize, what: &str| -> Result<(usize, &str), ParseError> {
             ws.get(i).copied().ok_or_else(|| ParseError {
                 column: end_col,
-                expected: format!("expected {what} after `{head}`"),
+                expected: format!("expected {what} after `{}`", show(head)),
             })
         };
         let no_more = |n: usize| -> Result<(), ParseError> {
             match ws.get(n) {
                 Some(&(c, w)) => Err(ParseError {
                     column: c,
-                    expected: format!("expected the end of the line after `{head}`, found `{w}`"),
+                    expected: format!(
+                        "expected the end of the line after `{}`, found `{}`",
+                        show(head),
+                        show(w)
+                    ),
                 }),
                 None => Ok(()),
             }
@@ -222,7 +339,7 @@ impl Command {
                 no_more(2)?;
                 Command::Seed(w.parse::<u64>().map_err(|_| ParseError {
                     column: c,
-                    expected: format!("expected a seed (a whole number), found `{w}`"),
+                    expected: format!("expected a seed (a whole number), found `{}`", show(w)),
                 })?)
             }
             "swing" => {
@@ -251,21 +368,18 @@ impl Command {
                 for &(c, w) in &ws[1..] {
                     if let Some(v) = w.strip_prefix("max=") {
                         let m = parse_count(c + 4, v, "a swing budget after max=")?;
-                        if m > MAX_SWINGS_PER_COMMAND {
-                            return Err(ParseError {
-                                column: c + 4,
-                                expected: format!(
-                                    "expected a swing budget of at most {MAX_SWINGS_PER_COMMAND}, found {m}"
-                                ),
-                            });
-                        }
+                        in_range(c + 4, m as f64, v, "max", Param::MaxSwings.range())?;
                         max = Some(m);
                     } else if let Some(v) = w.strip_prefix("tol=") {
-                        tol = Some(parse_number(c + 4, v, "a tolerance in metres after tol=")?);
+                        let t = parse_number(c + 4, v, "a tolerance in metres after tol=")?;
+                        tol = Some(in_range(c + 4, t, v, "tol", Param::Tolerance.range())?);
                     } else {
                         return Err(ParseError {
                             column: c,
-                            expected: format!("expected `max=N` or `tol=METRES`, found `{w}`"),
+                            expected: format!(
+                                "expected `max=N` or `tol=METRES`, found `{}`",
+                                show(w)
+                            ),
                         });
                     }
                 }
@@ -283,11 +397,11 @@ impl Command {
             "set" => {
                 let names: Vec<&str> = Param::ALL
                     .iter()
-                    .map(|(_, n, _)| *n)
+                    .map(|(_, n, ..)| *n)
                     .chain(["spring", "exact", "cost"])
                     .collect();
                 let (c, name) = arg(1, &format!("a parameter ({})", names.join(", ")))?;
-                let (vc, v) = arg(2, &format!("a value for `{name}`"))?;
+                let (vc, v) = arg(2, &format!("a value for `{}`", show(name)))?;
                 no_more(3)?;
                 if name == "cost" {
                     match crate::hitter::CostForm::from_name(v) {
@@ -295,7 +409,10 @@ impl Command {
                         None => {
                             return Err(ParseError {
                                 column: vc,
-                                expected: format!("expected `inverse` or `paper`, found `{v}`"),
+                                expected: format!(
+                                    "expected `inverse` or `paper`, found `{}`",
+                                    show(v)
+                                ),
                             });
                         }
                     }
@@ -306,7 +423,7 @@ impl Command {
                         _ => {
                             return Err(ParseError {
                                 column: vc,
-                                expected: format!("expected `on` or `off`, found `{v}`"),
+                                expected: format!("expected `on` or `off`, found `{}`", show(v)),
                             });
                         }
                     };
@@ -317,13 +434,14 @@ impl Command {
                     } else {
                         parse_number(vc, v, &format!("a number for `{name}`"))?
                     };
-                    Command::Set(p, value)
+                    Command::Set(p, in_range(vc, value, v, name, p.range())?)
                 } else {
                     return Err(ParseError {
                         column: c,
                         expected: format!(
-                            "expected a parameter ({}), found `{name}`",
-                            names.join(", ")
+                            "expected a parameter ({}), found `{}`",
+                            names.join(", "),
+                            show(name)
                         ),
                     });
                 }
@@ -334,7 +452,19 @@ impl Command {
             }
             "step" => {
                 let n = match ws.get(1) {
-                    Some(&(c, w)) => parse_count(c, w, "a number of iterations")?,
+                    Some(&(c, w)) => {
+                        let n = parse_count(c, w, "a number of iterations")?;
+                        if n > MAX_STEPS_PER_COMMAND {
+                            return Err(ParseError {
+                                column: c,
+                                expected: format!(
+                                    "expected at most {MAX_STEPS_PER_COMMAND} iterations per \
+                                     command (a solve converges in < 1000), found {n}"
+                                ),
+                            });
+                        }
+                        n
+                    }
                     None => 1,
                 };
                 no_more(2)?;
@@ -352,7 +482,8 @@ impl Command {
                 return Err(ParseError {
                     column: c0,
                     expected: format!(
-                        "unknown command `{other}`: expected one of {}, expect",
+                        "unknown command `{}`: expected one of {}, expect",
+                        show(other),
                         COMMAND_WORDS.join(", ")
                     ),
                 });

@@ -348,45 +348,31 @@ impl HitterState {
     }
 
     pub(crate) fn set_param(&mut self, p: Param, v: f64) -> Result<(), String> {
-        let positive = |name: &str| -> Result<(), String> {
-            if v > 0.0 && v.is_finite() {
-                Ok(())
-            } else {
-                Err(format!("set {name} {v}: expected a number > 0"))
-            }
-        };
-        let non_negative = |name: &str| -> Result<(), String> {
-            if v >= 0.0 && v.is_finite() {
-                Ok(())
-            } else {
-                Err(format!("set {name} {v}: expected a number >= 0"))
-            }
-        };
+        // The physical range of the table in `command.rs`, then what needs the bat's modes.
+        p.check(v)?;
+        let at = |e: String| format!("set {} {}: {e}", p.name(), crate::profile::number(v));
         match p {
             Param::Alpha => {
-                non_negative("alpha")?;
                 let plan = self.controller.set_alpha(v).map_err(|e| e.to_string())?;
                 self.apply_replan(plan);
             }
             Param::Cutoff => {
-                positive("cutoff")?;
+                self.rig.check_cutoff(v).map_err(at)?;
+                self.rig.check_rate(self.sensor.rate_hz, v).map_err(at)?;
                 self.rig.set_cutoff_hz(v);
                 self.rig_summary.cutoff_hz = self.rig.cutoff_hz();
             }
             Param::Rate => {
-                positive("rate")?;
+                let sensor = SensorSettings {
+                    rate_hz: v,
+                    ..self.sensor.clone()
+                };
+                self.rig.check_sensor(&sensor).map_err(at)?;
                 self.sensor.rate_hz = v;
             }
-            Param::Noise => {
-                non_negative("noise")?;
-                self.sensor.torque_noise_nm = v;
-            }
-            Param::AngleNoise => {
-                non_negative("angle_noise")?;
-                self.sensor.angle_noise_rad = v;
-            }
+            Param::Noise => self.sensor.torque_noise_nm = v,
+            Param::AngleNoise => self.sensor.angle_noise_rad = v,
             Param::Tolerance => {
-                non_negative("tol")?;
                 self.controller.config.tolerance_m = v;
                 self.refresh_stop();
             }

@@ -231,11 +231,12 @@ impl Event {
             EventKind::Session {
                 experiment,
                 name,
+                path,
                 seed,
                 summary,
                 ..
             } => format!(
-                "profile {name} ({}), seed {seed}: {}",
+                "profile {name} ({}, {path}), seed {seed}: {}",
                 experiment.kind_name(),
                 summary
                     .get("text")

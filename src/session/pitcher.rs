@@ -179,9 +179,7 @@ impl PitcherState {
     }
 
     pub(crate) fn set_limit(&mut self, p: Param, v: f64) -> Result<(), String> {
-        if !(v > 0.0 && v.is_finite()) {
-            return Err(format!("set {} {v}: expected a limit > 0", p.name()));
-        }
+        p.check(v)?;
         match p {
             Param::Qmax => self.limits.qm_dot_max_rad_s = v,
             Param::Pmax => self.limits.power_max_w = v,

@@ -4,10 +4,24 @@
 //! ignored, plus `expect QUANTITY [OP] VALUE [+- TOL]` which checks a quantity of the engine
 //! ([`super::QUANTITIES`]). The whole script is parsed before anything runs, so a typo on the
 //! last line costs no simulation time. Errors read `SCRIPT:LINE:COLUMN: what was expected`.
+//!
+//! Bounds: a script is at most [`MAX_SCRIPT_BYTES`] of UTF-8 text ([`read_script`] stops
+//! reading there, so `/dev/zero` or `yes |` end with an error), a line at most
+//! [`MAX_LINE_CHARS`](super::command::MAX_LINE_CHARS) characters; parsing is linear in the
+//! text. A UTF-8 byte-order mark at the start is skipped.
 
-use super::command::{Command, ParseError, parse_number, words};
+use super::command::{Command, ParseError, check_line_length, parse_number, words};
 use super::{Engine, QUANTITIES, QuantityError, quantity_names};
+use crate::profile::show;
 use std::fmt;
+use std::io::Read;
+
+/// Largest script read: 8 MiB (a hand-written script is a few kB; a replayed 10,000-swing
+/// session's commands are ≈ 100 kB).
+pub const MAX_SCRIPT_BYTES: usize = 8 << 20;
+
+/// The UTF-8 byte-order mark some editors put at the start of a file.
+const BOM: char = '\u{feff}';
 
 /// Comparison of an `expect`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -142,7 +156,8 @@ fn parse_expect(text: &str) -> Result<Expect, ParseError> {
         return Err(ParseError {
             column: qc,
             expected: format!(
-                "unknown quantity `{q}`: expected one of {}",
+                "unknown quantity `{}`: expected one of {}",
+                show(q),
                 quantity_names()
             ),
         });
@@ -168,7 +183,10 @@ fn parse_expect(text: &str) -> Result<Expect, ParseError> {
         if pm != "+-" && pm != "±" {
             return Err(ParseError {
                 column: pc,
-                expected: format!("expected `+- TOLERANCE` or the end of the line, found `{pm}`"),
+                expected: format!(
+                    "expected `+- TOLERANCE` or the end of the line, found `{}`",
+                    show(pm)
+                ),
             });
         }
         let Some(&(tc, t)) = ws.get(i + 1) else {
@@ -181,13 +199,13 @@ fn parse_expect(text: &str) -> Result<Expect, ParseError> {
         if tol < 0.0 {
             return Err(ParseError {
                 column: tc,
-                expected: format!("expected a tolerance >= 0, found `{t}`"),
+                expected: format!("expected a tolerance >= 0, found `{}`", show(t)),
             });
         }
         if let Some(&(xc, x)) = ws.get(i + 2) {
             return Err(ParseError {
                 column: xc,
-                expected: format!("expected the end of the line, found `{x}`"),
+                expected: format!("expected the end of the line, found `{}`", show(x)),
             });
         }
     }
@@ -199,10 +217,64 @@ fn parse_expect(text: &str) -> Result<Expect, ParseError> {
     })
 }
 
+/// Read a script from `r` (a file, stdin, a FIFO): at most [`MAX_SCRIPT_BYTES`] of UTF-8.
+/// Errors name the script, the line and the column where reading stopped.
+pub fn read_script(mut r: impl Read, name: &str) -> Result<String, ScriptError> {
+    let mut bytes = Vec::new();
+    r.by_ref()
+        .take(MAX_SCRIPT_BYTES as u64 + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| ScriptError {
+            script: name.to_string(),
+            line: 1,
+            column: 1,
+            message: format!("cannot read the script: {e}"),
+        })?;
+    let at = |bytes: &[u8], offset: usize, message: String| {
+        let (line, column) =
+            crate::profile::line_col(&String::from_utf8_lossy(&bytes[..offset]), offset);
+        ScriptError {
+            script: name.to_string(),
+            line,
+            column,
+            message,
+        }
+    };
+    if bytes.len() > MAX_SCRIPT_BYTES {
+        return Err(at(
+            &bytes,
+            MAX_SCRIPT_BYTES,
+            format!(
+                "the script goes on past {MAX_SCRIPT_BYTES} bytes (8 MiB): expected a script of \
+                 commands (is this a stream without end, like /dev/zero or `yes`?)"
+            ),
+        ));
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        let ok = e.utf8_error().valid_up_to();
+        let bytes = e.as_bytes();
+        at(
+            bytes,
+            ok,
+            format!(
+                "not UTF-8 text: byte 0x{:02x}, expected a script of commands",
+                bytes[ok]
+            ),
+        )
+    })
+}
+
 /// Parse a whole script; the first error is returned.
 pub fn parse(name: &str, text: &str) -> Result<Script, ScriptError> {
+    let text = text.strip_prefix(BOM).unwrap_or(text);
     let mut lines = Vec::new();
     for (n, raw) in text.lines().enumerate() {
+        check_line_length(raw).map_err(|e| ScriptError {
+            script: name.to_string(),
+            line: n + 1,
+            column: e.column,
+            message: e.expected,
+        })?;
         let code = raw.split('#').next().unwrap_or("");
         let ws = words(code);
         let Some(&(col, head)) = ws.first() else {
