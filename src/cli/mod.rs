@@ -24,8 +24,9 @@ pub struct Cli {
     /// Console only: the profile to open (`bats/NAME`, `pitchers/NAME` or a path).
     #[arg(long, global = false)]
     pub profile: Option<String>,
-    /// Console only: plot marker for terminals without Braille fonts.
-    #[arg(long, value_parser = ["braille", "halfblock", "dot"])]
+    /// Console only: plot marker for terminals without Braille fonts; `ascii` also draws the
+    /// whole console in ASCII (the default follows TERM: linux, vt100, dumb).
+    #[arg(long, value_parser = ["braille", "halfblock", "dot", "ascii"])]
     pub marker: Option<String>,
     /// Console only: record to this file instead of `logs/<UTC time>-<profile>.mcap`.
     #[arg(long, conflicts_with = "no_record")]

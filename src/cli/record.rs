@@ -36,8 +36,9 @@ pub struct ReviewArgs {
     /// profile, sweet_spot_m / distance_m, ...).
     #[arg(long, requires = "summary")]
     pub json: bool,
-    /// Console: plot marker for terminals without Braille fonts.
-    #[arg(long, value_parser = ["braille", "halfblock", "dot"])]
+    /// Console: plot marker for terminals without Braille fonts; `ascii` also draws the whole
+    /// console in ASCII.
+    #[arg(long, value_parser = ["braille", "halfblock", "dot", "ascii"])]
     pub marker: Option<String>,
 }
 

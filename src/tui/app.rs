@@ -2,10 +2,14 @@
 //! runner (or a test) carries them out against the engine.
 
 use super::keys::{self, Action, Ctx};
+pub use super::log::Level;
+use super::log::Log;
 use super::theme::Theme;
 use super::view::{HitterView, PitcherView};
+use crate::session::RigStatus;
 use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
 
 /// Which view is in front.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -21,9 +25,9 @@ pub enum Screen {
 pub enum Request {
     /// A line of the script language.
     Script(String),
-    /// Cancel the running solve.
-    Cancel,
-    /// Quit (the runner cancels a running solve and finishes the recording).
+    /// `stop`: halt the motion, its batch and a solve at once.
+    Stop,
+    /// Quit (the runner stops running work and finishes the recording).
     Quit,
     /// Review mode: show step n (0-based) of the recording.
     ReviewStep(usize),
@@ -72,6 +76,16 @@ impl Picker {
             })
             .collect()
     }
+
+    /// The highlighted entry.
+    pub fn current(&self) -> Option<&PickerEntry> {
+        let vis = self.visible();
+        let n = vis.len();
+        if n == 0 {
+            return None;
+        }
+        vis.get(self.selected.min(n - 1)).copied()
+    }
 }
 
 /// The `:` command line.
@@ -103,22 +117,82 @@ impl CommandLine {
     }
 }
 
-/// Severity of a message in the bottom bar / log.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Level {
-    Info,
-    Warn,
-    Error,
-}
-
 /// Review-mode timeline.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Timeline {
     pub step: usize,
     pub steps: usize,
-    /// What the current step is ("hit 3 of 9", "iteration 12 of 40").
+    /// What the current step is ("hit 3", "iteration 12 of run 2").
     pub label: String,
     pub file: String,
+    /// The recording's state (`finished`, `truncated: …`).
+    pub status: String,
+    /// The file was not finished (a killed session): shown on the timeline bar.
+    pub truncated: bool,
+}
+
+/// A question before a risky action.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Confirm {
+    /// Quit while work runs (a second Ctrl-C quits at once).
+    Quit,
+    /// Forget all hits.
+    Reset { hits: usize },
+    /// Reopen the current profile: its work (`what`) would be lost.
+    Reopen {
+        line: String,
+        what: String,
+        screen: Screen,
+    },
+}
+
+/// What covers the views.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Overlay {
+    /// The key map (scrolled by `scroll` rows).
+    Help {
+        scroll: u16,
+    },
+    /// The message log, `scroll` wrapped lines up from the newest.
+    Log {
+        scroll: usize,
+    },
+    Confirm(Confirm),
+}
+
+/// Long work in progress, as the status line shows it.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Activity {
+    /// A motion batch, a solve, or a rig connecting.
+    pub busy: bool,
+    /// What: `swing 3 of 10`, `auto: swing 4`, `throw`, `solve`.
+    pub what: String,
+    /// The console's clock when it began (for the elapsed time).
+    pub since: Option<Instant>,
+}
+
+/// The rig, as the status line shows it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RigLine {
+    /// `SIMULATED`, or the rig's name (its address while connecting).
+    pub name: String,
+    pub simulated: bool,
+    pub status: RigStatus,
+    /// When the current motion started (console clock), and how long the rig said it takes.
+    pub motion_since: Option<Instant>,
+    pub expected_s: Option<f64>,
+}
+
+impl Default for RigLine {
+    fn default() -> Self {
+        Self {
+            name: "SIMULATED".into(),
+            simulated: true,
+            status: RigStatus::None,
+            motion_since: None,
+            expected_s: None,
+        }
+    }
 }
 
 /// The whole console state.
@@ -130,20 +204,28 @@ pub struct App {
     pub hitter: HitterView,
     pub pitcher: PitcherView,
     pub picker: Picker,
+    /// The active profile's file (the picker starts on it and asks before reopening it).
+    pub profile_path: Option<PathBuf>,
     /// Selected hit; `None` follows the newest.
     pub selected_hit: Option<usize>,
-    /// Scroll position in the iteration list; `None` follows the newest.
+    /// Selected iteration (index over all runs); `None` follows the newest.
     pub selected_iteration: Option<usize>,
     /// Panel shown in compact layouts, per screen (hitter, pitcher).
     pub tab: [usize; 2],
     pub command: Option<CommandLine>,
     pub history: Vec<String>,
-    pub help: bool,
-    pub confirm_quit: bool,
-    /// The message in the bottom bar (cleared by the next key).
+    pub overlay: Option<Overlay>,
+    /// The newest message since the last key (also in the log).
     pub message: Option<(Level, String)>,
+    pub log: Log,
     pub recording: Option<String>,
     pub review: Option<Timeline>,
+    pub activity: Activity,
+    pub rig: RigLine,
+    /// When the console started, and "now" for the elapsed times (set by the runner before
+    /// each frame; tests leave them `None` and see no times).
+    pub started: Option<Instant>,
+    pub now: Option<Instant>,
     pub quit: bool,
     /// Test hook (`SWINGLAB_TUI_TEST_PANIC=KEY[:thread]`): this key panics, on the main thread
     /// or in a spawned thread, so tests can check that a panic restores the terminal and
@@ -151,9 +233,19 @@ pub struct App {
     pub panic_key: Option<(char, bool)>,
 }
 
-/// Number of tabs of the compact layouts.
+/// Tabs of the compact layouts.
 pub const HITTER_TABS: [&str; 4] = ["Cost", "Spectrum", "Signals", "Hits"];
-pub const PITCHER_TABS: [&str; 6] = ["Torque", "q̇m", "Power", "Arm", "Margins", "Solver"];
+pub const PITCHER_TABS: [&str; 7] = [
+    "Torque", "Speed", "Power", "Angles", "Arm", "Margins", "Solver",
+];
+
+fn same_file(a: &Path, b: &Path) -> bool {
+    a == b
+        || match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+            (Ok(x), Ok(y)) => x == y,
+            _ => false,
+        }
+}
 
 impl App {
     pub fn new(theme: Theme) -> Self {
@@ -165,6 +257,9 @@ impl App {
 
     /// The key context of the current screen.
     pub fn ctx(&self) -> Ctx {
+        if matches!(self.overlay, Some(Overlay::Log { .. })) {
+            return Ctx::Log;
+        }
         if self.review.is_some() {
             return Ctx::Review;
         }
@@ -173,6 +268,29 @@ impl App {
             Screen::Hitter => Ctx::Hitter,
             Screen::Pitcher => Ctx::Pitcher,
         }
+    }
+
+    /// Whether work runs that quitting would interrupt.
+    pub fn busy(&self) -> bool {
+        self.activity.busy || self.pitcher.solving
+    }
+
+    /// Seconds since the running work began (when the clock is known).
+    pub fn elapsed_s(&self) -> Option<f64> {
+        Some(
+            self.now?
+                .saturating_duration_since(self.activity.since?)
+                .as_secs_f64(),
+        )
+    }
+
+    /// Seconds since the running motion began.
+    pub fn motion_elapsed_s(&self) -> Option<f64> {
+        Some(
+            self.now?
+                .saturating_duration_since(self.rig.motion_since?)
+                .as_secs_f64(),
+        )
     }
 
     /// The hit whose signals are shown.
@@ -184,9 +302,48 @@ impl App {
         Some(self.selected_hit.unwrap_or(n - 1).min(n - 1))
     }
 
-    /// Shows a message in the bottom bar.
+    /// Re-derives what depends on the selection (the shown hit's series, the shown run).
+    pub fn prepare_selection(&mut self) {
+        let h = self.current_hit();
+        if self.hitter.derived.shown != h
+            || self.hitter.derived.cost_points.len() != self.hitter.hits.len()
+        {
+            self.hitter.prepare(h);
+        }
+        self.pitcher.prepare_progress(self.selected_iteration);
+    }
+
+    /// A message: into the log, and on the message line until the next key.
     pub fn say(&mut self, level: Level, text: impl Into<String>) {
-        self.message = Some((level, text.into()));
+        let text = text.into();
+        let at = match (self.started, self.now) {
+            (Some(s), Some(n)) => Some(n.saturating_duration_since(s).as_secs_f64()),
+            _ => None,
+        };
+        self.log.push(level, text.clone(), at);
+        // an error is not hidden by a later notice of the same batch
+        let keep = matches!(self.message, Some((Level::Error, _))) && level != Level::Error;
+        if !keep {
+            self.message = Some((level, text));
+        }
+    }
+
+    /// Opens the picker on the current profile.
+    fn enter_picker(&mut self) {
+        if self.screen != Screen::Picker {
+            self.last_view = self.screen;
+        }
+        self.screen = Screen::Picker;
+        self.picker.filter.clear();
+        let cur = self.profile_path.clone();
+        self.picker.selected = cur
+            .and_then(|p| {
+                self.picker
+                    .visible()
+                    .iter()
+                    .position(|e| same_file(&e.path, &p))
+            })
+            .unwrap_or(0);
     }
 
     /// Handles a terminal key event; only presses count (some terminals also report releases
@@ -196,6 +353,7 @@ impl App {
             return Vec::new();
         }
         self.message = None;
+        self.log.mark_seen();
         if let (Some((c, in_thread)), KeyCode::Char(k)) = (self.panic_key, key.code)
             && c == k
             && self.command.is_none()
@@ -208,22 +366,58 @@ impl App {
                 panic!("injected test panic (main thread)");
             }
         }
-        if self.help {
-            self.help = false;
+        let ctrl_c =
+            key.modifiers.contains(KeyModifiers::CONTROL) && key.code == KeyCode::Char('c');
+        if ctrl_c && self.command.is_none() {
+            if self.overlay == Some(Overlay::Confirm(Confirm::Quit)) || !self.busy() {
+                // a second Ctrl-C while asking quits at once
+                self.overlay = None;
+                self.quit = true;
+                return vec![Request::Stop, Request::Quit];
+            }
+            self.overlay = Some(Overlay::Confirm(Confirm::Quit));
             return Vec::new();
         }
-        if self.confirm_quit {
-            self.confirm_quit = false;
-            return match key.code {
-                KeyCode::Char('y') | KeyCode::Char('Y') | KeyCode::Enter => {
-                    self.quit = true;
-                    vec![Request::Cancel, Request::Quit]
-                }
-                _ => {
-                    self.say(Level::Info, "quit cancelled");
-                    Vec::new()
-                }
-            };
+        match self.overlay.clone() {
+            Some(Overlay::Help { scroll }) => {
+                self.overlay = match key.code {
+                    KeyCode::Up => Some(Overlay::Help {
+                        scroll: scroll.saturating_sub(1),
+                    }),
+                    KeyCode::Down => Some(Overlay::Help { scroll: scroll + 1 }),
+                    KeyCode::PageUp => Some(Overlay::Help {
+                        scroll: scroll.saturating_sub(10),
+                    }),
+                    KeyCode::PageDown => Some(Overlay::Help {
+                        scroll: scroll + 10,
+                    }),
+                    _ => None,
+                };
+                return Vec::new();
+            }
+            Some(Overlay::Log { scroll }) => {
+                let next = match keys::lookup(Ctx::Log, &key) {
+                    Some(Action::SelectPrev) => Some(scroll + 1),
+                    Some(Action::SelectNext) => Some(scroll.saturating_sub(1)),
+                    Some(Action::Jump(n)) if n < 0 => Some(scroll + n.unsigned_abs() as usize),
+                    Some(Action::Jump(n)) => Some(scroll.saturating_sub(n as usize)),
+                    Some(Action::SelectFirst) => Some(usize::MAX / 2),
+                    Some(Action::SelectLast) => Some(0),
+                    Some(Action::Back) => None,
+                    _ => Some(scroll),
+                };
+                self.overlay = next.map(|scroll| Overlay::Log { scroll });
+                return Vec::new();
+            }
+            Some(Overlay::Confirm(c)) => {
+                self.overlay = None;
+                let yes = matches!(
+                    key.code,
+                    KeyCode::Char('y') | KeyCode::Char('Y') | KeyCode::Enter
+                );
+                return self.on_confirm(c, yes);
+            }
+            None => {}
         }
         if self.command.is_some() {
             return self.on_command_key(key);
@@ -240,15 +434,56 @@ impl App {
         self.on_action(action)
     }
 
+    fn on_confirm(&mut self, c: Confirm, yes: bool) -> Vec<Request> {
+        match (c, yes) {
+            (Confirm::Quit, true) => {
+                self.quit = true;
+                vec![Request::Stop, Request::Quit]
+            }
+            (Confirm::Quit, false) => {
+                self.say(Level::Info, "quit cancelled: the work goes on");
+                Vec::new()
+            }
+            (Confirm::Reset { .. }, true) => vec![Request::Script("reset".into())],
+            (Confirm::Reset { .. }, false) => {
+                self.say(Level::Info, "reset cancelled: the hits are kept");
+                Vec::new()
+            }
+            (Confirm::Reopen { line, screen, .. }, true) => {
+                self.picker.filter.clear();
+                self.screen = screen;
+                self.last_view = screen;
+                vec![Request::Script(line)]
+            }
+            (Confirm::Reopen { line, screen, .. }, false) => {
+                self.picker.filter.clear();
+                self.screen = screen;
+                self.last_view = screen;
+                let name = line.trim_start_matches("profile ").to_string();
+                self.say(
+                    Level::Info,
+                    format!("kept the current session of {name} (not reopened)"),
+                );
+                Vec::new()
+            }
+        }
+    }
+
     fn on_action(&mut self, action: Action) -> Vec<Request> {
         match action {
-            Action::Help => self.help = true,
+            Action::Help => self.overlay = Some(Overlay::Help { scroll: 0 }),
+            Action::Log => self.overlay = Some(Overlay::Log { scroll: 0 }),
             Action::Quit => {
-                if self.pitcher.solving {
-                    self.confirm_quit = true;
+                if self.busy() {
+                    self.overlay = Some(Overlay::Confirm(Confirm::Quit));
                 } else {
                     self.quit = true;
                     return vec![Request::Quit];
+                }
+            }
+            Action::Stop => {
+                if self.review.is_none() {
+                    return vec![Request::Stop];
                 }
             }
             Action::CommandLine => {
@@ -259,19 +494,22 @@ impl App {
                 }
             }
             Action::NextView => {
-                self.screen = match self.screen {
+                let next = match self.screen {
                     Screen::Hitter => Screen::Pitcher,
                     Screen::Pitcher if self.review.is_some() => Screen::Hitter,
                     Screen::Pitcher => Screen::Picker,
                     Screen::Picker => Screen::Hitter,
                 };
-                if self.screen != Screen::Picker {
-                    self.last_view = self.screen;
+                if next == Screen::Picker {
+                    self.enter_picker();
+                } else {
+                    self.screen = next;
+                    self.last_view = next;
                 }
             }
             Action::Picker => {
                 if self.review.is_none() {
-                    self.screen = Screen::Picker;
+                    self.enter_picker();
                 }
             }
             Action::Tab(n) => {
@@ -300,16 +538,18 @@ impl App {
                 }
                 self.command = Some(cl);
             }
-            Action::Cancel => {
-                if self.pitcher.solving {
-                    return vec![Request::Cancel];
+            Action::Reset => {
+                let hits = self.hitter.hits.len();
+                if hits == 0 {
+                    return vec![Request::Script("reset".into())];
                 }
+                self.overlay = Some(Overlay::Confirm(Confirm::Reset { hits }));
             }
             Action::ToggleExact => {
                 let on = if self.pitcher.exact { "off" } else { "on" };
                 return vec![Request::Script(format!("set exact {on}"))];
             }
-            Action::Open => {}
+            Action::Open | Action::Back => {}
             Action::Export => {
                 if self.review.is_some() {
                     let topic = match self.screen {
@@ -340,19 +580,19 @@ impl App {
                 Vec::new()
             };
         }
+        let pick = |cur: usize, n: usize| match action {
+            Action::SelectPrev => cur.saturating_sub(1),
+            Action::SelectNext => (cur + 1).min(n - 1),
+            Action::SelectFirst => 0,
+            _ => n - 1,
+        };
         match self.screen {
             Screen::Hitter => {
                 let n = self.hitter.hits.len();
                 if n == 0 {
                     return Vec::new();
                 }
-                let cur = self.current_hit().unwrap_or(0);
-                let next = match action {
-                    Action::SelectPrev => cur.saturating_sub(1),
-                    Action::SelectNext => (cur + 1).min(n - 1),
-                    Action::SelectFirst => 0,
-                    _ => n - 1,
-                };
+                let next = pick(self.current_hit().unwrap_or(0), n);
                 // Selecting the newest hit follows new hits again.
                 self.selected_hit = if next == n - 1 { None } else { Some(next) };
             }
@@ -361,13 +601,7 @@ impl App {
                 if n == 0 {
                     return Vec::new();
                 }
-                let cur = self.selected_iteration.unwrap_or(n - 1).min(n - 1);
-                let next = match action {
-                    Action::SelectPrev => cur.saturating_sub(1),
-                    Action::SelectNext => (cur + 1).min(n - 1),
-                    Action::SelectFirst => 0,
-                    _ => n - 1,
-                };
+                let next = pick(self.selected_iteration.unwrap_or(n - 1).min(n - 1), n);
                 self.selected_iteration = if next == n - 1 { None } else { Some(next) };
             }
             Screen::Picker => {
@@ -375,16 +609,34 @@ impl App {
                 if n == 0 {
                     return Vec::new();
                 }
-                let cur = self.picker.selected.min(n - 1);
-                self.picker.selected = match action {
-                    Action::SelectPrev => cur.saturating_sub(1),
-                    Action::SelectNext => (cur + 1).min(n - 1),
-                    Action::SelectFirst => 0,
-                    _ => n - 1,
-                };
+                self.picker.selected = pick(self.picker.selected.min(n - 1), n);
             }
         }
+        self.prepare_selection();
         Vec::new()
+    }
+
+    /// What reopening the current profile would discard (`None`: nothing).
+    fn work_of_current(&self, kind: ProfileKind) -> Option<String> {
+        match kind {
+            ProfileKind::Bat if !self.hitter.hits.is_empty() => {
+                Some(format!("its {} hit(s) and the fit", self.hitter.hits.len()))
+            }
+            ProfileKind::Pitcher => {
+                let mut w = Vec::new();
+                if self.pitcher.solution.is_some() || !self.pitcher.progress.is_empty() {
+                    w.push("its solution");
+                }
+                if self.pitcher.limits_changed {
+                    w.push("the changed limits");
+                }
+                if self.pitcher.throws > 0 {
+                    w.push("its throws");
+                }
+                (!w.is_empty()).then(|| w.join(" and "))
+            }
+            ProfileKind::Bat => None,
+        }
     }
 
     /// Picker keys: typing filters, Enter opens, Esc goes back. `None` = not handled here.
@@ -412,8 +664,12 @@ impl App {
                 Some(Vec::new())
             }
             KeyCode::Enter => {
-                let vis = self.picker.visible();
-                let Some(e) = vis.get(self.picker.selected.min(vis.len().saturating_sub(1))) else {
+                let Some(e) = self.picker.current().cloned() else {
+                    let f = self.picker.filter.clone();
+                    self.say(
+                        Level::Warn,
+                        format!("no profile matches `{f}`: Backspace or Esc clears the filter"),
+                    );
                     return Some(Vec::new());
                 };
                 if let Err(err) = &e.summary {
@@ -422,12 +678,21 @@ impl App {
                     return Some(Vec::new());
                 }
                 let line = format!("profile {}", e.name);
-                let kind = e.kind;
-                self.screen = match kind {
+                let screen = match e.kind {
                     ProfileKind::Bat => Screen::Hitter,
                     ProfileKind::Pitcher => Screen::Pitcher,
                 };
-                self.last_view = self.screen;
+                let is_current = self
+                    .profile_path
+                    .as_ref()
+                    .is_some_and(|p| same_file(&e.path, p));
+                if is_current && let Some(what) = self.work_of_current(e.kind) {
+                    self.overlay = Some(Overlay::Confirm(Confirm::Reopen { line, what, screen }));
+                    return Some(Vec::new());
+                }
+                self.picker.filter.clear();
+                self.screen = screen;
+                self.last_view = screen;
                 Some(vec![Request::Script(line)])
             }
             _ => None,
@@ -461,12 +726,11 @@ impl App {
                     if self.history.last() != Some(&line) {
                         self.history.push(line.clone());
                     }
-                    if line == "q" || line == "quit" {
-                        return self.on_action(Action::Quit);
-                    }
-                    if line == "help" || line == "?" {
-                        self.help = true;
-                        return Vec::new();
+                    match line.as_str() {
+                        "q" | "quit" => return self.on_action(Action::Quit),
+                        "help" | "?" => return self.on_action(Action::Help),
+                        "log" | "messages" => return self.on_action(Action::Log),
+                        _ => {}
                     }
                     // one script of two lines: the second runs only if the first succeeds
                     return vec![Request::Script(match then {
@@ -537,6 +801,13 @@ mod tests {
         }
     }
 
+    fn ctrl_c() -> KeyEvent {
+        KeyEvent {
+            modifiers: KeyModifiers::CONTROL,
+            ..press(KeyCode::Char('c'))
+        }
+    }
+
     #[test]
     fn releases_are_ignored() {
         let mut app = App::default();
@@ -587,27 +858,86 @@ mod tests {
             app.on_key(press(KeyCode::Enter)),
             vec![Request::Script("set qmax 5\nsolve".into())]
         );
+        // `:log` opens the log
+        app.on_key(press(KeyCode::Char(':')));
+        for c in "log".chars() {
+            app.on_key(press(KeyCode::Char(c)));
+        }
+        assert!(app.on_key(press(KeyCode::Enter)).is_empty());
+        assert_eq!(app.overlay, Some(Overlay::Log { scroll: 0 }));
+        app.on_key(press(KeyCode::Up));
+        assert_eq!(app.overlay, Some(Overlay::Log { scroll: 1 }));
+        app.on_key(press(KeyCode::Esc));
+        assert_eq!(app.overlay, None);
     }
 
     #[test]
-    fn quit_asks_while_solving() {
+    fn quit_asks_while_busy_and_a_second_ctrl_c_forces_it() {
         let mut app = App {
             screen: Screen::Pitcher,
             ..Default::default()
         };
         app.pitcher.solving = true;
         assert!(app.on_key(press(KeyCode::Char('q'))).is_empty());
-        assert!(app.confirm_quit && !app.quit);
+        assert!(app.overlay == Some(Overlay::Confirm(Confirm::Quit)) && !app.quit);
         assert!(app.on_key(press(KeyCode::Char('n'))).is_empty());
         assert!(!app.quit);
         app.on_key(press(KeyCode::Char('q')));
         assert_eq!(
             app.on_key(press(KeyCode::Char('y'))),
-            vec![Request::Cancel, Request::Quit]
+            vec![Request::Stop, Request::Quit]
         );
         assert!(app.quit);
+        // Ctrl-C asks while busy, a second one quits
+        let mut busy = App::default();
+        busy.activity.busy = true;
+        assert!(busy.on_key(ctrl_c()).is_empty());
+        assert!(!busy.quit);
+        assert_eq!(busy.on_key(ctrl_c()), vec![Request::Stop, Request::Quit]);
+        assert!(busy.quit);
         let mut idle = App::default();
         assert_eq!(idle.on_key(press(KeyCode::Char('q'))), vec![Request::Quit]);
+        let mut idle = App::default();
+        assert_eq!(idle.on_key(ctrl_c()), vec![Request::Stop, Request::Quit]);
+    }
+
+    #[test]
+    fn stop_key_and_reset_asks() {
+        let mut app = App::default();
+        assert_eq!(app.on_key(press(KeyCode::Char('x'))), vec![Request::Stop]);
+        assert_eq!(app.on_key(press(KeyCode::Esc)), vec![Request::Stop]);
+        // nothing to lose: reset at once
+        assert_eq!(
+            app.on_key(press(KeyCode::Char('r'))),
+            vec![Request::Script("reset".into())]
+        );
+        app.hitter.hits.push(Default::default());
+        assert!(app.on_key(press(KeyCode::Char('r'))).is_empty());
+        assert_eq!(
+            app.overlay,
+            Some(Overlay::Confirm(Confirm::Reset { hits: 1 }))
+        );
+        assert!(app.on_key(press(KeyCode::Char('n'))).is_empty());
+        assert!(app.overlay.is_none());
+        app.on_key(press(KeyCode::Char('r')));
+        assert_eq!(
+            app.on_key(press(KeyCode::Char('y'))),
+            vec![Request::Script("reset".into())]
+        );
+    }
+
+    #[test]
+    fn messages_go_to_the_log() {
+        let mut app = App::default();
+        app.say(Level::Error, "first, an error");
+        app.say(Level::Info, "then a notice");
+        // the error keeps the message line; both are in the log
+        assert_eq!(app.message.as_ref().map(|m| m.0), Some(Level::Error));
+        assert_eq!(app.log.len(), 2);
+        assert_eq!(app.log.unseen(), 2);
+        app.on_key(press(KeyCode::Char('?')));
+        assert!(app.message.is_none());
+        assert_eq!(app.log.unseen(), 0);
     }
 
     #[test]
@@ -640,18 +970,14 @@ mod tests {
             app.on_key(press(KeyCode::End)),
             vec![Request::ReviewStep(49)]
         );
-        // review is read-only: no command line
+        // review is read-only: no command line, no stop
         assert!(app.on_key(press(KeyCode::Char(':'))).is_empty());
         assert!(app.command.is_none());
+        assert!(app.on_key(press(KeyCode::Char('x'))).is_empty());
     }
 
-    #[test]
-    fn picker_filters_and_opens() {
-        let mut app = App {
-            screen: Screen::Picker,
-            ..Default::default()
-        };
-        app.picker.entries = vec![
+    fn entries() -> Vec<PickerEntry> {
+        vec![
             PickerEntry {
                 kind: ProfileKind::Bat,
                 name: "bats/wood-rod".into(),
@@ -670,7 +996,15 @@ mod tests {
                 path: "profiles/pitchers/dlr.toml".into(),
                 summary: Ok("Q_max 3.7".into()),
             },
-        ];
+        ]
+    }
+
+    #[test]
+    fn picker_filters_opens_and_clears_the_filter() {
+        let mut app = App::default();
+        app.picker.entries = entries();
+        app.on_key(press(KeyCode::Char('P')));
+        assert_eq!(app.screen, Screen::Picker);
         for c in "pit".chars() {
             app.on_key(press(KeyCode::Char(c)));
         }
@@ -678,10 +1012,51 @@ mod tests {
         let r = app.on_key(press(KeyCode::Enter));
         assert_eq!(r, vec![Request::Script("profile pitchers/dlr".into())]);
         assert_eq!(app.screen, Screen::Pitcher);
+        assert!(app.picker.filter.is_empty(), "the filter is cleared");
         // a broken profile gives a message, no request
         app.screen = Screen::Picker;
         app.picker.filter = "broken".into();
         assert!(app.on_key(press(KeyCode::Enter)).is_empty());
         assert!(matches!(app.message, Some((Level::Error, _))));
+        // no match: a message, not silence
+        app.picker.filter = "zzz".into();
+        assert!(app.on_key(press(KeyCode::Enter)).is_empty());
+        assert!(matches!(app.message, Some((Level::Warn, _))));
+    }
+
+    #[test]
+    fn picker_starts_on_the_current_profile_and_asks_before_reopening() {
+        let mut app = App {
+            screen: Screen::Pitcher,
+            profile_path: Some("profiles/pitchers/dlr.toml".into()),
+            ..Default::default()
+        };
+        app.picker.entries = entries();
+        app.on_key(press(KeyCode::Char('P')));
+        assert_eq!(
+            app.picker.current().map(|e| e.name.as_str()),
+            Some("pitchers/dlr")
+        );
+        // nothing to lose: reopens at once
+        assert_eq!(
+            app.on_key(press(KeyCode::Enter)),
+            vec![Request::Script("profile pitchers/dlr".into())]
+        );
+        app.pitcher.limits_changed = true;
+        app.on_key(press(KeyCode::Char('P')));
+        assert!(app.on_key(press(KeyCode::Enter)).is_empty());
+        assert!(matches!(
+            app.overlay,
+            Some(Overlay::Confirm(Confirm::Reopen { .. }))
+        ));
+        // no: back to the view, the work kept
+        assert!(app.on_key(press(KeyCode::Char('n'))).is_empty());
+        assert_eq!(app.screen, Screen::Pitcher);
+        app.on_key(press(KeyCode::Char('P')));
+        app.on_key(press(KeyCode::Enter));
+        assert_eq!(
+            app.on_key(press(KeyCode::Char('y'))),
+            vec![Request::Script("profile pitchers/dlr".into())]
+        );
     }
 }

@@ -1,64 +1,126 @@
 //! The live console: a [`Shell`] over the session engine.
 //!
 //! Every key and every `:` line becomes a line of the script language, parsed by the engine's
-//! own parser ([`Command::parse`]) and handed to [`Engine::handle`] — exactly what a script
-//! does, so the `/command` topic of a TUI recording replays headless. The view is copied from
-//! the engine's read-only state ([`Engine::hitter`], [`Engine::pitcher`]) after each command and
-//! each worker wake-up; nothing is computed here.
+//! own parser ([`script::parse`]) and handed to [`Engine::handle`] — exactly what a script
+//! does, so the `/command` topic of a TUI recording replays headless.
+//!
+//! The view is copied from the engine's read-only state ([`Engine::hitter`],
+//! [`Engine::pitcher`], [`Engine::rig`]) by [`Live::sync`]: after each command, and before a
+//! frame when the engine's waker fired ([`Shell::refresh`]). The copy is incremental: a
+//! subscriber counts the events that change each view, so a view whose counter did not move
+//! is not touched; new iterations are appended (never the whole list again); the solution and
+//! the throws are shared by `Arc`, not copied. Nothing is computed here.
 
-use super::app::{App, Level, Request, Screen};
+use super::app::{Activity, App, Level, Request, Screen};
 use super::runtime::{Msg, Shell};
-use super::view::{
-    FitView, HitRow, HitSignals, LimitsView, MarginRow, ProgressRow, SolutionView, TrajectoryView,
-};
+use super::view::{HitRow, HitSignals};
 use crate::hitter::StopReason;
 use crate::session::recording::RecordingHandle;
 use crate::session::script::{self, Item};
-use crate::session::{Command, Engine, Event, EventKind, Experiment, HitRecord};
+use crate::session::{
+    Command, Engine, Event, EventKind, Experiment, HitRecord, RigMode, RigStatus,
+};
 use std::sync::mpsc::Sender;
 use std::sync::{Arc, Mutex};
+use std::time::Instant;
 
-/// Notices from the engine, collected by a subscriber for the bottom bar.
-type Notices = Arc<Mutex<Vec<(Level, String)>>>;
+/// What the subscriber collects between two syncs.
+#[derive(Default)]
+struct Inbox {
+    /// Notices for the message log.
+    notices: Vec<(Level, String)>,
+    /// Counters of the events that change the hitter view, the pitcher view, and the
+    /// optimiser's iteration list (a new solve starts it again).
+    hitter: u64,
+    pitcher: u64,
+    solves: u64,
+}
+
+type Shared = Arc<Mutex<Inbox>>;
 
 /// The engine adapter.
 pub struct Live {
     pub engine: Engine,
     pub recording: Option<RecordingHandle>,
-    notices: Notices,
+    inbox: Shared,
     /// Identity of the hits already copied into the view (signals are copied once).
     seen_hits: Vec<*const HitRecord>,
     seen_solution: Option<*const crate::pitch::Solution>,
+    seen_throw: Option<*const crate::session::ThrowRecord>,
     seen_profile: (String, String),
+    /// Counters at the last sync (`None`: never synced).
+    seen_counts: Option<(u64, u64, u64)>,
+    seen_progress: usize,
+    seen_motion: Option<u64>,
+    /// The engine's waker fired since the last sync.
+    dirty: bool,
+}
+
+fn level_of(s: &str) -> Level {
+    match s {
+        "error" => Level::Error,
+        "warning" => Level::Warn,
+        _ => Level::Info,
+    }
 }
 
 impl Live {
     /// Wraps an engine (with its recorder already subscribed). `waker` (if any) receives
-    /// `Msg::Engine` whenever the worker thread has news.
+    /// `Msg::Engine` whenever a worker (the rig, the optimiser) has news.
     pub fn new(
         mut engine: Engine,
         recording: Option<RecordingHandle>,
         waker: Option<Sender<Msg>>,
     ) -> Self {
-        let notices: Notices = Arc::new(Mutex::new(Vec::new()));
-        let n = notices.clone();
+        let inbox: Shared = Arc::new(Mutex::new(Inbox::default()));
+        let n = inbox.clone();
         engine.subscribe(Box::new(move |ev: &Event| {
-            let item = match &ev.kind {
-                EventKind::Notice { level, text } => Some((
-                    match level.as_str() {
-                        "error" => Level::Error,
-                        "warning" => Level::Warn,
-                        _ => Level::Info,
+            let Ok(mut q) = n.lock() else {
+                return;
+            };
+            let note = match &ev.kind {
+                EventKind::Notice { level, text } => Some((level_of(level), text.clone())),
+                EventKind::Stopped { .. }
+                | EventKind::Param { .. }
+                | EventKind::Solved { .. }
+                | EventKind::Refit { .. }
+                | EventKind::Reset
+                | EventKind::Thrown(_)
+                | EventKind::Pitched(_) => Some((Level::Info, ev.human())),
+                EventKind::Rig { status, text, .. } => Some((
+                    if matches!(status, RigStatus::Lost(_)) {
+                        Level::Error
+                    } else {
+                        Level::Info
                     },
-                    text.clone(),
+                    format!("rig: {text}"),
                 )),
-                EventKind::Stopped { .. } | EventKind::Param { .. } | EventKind::Solved { .. } => {
-                    Some((Level::Info, ev.human()))
+                EventKind::MotionHalted { what, reason, .. } => {
+                    Some((Level::Warn, format!("{what} halted: {reason}")))
                 }
                 _ => None,
             };
-            if let (Some(item), Ok(mut q)) = (item, n.lock()) {
-                q.push(item);
+            match &ev.kind {
+                EventKind::Hit(_)
+                | EventKind::Refit { .. }
+                | EventKind::Reset
+                | EventKind::Stopped { .. } => q.hitter += 1,
+                EventKind::SolveStarted { .. } => {
+                    q.pitcher += 1;
+                    q.solves += 1;
+                }
+                EventKind::Iterate(_)
+                | EventKind::Solved { .. }
+                | EventKind::Pitched(_)
+                | EventKind::Thrown(_) => q.pitcher += 1,
+                EventKind::Session { .. } | EventKind::Param { .. } => {
+                    q.hitter += 1;
+                    q.pitcher += 1;
+                }
+                _ => {}
+            }
+            if let Some(n) = note {
+                q.notices.push(n);
             }
         }));
         engine.set_source("tui");
@@ -73,17 +135,22 @@ impl Live {
         Self {
             engine,
             recording,
-            notices,
+            inbox,
             seen_hits: Vec::new(),
             seen_solution: None,
+            seen_throw: None,
             seen_profile: (String::new(), String::new()),
+            seen_counts: None,
+            seen_progress: 0,
+            seen_motion: None,
+            dirty: false,
         }
     }
 
     /// Runs one line of the script language (as typed on the `:` line or sent by a key),
     /// parsed by the engine's script parser: any command, or an `expect` whose result is shown
-    /// in the bottom bar. Unlike a headless script the console does not wait for a solve: the
-    /// worker's progress arrives through the waker.
+    /// on the message line. Unlike a headless script the console does not wait for long work:
+    /// its progress arrives through the waker.
     pub fn run_line(&mut self, line: &str, app: &mut App) {
         let parsed = match script::parse("command line", line) {
             Ok(s) => s,
@@ -96,10 +163,16 @@ impl Live {
             match &l.item {
                 Item::Command(cmd) => {
                     if let Err(e) = self.engine.handle(cmd) {
-                        // the engine also emitted it as an error notice
-                        self.notices_take();
-                        app.say(Level::Error, format!("{}: {}", l.text, e.0));
-                        self.sync_keep_message(app);
+                        // the engine also emitted it as an error notice: say it once, with the
+                        // line that failed in front (unless the error already names it)
+                        self.take_notices();
+                        let text = if e.0.starts_with(l.text.trim()) {
+                            e.0.clone()
+                        } else {
+                            format!("{}: {}", l.text.trim(), e.0)
+                        };
+                        self.sync(app);
+                        app.say(Level::Error, text);
                         return;
                     }
                     if let Command::Profile(_) = cmd {
@@ -109,6 +182,8 @@ impl Live {
                             None => app.screen,
                         };
                         app.last_view = app.screen;
+                        app.selected_hit = None;
+                        app.selected_iteration = None;
                     }
                     self.sync(app);
                 }
@@ -127,40 +202,80 @@ impl Live {
         }
     }
 
-    fn sync_keep_message(&mut self, app: &mut App) {
-        let m = app.message.take();
-        self.sync(app);
-        if m.is_some() {
-            app.message = m;
-        }
-    }
-
-    fn notices_take(&self) -> Vec<(Level, String)> {
-        self.notices
+    fn take_notices(&self) -> Vec<(Level, String)> {
+        self.inbox
             .lock()
-            .map(|mut q| std::mem::take(&mut *q))
+            .map(|mut q| std::mem::take(&mut q.notices))
             .unwrap_or_default()
     }
 
-    /// Copies the engine's state into the view model.
+    /// Copies the engine's state into the view model (incrementally, see the module docs).
     pub fn sync(&mut self, app: &mut App) {
-        // the last notice wins the bottom bar; errors before others
-        let notes = self.notices_take();
-        if let Some(n) = notes
-            .iter()
-            .rev()
-            .find(|n| n.0 == Level::Error)
-            .or(notes.last())
-        {
-            app.say(n.0, n.1.clone());
+        self.dirty = false;
+        let (notes, counts) = match self.inbox.lock() {
+            Ok(mut q) => (
+                std::mem::take(&mut q.notices),
+                (q.hitter, q.pitcher, q.solves),
+            ),
+            Err(_) => (Vec::new(), (0, 0, 0)),
+        };
+        for (level, text) in notes {
+            app.say(level, text);
         }
         app.recording = self
             .recording
             .as_ref()
             .and_then(|h| h.path())
             .map(|p| p.display().to_string());
-        self.sync_hitter(app);
-        self.sync_pitcher(app);
+        app.profile_path = match self.engine.active() {
+            Some(Experiment::Hitter) => self.engine.hitter().map(|h| h.profile.path.clone()),
+            Some(Experiment::Pitcher) => self.engine.pitcher().map(|p| p.profile.path.clone()),
+            None => None,
+        };
+        self.sync_activity(app);
+        let seen = self.seen_counts;
+        self.seen_counts = Some(counts);
+        if seen.is_none_or(|s| s.0 != counts.0) {
+            self.sync_hitter(app);
+        }
+        if seen.is_none_or(|s| s.1 != counts.1) {
+            let new_solve = seen.is_none_or(|s| s.2 != counts.2);
+            self.sync_pitcher(app, new_solve);
+        }
+    }
+
+    fn sync_activity(&mut self, app: &mut App) {
+        let busy = self.engine.busy();
+        let solving = self.engine.pitcher().is_some_and(|p| p.solving);
+        let what = match self.engine.job_progress() {
+            Some(("swing", done, Some(total))) => {
+                format!("swing {} of {total}", (done + 1).min(total))
+            }
+            Some(("swing", done, None)) => format!("auto: swing {}", done + 1),
+            Some((what, _, _)) => what.to_string(),
+            None if solving => "solve".to_string(),
+            None if busy => "rig".to_string(),
+            None => String::new(),
+        };
+        app.activity = Activity {
+            busy,
+            since: if busy {
+                app.activity.since.or_else(|| Some(Instant::now()))
+            } else {
+                None
+            },
+            what,
+        };
+        let rig = self.engine.rig();
+        app.rig.name = rig.name();
+        app.rig.simulated = rig.mode == RigMode::Simulated;
+        app.rig.status = rig.status.clone();
+        let motion = rig.motion.as_ref().map(|m| m.id);
+        if motion != self.seen_motion {
+            self.seen_motion = motion;
+            app.rig.motion_since = motion.map(|_| Instant::now());
+        }
+        app.rig.expected_s = rig.motion.as_ref().and_then(|m| m.expected_duration_s);
     }
 
     fn sync_hitter(&mut self, app: &mut App) {
@@ -220,86 +335,53 @@ impl Live {
         }
         self.seen_hits = ptrs;
         self.seen_profile = profile_key;
-        v.fit = h.fit.map(|f| FitView {
-            coefficients: f.coefficients,
-            x_min_m: f.x_min_m,
-            p_min_m: f.p_min_m,
-        });
+        v.fit = h.fit;
         v.next_x_m = Some(h.next_x_m);
         v.converged = h.stopped == Some(StopReason::Converged);
         v.stop_reason = h
             .stopped
             .map(|r| crate::session::hitter::stop_name(r).to_string());
-        v.prepare();
+        let shown = app.current_hit();
+        app.hitter.prepare(shown);
     }
 
-    fn sync_pitcher(&mut self, app: &mut App) {
+    fn sync_pitcher(&mut self, app: &mut App, new_solve: bool) {
         let Some(p) = self.engine.pitcher() else {
             return;
         };
         let v = &mut app.pitcher;
         v.profile = p.profile.name.clone();
-        v.limits = LimitsView {
-            tau_max_nm: p.limits.tau_max_nm,
-            tau_rate_max_nm_per_s: p.limits.tau_rate_max_nm_per_s,
-            qm_dot_max_rad_s: p.limits.qm_dot_max_rad_s,
-            power_max_w: p.limits.power_max_w,
-            spring_range_rad: p.limits.spring_range_rad,
-        };
+        v.limits = p.limits.clone();
+        v.limits_changed = p.limits != p.profile.limits;
         v.exact = p.exact;
         v.link_lengths_m = (p.profile.arm.l1_m, p.profile.arm.l2_m);
         v.solving = p.solving;
         v.status = p.last_status.clone().unwrap_or_default();
-        v.progress = p
-            .progress
-            .iter()
-            .map(|r| ProgressRow {
-                iteration: r.iteration,
-                objective: r.objective,
-                distance_m: r.distance_m,
-                constraint_violation: r.constraint_violation,
-                step_size: r.step_size,
-            })
-            .collect();
-        let ptr = p.last.as_ref().map(Arc::as_ptr);
-        if ptr != self.seen_solution {
-            self.seen_solution = ptr;
-            v.solution = p.last.as_ref().map(|s| SolutionView {
-                distance_m: s.distance_m,
-                t_r_s: s.t_r_s,
-                x_r_m: s.x_r_m,
-                release_speed_mps: s.release_speed_mps,
-                release_angle_deg: s.release_angle_deg,
-                iterations: s.iterations,
-                converged: s.converged,
-                trajectory: TrajectoryView {
-                    t_s: s.trajectory.t_s.clone(),
-                    tau: s.trajectory.tau.clone(),
-                    qm_dot: s.trajectory.qm_dot.clone(),
-                    power: s.trajectory.power.clone(),
-                    q1: s.trajectory.q1.clone(),
-                    q2: s.trajectory.q2.clone(),
-                    ball_x_m: s.trajectory.ball_x_m.clone(),
-                    ball_y_m: s.trajectory.ball_y_m.clone(),
-                },
-                margins: s
-                    .margins
-                    .iter()
-                    .map(|m| MarginRow {
-                        name: m.name.clone(),
-                        limit: m.limit,
-                        peak: m.peak,
-                        margin: m.margin,
-                        worst_time_s: m.worst_time_s,
-                    })
-                    .collect(),
-                warnings: s.warnings.clone(),
-            });
+        v.throws = p.throws.len();
+        // iterations: appended, never copied again (a new solve starts the list anew)
+        if new_solve || p.progress.len() < self.seen_progress {
+            v.clear_progress();
+            self.seen_progress = 0;
+            app.selected_iteration = None;
         }
-        if let Some(s) = v.solution.as_mut() {
-            s.iterations = p.iterations.max(s.iterations);
+        v.push_progress(&p.progress[self.seen_progress..]);
+        self.seen_progress = p.progress.len();
+        // the solution and the throw that executed it: shared, re-derived only when new
+        let sol = p.last.as_ref().map(Arc::as_ptr);
+        let throw = p
+            .throws
+            .last()
+            .filter(|t| p.last.as_ref().is_some_and(|s| Arc::ptr_eq(&t.planned, s)));
+        let throw_ptr = throw.map(Arc::as_ptr);
+        if sol != self.seen_solution || throw_ptr != self.seen_throw {
+            self.seen_solution = sol;
+            self.seen_throw = throw_ptr;
+            v.solution = p.last.clone();
+            v.throw = throw.cloned();
+            v.prepare();
         }
-        v.prepare();
+        let sel = app.selected_iteration;
+        app.pitcher.prepare_progress(sel);
     }
 }
 
@@ -307,9 +389,14 @@ impl Shell for Live {
     fn request(&mut self, req: Request, app: &mut App) {
         match req {
             Request::Script(line) => self.run_line(&line, app),
-            Request::Cancel => {
-                if self.engine.busy() {
-                    self.run_line("cancel", app);
+            Request::Stop => {
+                let busy = self.engine.busy();
+                self.run_line("stop", app);
+                if !busy {
+                    app.say(
+                        Level::Info,
+                        "stop: nothing was running (the rig was told to stop)",
+                    );
                 }
             }
             Request::Quit => {}
@@ -317,10 +404,23 @@ impl Shell for Live {
         }
     }
 
-    fn poll(&mut self, app: &mut App) {
+    fn poll(&mut self, _app: &mut App) {
         if self.engine.poll() {
-            self.sync(app);
+            self.dirty = true;
         }
+    }
+
+    fn refresh(&mut self, app: &mut App) {
+        if self.dirty {
+            self.sync(app);
+        } else {
+            // the clocks of the status line move while work runs
+            self.sync_activity(app);
+        }
+    }
+
+    fn busy(&self) -> bool {
+        self.engine.busy()
     }
 
     fn finish(&mut self, _app: &mut App) -> Option<String> {

@@ -1,36 +1,45 @@
-//! The operator console (issue 5): a ratatui shell over the session engine.
+//! The operator console (issues 5, 10, 14): a ratatui shell over the session engine.
 //!
 //! - [`term`]: terminal lifecycle (raw mode, alternate screen, restore on quit / error / panic
 //!   in any thread);
-//! - [`theme`]: colour policy (16 ANSI colours, truecolor when `COLORTERM` says so, `NO_COLOR`)
-//!   and the plot marker (`braille|halfblock|dot`);
-//! - [`keys`]: the key map (the `?` overlay is generated from it);
-//! - [`app`]: the console state and key handling (pure: keys in, requests out);
-//! - [`view`]: the plain data the views draw (copied from the engine's state or a recording);
-//! - [`draw`]: `draw(frame, app)`, pure; [`plot`]: the plot widget.
+//! - [`theme`], [`charset`]: colour policy (16 ANSI colours, truecolor when `COLORTERM` says
+//!   so, `NO_COLOR`), the plot marker and the character set (Unicode, the Linux console, ASCII);
+//! - [`keys`]: the key map (the `?` overlay, the hint bar and the docs' key table are generated
+//!   from it);
+//! - [`app`]: the console state and key handling (pure: keys in, requests out); [`log`]: the
+//!   message log;
+//! - [`view`]: what the views draw (the engine's own types, shared; series derived once);
+//! - [`live`] / [`review`]: the shells that fill it from the engine or a recording;
+//!   [`runtime`]: the event loop;
+//! - [`render`]: `draw(frame, app)`, one file per region, pure; [`widgets`]: the plot and the
+//!   other shared widgets.
 
 pub mod app;
-pub mod draw;
+pub mod charset;
 pub mod keys;
 pub mod live;
+pub mod log;
 pub mod picker;
-pub mod plot;
+pub mod render;
 pub mod review;
 pub mod runtime;
 pub mod sample;
 pub mod term;
 pub mod theme;
 pub mod view;
+pub mod widgets;
 
 pub use app::App;
-pub use draw::draw;
+pub use render::draw;
+pub use widgets::plot;
 
 use std::process::ExitCode;
 
 /// Options of the console.
 #[derive(Clone, Debug, Default)]
 pub struct TuiOptions {
-    /// `--marker braille|halfblock|dot`; `None`: `SWINGLAB_MARKER` or braille.
+    /// `--marker braille|halfblock|dot|ascii`; `None`: `SWINGLAB_MARKER`, or the character
+    /// set's own (braille; half blocks on the Linux console; `*` in ASCII).
     pub marker: Option<String>,
     /// The profile to open (`bats/NAME`, `pitchers/NAME` or a path); `None`: `SWINGLAB_PROFILE`
     /// or `bats/wood-rod`.
@@ -48,7 +57,8 @@ pub fn run_default() -> anyhow::Result<ExitCode> {
 
 /// The console with options.
 ///
-/// Environment (until the CLI wires flags): `SWINGLAB_MARKER=braille|halfblock|dot`,
+/// Environment: `SWINGLAB_MARKER=braille|halfblock|dot|ascii`,
+/// `SWINGLAB_CHARSET=unicode|linux|ascii` (default from `TERM`),
 /// `SWINGLAB_PROFILE=NAME` (the profile to open, default `bats/wood-rod`),
 /// `SWINGLAB_RECORD=FILE|off` (default `logs/<UTC time>-<profile>.mcap`), `NO_COLOR`,
 /// `COLORTERM`.
@@ -99,6 +109,7 @@ pub fn run(opts: TuiOptions) -> anyhow::Result<ExitCode> {
     });
     let mut live = live::Live::new(engine, handle, Some(tx.clone()));
     let mut app = App::new(theme);
+    app.started = Some(std::time::Instant::now());
     app.panic_key = std::env::var("SWINGLAB_TUI_TEST_PANIC").ok().and_then(|v| {
         let mut it = v.splitn(2, ':');
         let c = it.next()?.chars().next()?;
@@ -144,7 +155,7 @@ pub fn review_with(path: &std::path::Path, opts: &TuiOptions) -> anyhow::Result<
 fn make_theme(opts: &TuiOptions) -> anyhow::Result<theme::Theme> {
     let mut theme = theme::Theme::from_env().map_err(anyhow::Error::msg)?;
     if let Some(m) = &opts.marker {
-        theme.marker = theme::parse_marker(m).map_err(anyhow::Error::msg)?;
+        theme = theme.with_marker(theme::parse_marker(m).map_err(anyhow::Error::msg)?);
     }
     Ok(theme)
 }
@@ -178,19 +189,58 @@ pub fn run_shell(
     result.map(|()| ExitCode::SUCCESS)
 }
 
-/// Frame time of a full redraw (every cell re-sent) at 200×60 of the hitter and pitcher views,
+/// Frame time of a full redraw (every cell re-sent) of the hitter, pitcher (after a throw: the
+/// measured traces too) and picker views at 200×60, and of the pitcher at 80×24 and in ASCII,
 /// on ratatui's `TestBackend` with the synthetic [`sample::sample_app`] data (9 hits of 4096
-/// samples, a 400-sample solution). Reports the median (the machine may be shared).
+/// samples, a 400-sample solution, a 5 kHz throw). Reports the median (the machine may be
+/// shared).
 pub fn bench(report: &mut dyn FnMut(&str, f64, &str)) {
     use ratatui::{Terminal, backend::TestBackend};
-    let Ok(mut terminal) = Terminal::new(TestBackend::new(200, 60));
     let mut app = sample::sample_app(theme::Theme::default());
-    for (name, screen) in [
-        ("tui_redraw_hitter_200x60", app::Screen::Hitter),
-        ("tui_redraw_pitcher_200x60", app::Screen::Pitcher),
-        ("tui_redraw_picker_200x60", app::Screen::Picker),
+    for (name, screen, w, h, ascii) in [
+        (
+            "tui_redraw_hitter_200x60",
+            app::Screen::Hitter,
+            200,
+            60,
+            false,
+        ),
+        (
+            "tui_redraw_pitcher_200x60",
+            app::Screen::Pitcher,
+            200,
+            60,
+            false,
+        ),
+        (
+            "tui_redraw_picker_200x60",
+            app::Screen::Picker,
+            200,
+            60,
+            false,
+        ),
+        (
+            "tui_redraw_pitcher_80x24",
+            app::Screen::Pitcher,
+            80,
+            24,
+            false,
+        ),
+        (
+            "tui_redraw_pitcher_80x24_ascii",
+            app::Screen::Pitcher,
+            80,
+            24,
+            true,
+        ),
     ] {
+        let Ok(mut terminal) = Terminal::new(TestBackend::new(w, h));
         app.screen = screen;
+        app.theme = if ascii {
+            theme::Theme::default().with_charset(charset::Charset::Ascii)
+        } else {
+            theme::Theme::default()
+        };
         let reps = 50;
         let mut times = Vec::with_capacity(reps);
         for i in 0..reps + 3 {

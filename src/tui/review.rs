@@ -7,16 +7,22 @@
 //! ones (the selected hit's `/hitter/signal` and `/hitter/spectrum`, the current
 //! `/pitcher/trajectory`) are loaded from the file only for the step shown, so a 10 000-hit
 //! recording stays interactive. Nothing is re-simulated.
+//!
+//! The pitcher's solution, margins and iterations are built as the engine's own types
+//! ([`crate::pitch::Solution`], [`crate::pitch::Margin`], [`crate::pitch::Progress`]) in one
+//! place each ([`solution_from_json`], [`margin_from_json`], [`progress_from_json`]): what the
+//! recorded topics do not hold (the controls, KKT error and μ, the link rates) is left empty
+//! or NaN.
 
 use super::app::{App, Level, Request, Screen, Timeline};
 use super::runtime::Shell;
-use super::view::{
-    FitView, HitRow, HitSignals, HitterView, LimitsView, MarginRow, PitcherView, ProgressRow,
-    SolutionView, TrajectoryView,
-};
-use crate::record::{Recording, open};
+use super::view::{HitRow, HitSignals, HitterView, PitcherView};
+use crate::pitch::{Controls, Limits, Margin, Progress, Solution, Trajectory};
+use crate::record::{Recording, Status, open};
+use crate::session::hitter::FitSummary;
 use serde_json::Value;
 use std::path::Path;
+use std::sync::Arc;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum StepKind {
@@ -42,6 +48,85 @@ fn fvec(v: &Value, k: &str) -> Vec<f64> {
         .and_then(Value::as_array)
         .map(|a| a.iter().map(|x| x.as_f64().unwrap_or(f64::NAN)).collect())
         .unwrap_or_default()
+}
+
+/// A recorded `/pitcher/iterate` message as the engine's record (KKT error and μ are not
+/// recorded: NaN).
+pub fn progress_from_json(v: &Value) -> Progress {
+    let u = |k: &str| v.get(k).and_then(Value::as_u64).unwrap_or(0) as usize;
+    Progress {
+        iteration: u("iteration"),
+        objective: f(v, "objective"),
+        distance_m: f(v, "distance_m"),
+        constraint_violation: f(v, "constraint_violation"),
+        step_size: f(v, "step_size"),
+        forward_passes: u("forward_passes"),
+        adjoint_passes: u("adjoint_passes"),
+        mu: f(v, "mu"),
+        kkt_error: f(v, "kkt_error"),
+    }
+}
+
+/// One entry of a recorded `/pitcher/margins` message.
+pub fn margin_from_json(m: &Value) -> Margin {
+    Margin {
+        name: m.get("name").and_then(Value::as_str).unwrap_or("").into(),
+        limit: f(m, "limit"),
+        peak: f(m, "peak"),
+        margin: f(m, "margin"),
+        worst_time_s: f(m, "worst_time_s"),
+    }
+}
+
+/// A recorded `/pitcher/trajectory` message (with its margins) as the engine's solution. The
+/// controls, the link rates and the solver's counters are not recorded (empty, NaN or 0).
+pub fn solution_from_json(
+    t: &Value,
+    margins: Vec<Margin>,
+    iterations: usize,
+    converged: bool,
+    warnings: Vec<String>,
+) -> Solution {
+    let trajectory = Trajectory {
+        t_s: fvec(t, "t_s"),
+        tau: fvec(t, "tau"),
+        qm_dot: fvec(t, "qm_dot"),
+        power: fvec(t, "power"),
+        q1: fvec(t, "q1"),
+        q2: fvec(t, "q2"),
+        qm: fvec(t, "qm"),
+        q1_dot: Vec::new(),
+        q2_dot: Vec::new(),
+        ball_x_m: fvec(t, "ball_x_m"),
+        ball_y_m: fvec(t, "ball_y_m"),
+    };
+    let peak = |v: &[f64]| v.iter().fold(f64::NAN, |m, x| m.max(x.abs()));
+    Solution {
+        controls: Controls {
+            eta: Vec::new(),
+            x_r_m: f(t, "x_r_m"),
+        },
+        distance_m: f(t, "distance_m"),
+        t_r_s: f(t, "t_r_s"),
+        x_r_m: f(t, "x_r_m"),
+        release_speed_mps: f(t, "release_speed_mps"),
+        release_angle_deg: f(t, "release_angle_deg"),
+        max_qm_dot: peak(&trajectory.qm_dot),
+        max_tau: peak(&trajectory.tau),
+        max_power: peak(&trajectory.power),
+        trajectory,
+        margins,
+        iterations,
+        converged,
+        warnings,
+        release_step: 0,
+        release_beta: f64::NAN,
+        forward_passes: 0,
+        adjoint_passes: 0,
+        start_label: String::new(),
+        lp_tighten: [1.0, 1.0],
+        stop_reason: String::new(),
+    }
 }
 
 /// A number from a profile's TOML text, e.g. `range.start_m`.
@@ -143,7 +228,7 @@ impl Review {
                             toml_num(text, "arm.l1_m").unwrap_or(f64::NAN),
                             toml_num(text, "arm.l2_m").unwrap_or(f64::NAN),
                         );
-                        pv.limits = LimitsView {
+                        pv.limits = Limits {
                             tau_max_nm: toml_num(text, "limits.tau_max_nm").unwrap_or(f64::NAN),
                             tau_rate_max_nm_per_s: toml_num(text, "limits.tau_rate_max_nm_per_s")
                                 .unwrap_or(f64::NAN),
@@ -202,7 +287,7 @@ impl Review {
                     hit_msgs.push(i);
                     let c = fvec(v, "coefficients");
                     hv.fit = match (c.as_slice(), v.get("x_min_m").and_then(Value::as_f64)) {
-                        ([a, b, cc, d], Some(x)) => Some(FitView {
+                        ([a, b, cc, d], Some(x)) => Some(FitSummary {
                             coefficients: [*a, *b, *cc, *d],
                             x_min_m: x,
                             p_min_m: f(v, "p_min_m"),
@@ -215,13 +300,7 @@ impl Review {
                     screen = Screen::Hitter;
                 }
                 "/pitcher/iterate" => {
-                    pv.progress.push(ProgressRow {
-                        iteration: v.get("iteration").and_then(Value::as_u64).unwrap_or(0) as usize,
-                        objective: f(v, "objective"),
-                        distance_m: f(v, "distance_m"),
-                        constraint_violation: f(v, "constraint_violation"),
-                        step_size: f(v, "step_size"),
-                    });
+                    pv.push_progress(&[progress_from_json(v)]);
                     screen = Screen::Pitcher;
                 }
                 "/pitcher/margins" => margins = Some(v.clone()),
@@ -254,7 +333,9 @@ impl Review {
                     } else if let Some(c) = text.strip_prefix("set cost = ") {
                         hv.cost_form = c.trim().to_string();
                     } else if text.starts_with("optimiser started") {
-                        pv.progress.clear();
+                        if !text.contains("warm start") || pv.progress.is_empty() {
+                            pv.clear_progress();
+                        }
                         pv.status = "running".into();
                     } else if let Some(rest) = text.strip_prefix("optimiser ") {
                         pv.status = rest.split(':').next().unwrap_or("").to_string();
@@ -317,21 +398,11 @@ impl Review {
         if let Some(i) = traj_msg
             && let Ok(t) = self.rec.load(&self.rec.messages()[i])
         {
-            let margins: Vec<MarginRow> = margins
+            let margins: Vec<Margin> = margins
                 .as_ref()
                 .and_then(|m| m.get("margins"))
                 .and_then(Value::as_array)
-                .map(|a| {
-                    a.iter()
-                        .map(|m| MarginRow {
-                            name: m.get("name").and_then(Value::as_str).unwrap_or("").into(),
-                            limit: f(m, "limit"),
-                            peak: f(m, "peak"),
-                            margin: f(m, "margin"),
-                            worst_time_s: f(m, "worst_time_s"),
-                        })
-                        .collect()
-                })
+                .map(|a| a.iter().map(margin_from_json).collect())
                 .unwrap_or_default();
             // the limits in force are the ones the margins were measured against
             for m in &margins {
@@ -351,36 +422,30 @@ impl Review {
             } else if pv.status == "running" {
                 pv.status = "recorded".to_string();
             }
-            pv.solution = Some(SolutionView {
-                distance_m: f(&t, "distance_m"),
-                t_r_s: f(&t, "t_r_s"),
-                x_r_m: f(&t, "x_r_m"),
-                release_speed_mps: f(&t, "release_speed_mps"),
-                release_angle_deg: f(&t, "release_angle_deg"),
-                iterations: pv.progress.last().map_or(0, |p| p.iteration),
-                converged: pv.status == "converged",
-                trajectory: TrajectoryView {
-                    t_s: fvec(&t, "t_s"),
-                    tau: fvec(&t, "tau"),
-                    qm_dot: fvec(&t, "qm_dot"),
-                    power: fvec(&t, "power"),
-                    q1: fvec(&t, "q1"),
-                    q2: fvec(&t, "q2"),
-                    ball_x_m: fvec(&t, "ball_x_m"),
-                    ball_y_m: fvec(&t, "ball_y_m"),
-                },
+            pv.limits_changed = false;
+            pv.solution = Some(Arc::new(solution_from_json(
+                &t,
                 margins,
+                pv.iterations_total(),
+                pv.status == "converged",
                 warnings,
-            });
+            )));
         }
-        hv.prepare();
+        let shown = sel;
+        hv.prepare(shown);
         pv.prepare();
+        pv.prepare_progress(None);
         let label = match self.steps.get(step).map(|s| s.1) {
             Some(StepKind::Hit) => format!("hit {}", hv.hits.last().map_or(0, |h| h.swing)),
-            Some(StepKind::Iterate) => format!(
-                "iteration {}",
-                pv.progress.last().map_or(0, |p| p.iteration)
-            ),
+            Some(StepKind::Iterate) => match (pv.progress.last(), pv.runs.len()) {
+                (Some(p), n) if n > 1 => format!(
+                    "iteration {} of run {n} ({} in all)",
+                    p.iteration,
+                    pv.iterations_total()
+                ),
+                (Some(p), _) => format!("iteration {}", p.iteration),
+                (None, _) => "iteration".to_string(),
+            },
             Some(StepKind::Trajectory) => "trajectory".to_string(),
             None => "session".to_string(),
         };
@@ -392,8 +457,10 @@ impl Review {
             steps: self.steps(),
             label,
             file: self.file.clone(),
+            status: self.rec.status_line(),
+            truncated: matches!(self.rec.status, Status::Truncated { .. }),
         });
-        app.recording = Some(format!("{} ({})", self.file, self.rec.status_line()));
+        app.recording = None;
     }
 }
 
@@ -433,7 +500,7 @@ impl Shell for Review {
                 Err(e) => app.say(Level::Error, format!("export failed: {e}")),
             },
             Request::Script(_) => app.say(Level::Warn, "review mode is read-only"),
-            Request::Cancel | Request::Quit => {}
+            Request::Stop | Request::Quit => {}
         }
     }
     fn poll(&mut self, _app: &mut App) {}
@@ -447,7 +514,11 @@ pub fn review_app(path: &Path, theme: super::theme::Theme) -> anyhow::Result<(Re
     let r = Review::open(path)?;
     let mut app = App::new(theme);
     r.apply(usize::MAX, &mut app);
-    if let Some(w) = r.rec.warnings.first() {
+    // every warning of the reader in the log; the message line shows the newest with a marker
+    if let Status::Truncated { .. } = r.rec.status {
+        app.say(Level::Warn, r.rec.status_line());
+    }
+    for w in &r.rec.warnings {
         app.say(Level::Warn, w.clone());
     }
     Ok((r, app))

@@ -1,13 +1,26 @@
 //! The event loop: blocks on one channel fed by an input thread (terminal events), the engine's
-//! waker (worker progress) and the panic hook; redraws only after something arrived. No tick:
-//! an idle console sleeps in `recv()`.
+//! waker (rig and optimiser progress) and the panic hook.
+//!
+//! - Idle, it sleeps in `recv()`: no tick, no CPU.
+//! - A key is handled at once and the frame drawn at once (keys are never queued behind work:
+//!   the work runs on other threads).
+//! - While work runs, engine wake-ups are coalesced: the engine is polled on every wake-up,
+//!   but the view is copied and drawn at most every [`BUSY_FRAME`]; a light timer
+//!   ([`BUSY_TICK`]) moves the elapsed times on the status line, only while busy.
 
 use super::app::{App, Level, Request};
-use super::draw::draw;
+use super::render::draw;
 use ratatui::Terminal;
 use ratatui::backend::Backend;
 use ratatui::crossterm::event::{self, Event as TermEvent, KeyEventKind};
-use std::sync::mpsc::{Receiver, Sender};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender};
+use std::time::{Duration, Instant};
+
+/// Shortest time between two frames drawn for engine progress (10 frames/s: a solve reports
+/// hundreds of iterations per second; the eye needs far fewer).
+pub const BUSY_FRAME: Duration = Duration::from_millis(100);
+/// How often the elapsed time is redrawn while work runs and nothing else happens.
+pub const BUSY_TICK: Duration = Duration::from_millis(250);
 
 /// What wakes the loop.
 #[derive(Debug)]
@@ -16,7 +29,7 @@ pub enum Msg {
     Key(ratatui::crossterm::event::KeyEvent),
     /// The terminal was resized (or focus regained: anything that needs a redraw).
     Redraw,
-    /// The engine has events to poll (its worker made progress).
+    /// The engine has events to poll (a worker made progress).
     Engine,
     /// A thread panicked (the hook already restored the terminal).
     Panic(String),
@@ -28,9 +41,15 @@ pub enum Msg {
 pub trait Shell {
     /// Carries out one request.
     fn request(&mut self, req: Request, app: &mut App);
-    /// The engine's waker fired: poll it and copy the state into `app`.
+    /// The engine's waker fired: take in what arrived (cheap; the view is copied later).
     fn poll(&mut self, app: &mut App);
-    /// The session ends (quit, error or panic): cancel work, finish the recording. Returns a
+    /// Before a frame: copy what changed into `app`.
+    fn refresh(&mut self, _app: &mut App) {}
+    /// Whether work runs (the loop then ticks for the elapsed times).
+    fn busy(&self) -> bool {
+        false
+    }
+    /// The session ends (quit, error or panic): stop work, finish the recording. Returns a
     /// line for the user (the recording's file name).
     fn finish(&mut self, app: &mut App) -> Option<String>;
 }
@@ -73,40 +92,79 @@ pub fn handle(msg: Msg, app: &mut App, shell: &mut dyn Shell) -> anyhow::Result<
     Ok(())
 }
 
-/// Runs until the app quits. Draws once at start, then after each batch of messages.
+/// Runs until the app quits. Draws once at start, then as the module docs say.
 pub fn run_loop<B: Backend>(
     terminal: &mut Terminal<B>,
     app: &mut App,
     shell: &mut dyn Shell,
     rx: &Receiver<Msg>,
 ) -> anyhow::Result<()> {
-    let redraw = |terminal: &mut Terminal<B>, app: &App| -> anyhow::Result<()> {
+    let frame = |terminal: &mut Terminal<B>, app: &mut App| -> anyhow::Result<Instant> {
+        let now = Instant::now();
+        app.now = Some(now);
         terminal
             .draw(|f| draw(f, app))
-            .map(|_| ())
-            .map_err(|e| anyhow::anyhow!("drawing failed: {e}"))
+            .map_err(|e| anyhow::anyhow!("drawing failed: {e}"))?;
+        Ok(now)
     };
-    redraw(terminal, app)?;
+    app.started.get_or_insert_with(Instant::now);
+    app.now = Some(Instant::now());
+    shell.refresh(app);
+    let mut last_frame = frame(terminal, app)?;
+    // engine news not drawn yet
+    let mut pending = false;
     while !app.quit {
-        let Ok(msg) = rx.recv() else {
-            break;
+        let busy = shell.busy() || app.busy();
+        let wait = if pending {
+            Some(BUSY_FRAME.saturating_sub(last_frame.elapsed()))
+        } else if busy {
+            Some(BUSY_TICK.saturating_sub(last_frame.elapsed()))
+        } else {
+            None
         };
-        handle(msg, app, shell)?;
-        // Coalesce whatever else is already queued into one redraw.
-        while !app.quit {
-            match rx.try_recv() {
-                Ok(m) => handle(m, app, shell)?,
+        let first = match wait {
+            None => match rx.recv() {
+                Ok(m) => Some(m),
                 Err(_) => break,
+            },
+            Some(d) => match rx.recv_timeout(d) {
+                Ok(m) => Some(m),
+                Err(RecvTimeoutError::Timeout) => None,
+                Err(RecvTimeoutError::Disconnected) => break,
+            },
+        };
+        let mut now_draw = first.is_none();
+        let mut next = first;
+        // whatever else is already queued, in one batch
+        while let Some(m) = next.take() {
+            match m {
+                Msg::Engine => pending = true,
+                Msg::Key(_) | Msg::Redraw => now_draw = true,
+                _ => {}
             }
+            app.now = Some(Instant::now());
+            handle(m, app, shell)?;
+            if app.quit {
+                break;
+            }
+            next = rx.try_recv().ok();
         }
-        if !app.quit {
-            redraw(terminal, app)?;
+        if app.quit {
+            break;
+        }
+        if pending && last_frame.elapsed() >= BUSY_FRAME {
+            now_draw = true;
+        }
+        if now_draw {
+            shell.refresh(app);
+            pending = false;
+            last_frame = frame(terminal, app)?;
         }
     }
     Ok(())
 }
 
-/// Shows an error from a request in the bottom bar.
+/// Shows an error from a request on the message line (and in the log).
 pub fn report(app: &mut App, e: impl std::fmt::Display) {
     app.say(Level::Error, e.to_string());
 }

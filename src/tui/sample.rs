@@ -4,10 +4,10 @@
 
 use super::app::App;
 use super::theme::Theme;
-use super::view::{
-    FitView, HitRow, HitSignals, LimitsView, MarginRow, PitcherView, ProgressRow, SolutionView,
-    TrajectoryView,
-};
+use super::view::{HitRow, HitSignals, PitcherView};
+use crate::pitch::{Controls, Limits, Margin, Progress, Solution, Trajectory};
+use crate::session::hitter::FitSummary;
+use std::sync::Arc;
 
 /// An app with 9 hits (4096-sample signals), a fit, and a pitcher solution of 400 samples.
 pub fn sample_app(theme: Theme) -> App {
@@ -57,18 +57,18 @@ pub fn sample_app(theme: Theme) -> App {
             power,
         });
     }
-    h.fit = Some(FitView {
+    h.fit = Some(FitSummary {
         coefficients: [0.0, 4.0, -1.2, 4.0 * 0.0225 - 0.9],
         x_min_m: 0.15,
         p_min_m: 0.70,
     });
     h.next_x_m = Some(0.15);
     h.converged = true;
-    h.prepare();
+    h.prepare(Some(8));
 
     let p: &mut PitcherView = &mut app.pitcher;
     p.profile = "pitchers/sample".into();
-    p.limits = LimitsView {
+    p.limits = Limits {
         tau_max_nm: 180.0,
         tau_rate_max_nm_per_s: 1000.0,
         qm_dot_max_rad_s: 3.7,
@@ -94,15 +94,30 @@ pub fn sample_app(theme: Theme) -> App {
         .zip(&q2)
         .map(|(a, b)| 0.6 * a.sin() + 0.5 * (a + b).sin() + 1.2)
         .collect();
-    p.solution = Some(SolutionView {
+    let x_r_m = *bx.last().unwrap_or(&0.0);
+    let margin = |name: &str, limit: f64, peak: f64, worst_time_s: f64| Margin {
+        name: name.into(),
+        limit,
+        peak,
+        margin: limit - peak,
+        worst_time_s,
+    };
+    p.solution = Some(Arc::new(Solution {
+        controls: Controls {
+            eta: Vec::new(),
+            x_r_m,
+        },
         distance_m: 18.9,
         t_r_s: tr,
-        x_r_m: *bx.last().unwrap_or(&0.0),
+        x_r_m,
         release_speed_mps: 13.0,
         release_angle_deg: 40.0,
+        max_qm_dot: 3.6,
+        max_tau: 90.0,
+        max_power: 250.0,
         iterations: 40,
         converged: true,
-        trajectory: TrajectoryView {
+        trajectory: Trajectory {
             t_s: t,
             tau,
             qm_dot,
@@ -111,49 +126,39 @@ pub fn sample_app(theme: Theme) -> App {
             q2,
             ball_x_m: bx,
             ball_y_m: by,
+            ..Default::default()
         },
         margins: vec![
-            MarginRow {
-                name: "qm_dot".into(),
-                limit: 3.7,
-                peak: 3.6,
-                margin: 0.1,
-                worst_time_s: 0.31,
-            },
-            MarginRow {
-                name: "power".into(),
-                limit: 270.0,
-                peak: 250.0,
-                margin: 20.0,
-                worst_time_s: 0.8,
-            },
-            MarginRow {
-                name: "tau".into(),
-                limit: 180.0,
-                peak: 90.0,
-                margin: 90.0,
-                worst_time_s: 0.22,
-            },
-            MarginRow {
-                name: "tau_rate".into(),
-                limit: 1000.0,
-                peak: 630.0,
-                margin: 370.0,
-                worst_time_s: 0.0,
-            },
+            margin("qm_dot", 3.7, 3.6, 0.31),
+            margin("power", 270.0, 250.0, 0.8),
+            margin("tau", 180.0, 90.0, 0.22),
+            margin("tau_rate", 1000.0, 630.0, 0.0),
         ],
         warnings: vec![],
-    });
-    p.progress = (1..=40)
-        .map(|i| ProgressRow {
+        release_step: n - 1,
+        release_beta: 0.0,
+        forward_passes: 0,
+        adjoint_passes: 0,
+        start_label: "sample".into(),
+        lp_tighten: [1.0, 1.0],
+        stop_reason: "converged".into(),
+    }));
+    let progress: Vec<Progress> = (1..=40)
+        .map(|i| Progress {
             iteration: i,
             objective: -18.9 + 10.0 / i as f64,
             distance_m: 18.9 - 10.0 / i as f64,
             constraint_violation: 1.0 / (i * i) as f64,
             step_size: 0.5,
+            forward_passes: i,
+            adjoint_passes: i,
+            mu: 0.1 / i as f64,
+            kkt_error: 1.0 / i as f64,
         })
         .collect();
+    p.push_progress(&progress);
     p.status = "converged".into();
     p.prepare();
+    p.prepare_progress(None);
     app
 }

@@ -6,10 +6,15 @@
 //! - `NO_COLOR` (any non-empty value, <https://no-color.org>) disables colour entirely: every
 //!   style then carries modifiers only, and datasets differ by marker and legend.
 //! - The marker of line plots: `braille` (default), `halfblock` or `dot`, for terminals without
-//!   Braille fonts. Set by `--marker` (when the CLI wires it) or `SWINGLAB_MARKER`.
+//!   Braille fonts, or `ascii` (also switches the whole console to ASCII). Set by `--marker` or
+//!   `SWINGLAB_MARKER`.
+//! - The character set ([`Charset`]) from `TERM` (`linux`, `vt100`, `dumb` …) or
+//!   `SWINGLAB_CHARSET`; it also picks the default marker (half blocks on the Linux console,
+//!   `*` in ASCII) and every glyph the console draws ([`Theme::glyph`]).
 
+pub use super::charset::Charset;
 use ratatui::style::{Color, Modifier, Style};
-use ratatui::symbols::Marker;
+use ratatui::symbols::{Marker, border};
 
 /// How colours are emitted.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -58,14 +63,18 @@ pub enum Role {
 }
 
 /// Marker names accepted by `--marker`.
-pub const MARKER_NAMES: [&str; 3] = ["braille", "halfblock", "dot"];
+pub const MARKER_NAMES: [&str; 4] = ["braille", "halfblock", "dot", "ascii"];
 
-/// Parses a `--marker` value.
+/// The line marker of ASCII mode.
+pub const ASCII_MARKER: Marker = Marker::Custom('*');
+
+/// Parses a `--marker` value (`ascii` is the ASCII mode's marker, see [`Theme::with_marker`]).
 pub fn parse_marker(s: &str) -> Result<Marker, String> {
     match s.trim().to_ascii_lowercase().as_str() {
         "braille" => Ok(Marker::Braille),
         "halfblock" | "half-block" | "half" => Ok(Marker::HalfBlock),
         "dot" => Ok(Marker::Dot),
+        "ascii" => Ok(ASCII_MARKER),
         other => Err(format!(
             "--marker `{other}`: expected one of {}",
             MARKER_NAMES.join(", ")
@@ -73,12 +82,34 @@ pub fn parse_marker(s: &str) -> Result<Marker, String> {
     }
 }
 
-/// Colour mode and plot marker, decided once at start-up.
+/// A glyph the console draws, spelled per [`Charset`] by [`Theme::glyph`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Glyph {
+    /// Between segments of the status line and tabs.
+    Sep,
+    Ellipsis,
+    /// Plot axes: vertical, horizontal, corner, tick on the x axis.
+    AxisV,
+    AxisH,
+    AxisCorner,
+    AxisTick,
+    /// Gauge fill.
+    Full,
+    Empty,
+    /// Up/down keys.
+    UpDown,
+    LeftRight,
+    Check,
+}
+
+/// Colour mode, plot marker and character set, decided once at start-up.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Theme {
     pub mode: ColorMode,
     /// Marker for line-like datasets (curves, traces).
     pub marker: Marker,
+    /// What the terminal can show.
+    pub charset: Charset,
 }
 
 impl Default for Theme {
@@ -86,6 +117,7 @@ impl Default for Theme {
         Self {
             mode: ColorMode::Ansi16,
             marker: Marker::Braille,
+            charset: Charset::Unicode,
         }
     }
 }
@@ -103,22 +135,140 @@ impl Theme {
         }
     }
 
-    /// Theme from the process environment (`NO_COLOR`, `COLORTERM`, `SWINGLAB_MARKER`).
+    /// Theme from the process environment (`NO_COLOR`, `COLORTERM`, `TERM`,
+    /// `SWINGLAB_CHARSET`, `SWINGLAB_MARKER`).
     pub fn from_env() -> Result<Self, String> {
-        let get = |k: &str| std::env::var(k).ok();
-        let mode = Self::color_mode_from(&get);
-        let marker = match get("SWINGLAB_MARKER") {
-            Some(m) if !m.is_empty() => parse_marker(&m)?,
-            _ => Marker::Braille,
+        Self::from_env_with(&|k: &str| std::env::var(k).ok())
+    }
+
+    /// [`Theme::from_env`] with the environment given as a function (tests).
+    pub fn from_env_with(get: &dyn Fn(&str) -> Option<String>) -> Result<Self, String> {
+        let mode = Self::color_mode_from(get);
+        let charset = match get("SWINGLAB_CHARSET") {
+            Some(c) if !c.is_empty() => Charset::parse(&c)?,
+            _ => Charset::from_term(get("TERM").as_deref()),
         };
-        Ok(Self { mode, marker })
+        let theme = Self {
+            mode,
+            marker: Marker::Braille,
+            charset,
+        }
+        .with_charset(charset);
+        match get("SWINGLAB_MARKER") {
+            Some(m) if !m.is_empty() => Ok(theme.with_marker(parse_marker(&m)?)),
+            _ => Ok(theme),
+        }
+    }
+
+    /// The theme for a character set, with that set's default marker (Braille, half blocks on
+    /// the Linux console, `*` in ASCII).
+    pub fn with_charset(self, charset: Charset) -> Self {
+        Self {
+            charset,
+            marker: match charset {
+                Charset::Unicode => Marker::Braille,
+                Charset::Linux => Marker::HalfBlock,
+                Charset::Ascii => ASCII_MARKER,
+            },
+            ..self
+        }
+    }
+
+    /// An explicit marker: `ascii` also switches to the ASCII character set; a marker the
+    /// character set cannot draw (Braille on the Linux console) is drawn as its fallback.
+    pub fn with_marker(self, marker: Marker) -> Self {
+        if marker == ASCII_MARKER {
+            return self.with_charset(Charset::Ascii);
+        }
+        Self { marker, ..self }
     }
 
     /// A theme without colour (tests, `NO_COLOR`).
     pub fn monochrome() -> Self {
         Self {
             mode: ColorMode::None,
-            marker: Marker::Braille,
+            ..Self::default()
+        }
+    }
+
+    /// `s` in the theme's character set.
+    pub fn tx<'a>(&self, s: &'a str) -> std::borrow::Cow<'a, str> {
+        self.charset.text(s)
+    }
+
+    /// A glyph in the theme's character set.
+    pub fn glyph(&self, g: Glyph) -> &'static str {
+        let ascii = self.charset == Charset::Ascii;
+        let linux = self.charset == Charset::Linux;
+        match g {
+            Glyph::Sep if ascii => "|",
+            Glyph::Sep => "│",
+            Glyph::Ellipsis if ascii || linux => "...",
+            Glyph::Ellipsis => "…",
+            Glyph::AxisV if ascii => "|",
+            Glyph::AxisV => "│",
+            Glyph::AxisH if ascii => "-",
+            Glyph::AxisH => "─",
+            Glyph::AxisCorner if ascii => "+",
+            Glyph::AxisCorner => "└",
+            Glyph::AxisTick if ascii => "+",
+            Glyph::AxisTick => "┴",
+            Glyph::Full if ascii => "#",
+            Glyph::Full => "█",
+            Glyph::Empty if ascii => ".",
+            Glyph::Empty => "░",
+            Glyph::UpDown if ascii => "Up/Down",
+            Glyph::UpDown => "↑/↓",
+            Glyph::LeftRight if ascii => "Left/Right",
+            Glyph::LeftRight => "←/→",
+            Glyph::Check if ascii || linux => "ok",
+            Glyph::Check => "✓",
+        }
+    }
+
+    /// Border symbols of blocks.
+    pub fn border(&self) -> border::Set<'static> {
+        match self.charset {
+            Charset::Ascii => border::Set {
+                top_left: "+",
+                top_right: "+",
+                bottom_left: "+",
+                bottom_right: "+",
+                vertical_left: "|",
+                vertical_right: "|",
+                horizontal_top: "-",
+                horizontal_bottom: "-",
+            },
+            _ => border::PLAIN,
+        }
+    }
+
+    /// A bordered block with a title, in the theme's character set.
+    pub fn block<'a>(&self, title: &str, role: Role) -> ratatui::widgets::Block<'a> {
+        ratatui::widgets::Block::default()
+            .borders(ratatui::widgets::Borders::ALL)
+            .border_set(self.border())
+            .title(ratatui::text::Line::styled(
+                self.tx(title).into_owned(),
+                self.style(role),
+            ))
+    }
+
+    /// Marker of the vertical mark lines (fit minimum, modes, cut-off, release).
+    pub fn vline_marker(&self) -> Marker {
+        match self.charset {
+            Charset::Unicode => Marker::Custom('┊'),
+            Charset::Linux => Marker::Custom('│'),
+            Charset::Ascii => Marker::Custom('|'),
+        }
+    }
+
+    /// Marker of the measured hits in the cost plot.
+    pub fn hit_marker(&self) -> Marker {
+        match self.charset {
+            Charset::Unicode => Marker::Custom('◆'),
+            Charset::Linux => Marker::Custom('♦'),
+            Charset::Ascii => Marker::Custom('#'),
         }
     }
 
@@ -187,18 +337,30 @@ impl Theme {
     /// Marker of point datasets: always differs from the line marker so datasets sharing a
     /// Braille cell stay distinguishable without colour.
     pub fn point_marker(&self) -> Marker {
-        match self.marker {
-            Marker::Dot => Marker::Custom('+'),
+        match (self.charset, self.marker) {
+            (Charset::Ascii, _) => Marker::Custom('o'),
+            (_, Marker::Dot) => Marker::Custom('+'),
             _ => Marker::Dot,
         }
     }
 
     /// Marker of a second line dataset (limit lines): differs from the primary marker.
     pub fn limit_marker(&self) -> Marker {
-        match self.marker {
-            Marker::Braille => Marker::Dot,
-            Marker::HalfBlock => Marker::Dot,
+        match (self.charset, self.marker) {
+            (Charset::Ascii, _) => Marker::Custom('-'),
+            (_, Marker::Braille | Marker::HalfBlock) => Marker::Dot,
             _ => Marker::Custom('·'),
+        }
+    }
+
+    /// Marker of a measured trace drawn over a planned one (throws): differs from both the line
+    /// and the limit marker.
+    pub fn measured_marker(&self) -> Marker {
+        match (self.charset, self.marker) {
+            (Charset::Ascii, _) => Marker::Custom('+'),
+            (_, Marker::Dot) => Marker::Custom('x'),
+            (Charset::Linux, _) => Marker::Custom('+'),
+            _ => Marker::Custom('x'),
         }
     }
 }
@@ -250,10 +412,37 @@ mod tests {
         assert_eq!(parse_marker("braille"), Ok(Marker::Braille));
         assert_eq!(parse_marker("HalfBlock"), Ok(Marker::HalfBlock));
         assert_eq!(parse_marker("dot"), Ok(Marker::Dot));
-        let e = parse_marker("ascii").unwrap_err();
+        let e = parse_marker("sixel").unwrap_err();
         assert!(
-            e.contains("ascii") && e.contains("braille, halfblock, dot"),
+            e.contains("sixel") && e.contains("braille, halfblock, dot, ascii"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn charset_from_the_environment() {
+        let t = Theme::from_env_with(&env(&[("TERM", "linux")])).expect("theme");
+        assert_eq!((t.charset, t.marker), (Charset::Linux, Marker::HalfBlock));
+        let t = Theme::from_env_with(&env(&[("TERM", "vt100")])).expect("theme");
+        assert_eq!((t.charset, t.marker), (Charset::Ascii, ASCII_MARKER));
+        let t = Theme::from_env_with(&env(&[("TERM", "xterm"), ("SWINGLAB_MARKER", "ascii")]))
+            .expect("theme");
+        assert_eq!(t.charset, Charset::Ascii);
+        let t = Theme::from_env_with(&env(&[("TERM", "xterm"), ("SWINGLAB_MARKER", "dot")]))
+            .expect("theme");
+        assert_eq!((t.charset, t.marker), (Charset::Unicode, Marker::Dot));
+        let t = Theme::from_env_with(&env(&[("TERM", "linux"), ("SWINGLAB_CHARSET", "unicode")]))
+            .expect("theme");
+        assert_eq!(t.charset, Charset::Unicode);
+        for g in [
+            Glyph::Sep,
+            Glyph::Ellipsis,
+            Glyph::AxisTick,
+            Glyph::UpDown,
+            Glyph::Check,
+        ] {
+            let t = Theme::default().with_charset(Charset::Ascii);
+            assert!(t.glyph(g).is_ascii(), "{g:?}");
+        }
     }
 }

@@ -1,18 +1,22 @@
-//! A small plot widget over ratatui's `Canvas`: axes with tick labels, line / point / limit-line
-//! series each in its own layer and marker (drawn in order: the first below, the last on top),
-//! text labels at data coordinates (swing numbers), and a legend line.
+//! A small plot widget over ratatui's `Canvas`: axes with tick labels and both axis titles
+//! with their units on the bottom border (y left, x right: visible at every size that draws
+//! a plot), line / point / limit-line series each in its own layer and marker (drawn in order:
+//! the first below, the last on top), text labels at data coordinates (swing numbers), and a
+//! legend line when there is room. The title falls back to shorter forms when it does not fit
+//! (so `α=0.02` is never cut to `α=0.0`).
 //!
 //! `Chart` cannot put text at data coordinates (the swing numbers of Fig. 7), so every plot of
-//! the console goes through this one widget; it never panics on any area, down to 0×0.
+//! the console goes through this one widget; it never panics on any area, down to 0×0. Every
+//! string and glyph goes through the theme's character set.
 
-use super::theme::{Role, Theme};
+use crate::tui::theme::{Glyph, Role, Theme};
 use ratatui::Frame;
 use ratatui::layout::Rect;
 use ratatui::style::Style;
 use ratatui::symbols::Marker;
 use ratatui::text::{Line, Span};
+use ratatui::widgets::Paragraph;
 use ratatui::widgets::canvas::{Canvas, Context, Line as CLine, Points};
-use ratatui::widgets::{Block, Borders, Paragraph};
 
 /// How a series is drawn.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -113,6 +117,27 @@ impl Axis {
             ticks,
         }
     }
+    /// An axis of whole numbers (iterations): ticks at distinct integers, no decimals.
+    pub fn ints(title: impl Into<String>, bounds: [f64; 2], n: usize) -> Self {
+        let b = sane_bounds(bounds);
+        let n = n.max(2);
+        let mut ticks: Vec<(f64, String)> = Vec::new();
+        for i in 0..n {
+            let (lo, hi) = (b[0].ceil(), b[1].floor());
+            let v = (b[0] + (b[1] - b[0]) * i as f64 / (n - 1) as f64)
+                .round()
+                .clamp(lo, hi.max(lo));
+            if v >= b[0] - 1e-9 && v <= b[1] + 1e-9 && ticks.last().is_none_or(|t| t.0 != v) {
+                ticks.push((v, format!("{v:.0}")));
+            }
+        }
+        Self {
+            title: title.into(),
+            bounds: b,
+            ticks,
+        }
+    }
+
     /// An axis whose data are log10 values: ticks at the integer decades, labelled `1e-3`.
     pub fn log10(title: impl Into<String>, bounds: [f64; 2]) -> Self {
         let b = sane_bounds(bounds);
@@ -135,10 +160,24 @@ impl Axis {
 #[derive(Clone, Debug, Default)]
 pub struct Plot<'a> {
     pub title: String,
+    /// Shorter titles, tried in order when `title` does not fit.
+    pub short_titles: Vec<String>,
     pub x: Axis,
     pub y: Axis,
     pub series: Vec<Series<'a>>,
     pub labels: Vec<Label>,
+}
+
+/// The first of `candidates` that fits in `width` columns (the last one cut otherwise).
+pub fn fit_title<'s>(candidates: impl IntoIterator<Item = &'s str>, width: usize) -> &'s str {
+    let mut last = "";
+    for c in candidates {
+        if c.chars().count() <= width {
+            return c;
+        }
+        last = c;
+    }
+    last
 }
 
 /// Bounds that a canvas can use: finite, increasing, non-empty.
@@ -197,20 +236,15 @@ pub fn fmt_num(v: f64) -> String {
     }
 }
 
-fn marker_symbol(m: Marker) -> &'static str {
+/// The legend's sample of a marker.
+pub fn marker_symbol(m: Marker) -> String {
     match m {
-        Marker::Braille => "⣿",
-        Marker::HalfBlock => "▀",
-        Marker::Block => "█",
-        Marker::Bar => "▄",
-        Marker::Custom('+') => "+",
-        Marker::Custom('·') => "·",
-        Marker::Custom('x') => "x",
-        Marker::Custom('o') => "o",
-        Marker::Custom('^') => "^",
-        Marker::Custom('*') => "*",
-        Marker::Custom('◆') => "◆",
-        _ => "•",
+        Marker::Braille => "⣿".into(),
+        Marker::HalfBlock => "▀".into(),
+        Marker::Block => "█".into(),
+        Marker::Bar => "▄".into(),
+        Marker::Custom(c) => c.to_string(),
+        _ => "•".into(),
     }
 }
 
@@ -224,13 +258,16 @@ fn series_marker(s: &Series, theme: &Theme) -> Marker {
 
 /// Renders `plot` in `area` with a bordered block. Never panics, whatever the area.
 pub fn render(frame: &mut Frame, area: Rect, plot: &Plot, theme: &Theme) {
-    let block = Block::default()
-        .borders(Borders::ALL)
-        .title(Line::styled(
-            format!(" {} ", plot.title),
-            theme.style(Role::Accent),
-        ))
-        .title_bottom(Line::from(format!(" {} ", plot.x.title)).right_aligned());
+    let room = (area.width as usize).saturating_sub(4);
+    let titles: Vec<String> = std::iter::once(&plot.title)
+        .chain(&plot.short_titles)
+        .map(|t| theme.tx(t).into_owned())
+        .collect();
+    let title = fit_title(titles.iter().map(String::as_str), room);
+    let block = theme
+        .block(&format!(" {title} "), Role::Accent)
+        .title_bottom(Line::from(format!(" {} ", theme.tx(&plot.y.title))).left_aligned())
+        .title_bottom(Line::from(format!(" {} ", theme.tx(&plot.x.title))).right_aligned());
     let inner = block.inner(area);
     frame.render_widget(block, area);
     if inner.width < 4 || inner.height < 2 {
@@ -241,16 +278,14 @@ pub fn render(frame: &mut Frame, area: Rect, plot: &Plot, theme: &Theme) {
     // Legend on the first row when there is room for it.
     let legend: Vec<&Series> = plot.series.iter().filter(|s| s.legend).collect();
     if inner.height >= 7 && !legend.is_empty() {
-        let mut spans = vec![Span::styled(
-            format!("{} ", plot.y.title),
-            theme.style(Role::Dim),
-        )];
+        let mut spans = Vec::new();
         for s in legend {
+            let sym = marker_symbol(series_marker(s, theme));
             spans.push(Span::styled(
-                format!(" {} ", marker_symbol(series_marker(s, theme))),
+                format!(" {} ", theme.tx(&sym)),
                 theme.style(s.role),
             ));
-            spans.push(Span::raw(s.name.clone()));
+            spans.push(Span::raw(theme.tx(&s.name).into_owned()));
         }
         frame.render_widget(
             Paragraph::new(Line::from(spans)),
@@ -292,11 +327,16 @@ pub fn render(frame: &mut Frame, area: Rect, plot: &Plot, theme: &Theme) {
         let dim = theme.style(Role::Dim);
         // y axis line and x axis line
         for row in graph.y..graph.y + graph.height {
-            buf.set_string(graph.x - 1, row, "│", dim);
+            buf.set_string(graph.x - 1, row, theme.glyph(Glyph::AxisV), dim);
         }
         let axis_row = graph.y + graph.height;
-        buf.set_string(graph.x - 1, axis_row, "└", dim);
-        buf.set_string(graph.x, axis_row, "─".repeat(graph.width as usize), dim);
+        buf.set_string(graph.x - 1, axis_row, theme.glyph(Glyph::AxisCorner), dim);
+        buf.set_string(
+            graph.x,
+            axis_row,
+            theme.glyph(Glyph::AxisH).repeat(graph.width as usize),
+            dim,
+        );
         // y ticks
         let h = f64::from(graph.height.saturating_sub(1).max(1));
         let mut used_rows: Vec<u16> = Vec::new();
@@ -336,7 +376,7 @@ pub fn render(frame: &mut Frame, area: Rect, plot: &Plot, theme: &Theme) {
             }
             let end = start + len;
             buf.set_string(start, label_row, s, Style::default());
-            buf.set_string(col, axis_row, "┴", dim);
+            buf.set_string(col, axis_row, theme.glyph(Glyph::AxisTick), dim);
             next_free = end + 1;
         }
     }
@@ -387,10 +427,15 @@ pub fn render(frame: &mut Frame, area: Rect, plot: &Plot, theme: &Theme) {
             }
             for l in &plot.labels {
                 if l.x.is_finite() && l.y.is_finite() {
+                    // a label that would run past the right edge is moved left to fit
+                    let cols = f64::from(graph.width.max(1));
+                    let len = theme.tx(&l.text).chars().count() as f64;
+                    let x_max = xb[1] - (len - 1.0).max(0.0) * (xb[1] - xb[0]) / cols;
+                    let x = l.x.clamp(xb[0], x_max.max(xb[0]));
                     ctx.print(
-                        l.x.clamp(xb[0], xb[1]),
+                        x,
                         l.y.clamp(yb[0], yb[1]),
-                        Span::styled(l.text.clone(), theme.style(l.role)),
+                        Span::styled(theme.tx(&l.text).into_owned(), theme.style(l.role)),
                     );
                 }
             }
@@ -424,5 +469,11 @@ mod tests {
         assert_eq!(bounds_of([], 0.1), [0.0, 1.0]);
         let a = Axis::log10("P", [-6.3, 1.2]);
         assert_eq!(a.ticks.first().map(|t| t.1.as_str()), Some("1e-6"));
+        let i = Axis::ints("iteration", [1.0, 69.5], 4);
+        let labels: Vec<&str> = i.ticks.iter().map(|t| t.1.as_str()).collect();
+        assert_eq!(labels, ["1", "24", "47", "69"]);
+        assert!(labels.iter().all(|l| !l.contains('.')), "{labels:?}");
+        assert_eq!(fit_title(["a long title", "short"], 6), "short");
+        assert_eq!(fit_title(["a long title", "still long"], 3), "still long");
     }
 }

@@ -1,0 +1,161 @@
+//! The two bottom lines: the message line (the newest message, cut to the width with a marker
+//! when it is cut or when more arrived: the full text is in the message log, `L`), and the hint
+//! bar (the essential keys first, as many as fit) or the `:` command line.
+//!
+//! A lost rig keeps its message on the line until it is reconnected, whatever else happens.
+//!
+//! Reads: `app.message`, `app.log`, `app.rig`, `app.command`, the key map.
+
+use crate::session::RigStatus;
+use crate::tui::app::{App, Level};
+use crate::tui::keys;
+use crate::tui::theme::{Glyph, Role, Theme};
+use crate::tui::widgets::cut;
+use ratatui::Frame;
+use ratatui::layout::Rect;
+use ratatui::text::{Line, Span};
+use ratatui::widgets::Paragraph;
+
+/// The persistent line of a lost rig.
+pub fn lost_text(app: &App) -> Option<String> {
+    match &app.rig.status {
+        RigStatus::Lost(why) => Some(format!(
+            "rig `{}` lost: {why}. The session is paused, every completed hit is kept. \
+             Reconnect: `:rig connect ADDRESS` (or `:rig sim` for the simulated rig)",
+            app.rig.name
+        )),
+        _ => None,
+    }
+}
+
+/// Whether the message line is shown.
+pub fn has_message(app: &App) -> bool {
+    app.message.is_some() || lost_text(app).is_some()
+}
+
+fn role_of(l: Level) -> Role {
+    match l {
+        Level::Info => Role::Accent,
+        Level::Warn => Role::Warn,
+        Level::Error => Role::Error,
+    }
+}
+
+/// The message line's text for a width: the message, cut if needed, and the marker.
+pub fn message_line(
+    level: Level,
+    text: &str,
+    more: usize,
+    width: usize,
+    t: &Theme,
+) -> Line<'static> {
+    let text = t.tx(text).replace('\n', " ");
+    let tag = match level {
+        Level::Info => "",
+        Level::Warn => "warning: ",
+        Level::Error => "error: ",
+    };
+    let full = format!("{tag}{text}");
+    let fits = full.chars().count() <= width;
+    let marker = match (fits, more) {
+        (true, 0) => String::new(),
+        (true, n) => format!(" [+{n} more: L]"),
+        (false, 0) => " [L: full text]".to_string(),
+        (false, n) => format!(" [+{n} more, L: full text]"),
+    };
+    let marker = t.tx(&marker).into_owned();
+    let room = width.saturating_sub(marker.chars().count());
+    let shown = if fits && full.chars().count() <= room {
+        full
+    } else {
+        cut(&full, room, t)
+    };
+    Line::from(vec![
+        Span::styled(shown, t.style(role_of(level))),
+        Span::styled(marker, t.style(Role::Dim)),
+    ])
+}
+
+pub fn render_message(frame: &mut Frame, area: Rect, app: &App) {
+    if area.height == 0 {
+        return;
+    }
+    let t = &app.theme;
+    let w = area.width as usize;
+    let more = app.log.unseen().saturating_sub(1);
+    let line = match (&app.message, lost_text(app)) {
+        (Some((level, text)), _) => message_line(*level, text, more, w, t),
+        (None, Some(lost)) => message_line(Level::Error, &lost, 0, w, t),
+        (None, None) => return,
+    };
+    frame.render_widget(Paragraph::new(line), area);
+}
+
+/// A key label as the theme draws it (`Up/Down` as arrows where the terminal has them).
+pub fn key_label(key: &str, t: &Theme) -> String {
+    key.replace("Up/Down", t.glyph(Glyph::UpDown))
+        .replace("Left/Right", t.glyph(Glyph::LeftRight))
+}
+
+/// The hint bar: the context's keys by priority, as many as fit, in priority order.
+pub fn hint_line(app: &App, width: usize) -> Line<'static> {
+    let t = &app.theme;
+    let mut spans: Vec<Span<'static>> = Vec::new();
+    let mut used = 0usize;
+    for (key, name) in keys::hints(app.ctx()) {
+        // aliases are in `?`; the bar shows the first key only (`x` of `x / Esc`)
+        let key = key.split(" / ").next().unwrap_or(key);
+        let k = t.tx(&key_label(key, t)).into_owned();
+        let n = t.tx(name).into_owned();
+        let w = k.chars().count() + 1 + n.chars().count() + if spans.is_empty() { 0 } else { 2 };
+        if used + w > width {
+            break;
+        }
+        if !spans.is_empty() {
+            spans.push(Span::raw("  "));
+        }
+        spans.push(Span::styled(k, t.style(Role::Accent)));
+        spans.push(Span::styled(format!(" {n}"), t.style(Role::Dim)));
+        used += w;
+    }
+    Line::from(spans)
+}
+
+pub fn render_hints(frame: &mut Frame, area: Rect, app: &App) {
+    if area.height == 0 {
+        return;
+    }
+    if let Some(cl) = &app.command {
+        let w = area.width as usize;
+        let chars: Vec<char> = cl.text.chars().collect();
+        // keep the cursor visible
+        let start = (cl.cursor + 2).saturating_sub(w);
+        let shown: String = chars.iter().skip(start).collect();
+        let shown = app.theme.tx(&shown).into_owned();
+        frame.render_widget(Paragraph::new(format!(":{shown}")), area);
+        let cx = area.x + 1 + (cl.cursor - start) as u16;
+        if cx < area.x + area.width {
+            frame.set_cursor_position((cx, area.y));
+        }
+        return;
+    }
+    frame.render_widget(Paragraph::new(hint_line(app, area.width as usize)), area);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_long_message_is_cut_with_a_marker() {
+        let t = Theme::monochrome();
+        let text = "hit 0.5: expected an impact coordinate x in [0, 0.3] m (the profile's range), found 0.5";
+        let l = message_line(Level::Error, text, 0, 80, &t).to_string();
+        assert_eq!(l.chars().count(), 80);
+        assert!(l.ends_with("[L: full text]"), "{l}");
+        let l = message_line(Level::Info, "short", 2, 80, &t).to_string();
+        assert_eq!(l, "short [+2 more: L]");
+        let l = message_line(Level::Info, "short", 0, 80, &t).to_string();
+        assert_eq!(l, "short");
+    }
+}

@@ -1,0 +1,201 @@
+//! The status line: the rig (always), the work in progress with its elapsed time, the profile,
+//! the view's state, the recording. Segments are dropped least important first when the line
+//! is too narrow; the rig and the running work are never dropped.
+//!
+//! Reads: `app.rig`, `app.activity`, `app.now`, `app.hitter` / `app.pitcher` (profile, counts,
+//! the newest iteration), `app.recording`.
+
+use crate::session::RigStatus;
+use crate::tui::app::{App, Screen};
+use crate::tui::theme::{Glyph, Role};
+use crate::tui::widgets::{Segment, fit_segments};
+use ratatui::Frame;
+use ratatui::layout::Rect;
+use ratatui::style::{Modifier, Style};
+use ratatui::text::Span;
+use ratatui::widgets::Paragraph;
+
+fn secs(s: f64) -> String {
+    if s < 60.0 {
+        format!("{s:.1} s")
+    } else {
+        format!("{}:{:04.1} min", (s / 60.0).floor(), s % 60.0)
+    }
+}
+
+/// The rig segment: `SIMULATED`, or the rig's name, with its state.
+pub fn rig_text(app: &App) -> (String, Role) {
+    let r = &app.rig;
+    let (state, role) = match &r.status {
+        RigStatus::Moving => (
+            match (app.motion_elapsed_s(), r.expected_s) {
+                (Some(e), Some(x)) => format!("moving {} of {x:.1} s", secs(e)),
+                (Some(e), None) => format!("moving {}", secs(e)),
+                _ => "moving".to_string(),
+            },
+            Role::Warn,
+        ),
+        RigStatus::Lost(_) => ("LOST".to_string(), Role::Error),
+        RigStatus::Armed if r.simulated => (String::new(), Role::Accent),
+        RigStatus::None if r.simulated => ("(no profile)".to_string(), Role::Dim),
+        s @ (RigStatus::Connecting | RigStatus::Arming) => (s.label().to_string(), Role::Warn),
+        s => (s.label().to_string(), Role::Accent),
+    };
+    let text = if state.is_empty() {
+        r.name.clone()
+    } else {
+        format!("{} {state}", r.name)
+    };
+    (format!("rig {text}"), role)
+}
+
+/// The running work with its progress: `swing 3 of 10 · 4.2 s`, `solving run 2 it 83 …`.
+fn activity(app: &App, segs: &mut Vec<Segment>) {
+    let t = &app.theme;
+    let a = &app.activity;
+    if !a.busy && !app.pitcher.solving {
+        return;
+    }
+    let elapsed = app.elapsed_s().map(secs);
+    if app.pitcher.solving {
+        let p = &app.pitcher;
+        let mut first = "solving".to_string();
+        if let Some(last) = p.progress.last() {
+            first.push_str(&format!(
+                " run {} it {}",
+                p.runs.len().max(1),
+                last.iteration
+            ));
+        }
+        segs.push(Segment::new(0, Span::styled(first, t.style(Role::Warn))));
+        if let Some(last) = p.progress.last() {
+            segs.push(Segment::new(
+                1,
+                Span::raw(format!("D {:.3} m", last.distance_m)),
+            ));
+            segs.push(Segment::new(
+                2,
+                Span::raw(format!("KKT {:.1e}", last.kkt_error)),
+            ));
+            if p.runs.len() > 1 {
+                segs.push(Segment::new(
+                    4,
+                    Span::raw(format!("{} it in all", p.iterations_total())),
+                ));
+            }
+        }
+    } else {
+        segs.push(Segment::new(
+            0,
+            Span::styled(a.what.clone(), t.style(Role::Warn)),
+        ));
+    }
+    if let Some(e) = elapsed {
+        segs.push(Segment::new(0, Span::styled(e, t.style(Role::Warn))));
+    }
+}
+
+pub fn render(frame: &mut Frame, area: Rect, app: &App) {
+    if area.height == 0 || area.width == 0 {
+        return;
+    }
+    let t = &app.theme;
+    let mut segs: Vec<Segment> = Vec::new();
+    segs.push(Segment::new(
+        6,
+        Span::styled(
+            "swinglab",
+            t.style(Role::Accent).add_modifier(Modifier::BOLD),
+        ),
+    ));
+    let (rig, role) = rig_text(app);
+    segs.push(Segment::new(0, Span::styled(rig, t.style(role))));
+    activity(app, &mut segs);
+    match app.screen {
+        Screen::Hitter => {
+            let h = &app.hitter;
+            let name = if h.profile.is_empty() {
+                "(no profile)"
+            } else {
+                &h.profile
+            };
+            segs.push(Segment::new(1, Span::raw(format!("hitter {name}"))));
+            segs.push(Segment::new(
+                2,
+                Span::raw(format!("swings {}", h.hits.len())),
+            ));
+            let (state, role) = if h.converged {
+                (format!("converged {}", t.glyph(Glyph::Check)), Role::Good)
+            } else if let Some(r) = &h.stop_reason {
+                (format!("stopped: {r}"), Role::Warn)
+            } else if h.hits.is_empty() {
+                ("ready".to_string(), Role::Dim)
+            } else {
+                ("searching".to_string(), Role::Warn)
+            };
+            segs.push(Segment::new(3, Span::styled(state, t.style(role))));
+            if let Some(f) = h.fit {
+                segs.push(Segment::new(3, Span::raw(format!("p* {:.3} m", f.p_min_m))));
+            }
+            segs.push(Segment::new(4, Span::raw(format!("seed {}", h.seed))));
+        }
+        Screen::Pitcher => {
+            let p = &app.pitcher;
+            let name = if p.profile.is_empty() {
+                "(no profile)"
+            } else {
+                &p.profile
+            };
+            segs.push(Segment::new(1, Span::raw(format!("pitcher {name}"))));
+            if let Some(s) = &p.solution
+                && !p.solving
+            {
+                segs.push(Segment::new(
+                    2,
+                    Span::raw(format!("D {:.2} m", s.distance_m)),
+                ));
+            }
+            segs.push(Segment::new(
+                3,
+                Span::raw(if p.exact { "exact" } else { "Lp" }.to_string()),
+            ));
+            if !p.solving {
+                let st = if p.status.is_empty() {
+                    "idle"
+                } else {
+                    &p.status
+                };
+                // the full reason is in the message log and the solver panel
+                let short = crate::tui::widgets::cut(st, 24, t);
+                segs.push(Segment::new(3, Span::raw(short)));
+            }
+        }
+        Screen::Picker => segs.push(Segment::new(1, Span::raw("profiles"))),
+    }
+    let rec = match &app.recording {
+        Some(f) => format!(
+            "rec {}",
+            std::path::Path::new(f)
+                .file_name()
+                .map_or(f.clone(), |n| n.to_string_lossy().to_string())
+        ),
+        None if app.review.is_some() => String::new(),
+        None => "not recording".to_string(),
+    };
+    if !rec.is_empty() {
+        segs.push(Segment::new(5, Span::styled(rec, t.style(Role::Dim))));
+    }
+    let segs: Vec<Segment> = segs
+        .into_iter()
+        .map(|s| Segment {
+            span: Span::styled(t.tx(&s.span.content).into_owned(), s.span.style),
+            ..s
+        })
+        .collect();
+    let sep = Span::styled(format!(" {} ", t.glyph(Glyph::Sep)), t.style(Role::Dim));
+    let line = fit_segments(&segs, &sep, area.width as usize, t);
+    frame.render_widget(
+        Paragraph::new(line).style(Style::default().add_modifier(Modifier::REVERSED)),
+        area,
+    );
+}

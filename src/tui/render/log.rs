@@ -1,0 +1,89 @@
+//! The message log overlay (`L`, `:log`): every notice, warning and error of the session in
+//! full, wrapped to the width, newest at the bottom, with the time since the console started.
+//!
+//! Reads: `app.log`.
+
+use crate::tui::app::{App, Level};
+use crate::tui::theme::Role;
+use crate::tui::widgets::wrap_words;
+use ratatui::Frame;
+use ratatui::layout::Rect;
+use ratatui::text::{Line, Span};
+use ratatui::widgets::{Clear, Paragraph};
+
+/// Every entry's wrapped lines, oldest first.
+pub fn lines(app: &App, width: usize) -> Vec<Line<'static>> {
+    let t = &app.theme;
+    let mut out = Vec::new();
+    if app.log.dropped > 0 {
+        out.push(Line::styled(
+            format!("({} older messages dropped)", app.log.dropped),
+            t.style(Role::Dim),
+        ));
+    }
+    for e in &app.log.entries {
+        let head = match e.at_s {
+            Some(s) => format!("{s:>7.1} s "),
+            None => String::new(),
+        };
+        let (tag, role) = match e.level {
+            Level::Info => ("", Role::Accent),
+            Level::Warn => ("warning: ", Role::Warn),
+            Level::Error => ("error: ", Role::Error),
+        };
+        let indent = head.chars().count();
+        let text = format!("{tag}{}", t.tx(&e.text));
+        for (i, part) in wrap_words(&text, width.saturating_sub(indent).max(8))
+            .into_iter()
+            .enumerate()
+        {
+            let lead = if i == 0 {
+                head.clone()
+            } else {
+                " ".repeat(indent)
+            };
+            out.push(Line::from(vec![
+                Span::styled(lead, t.style(Role::Dim)),
+                Span::styled(part, t.style(role)),
+            ]));
+        }
+    }
+    if out.is_empty() {
+        out.push(Line::styled("no messages yet", t.style(Role::Dim)));
+    }
+    out
+}
+
+pub fn render(frame: &mut Frame, area: Rect, app: &App, scroll: usize) {
+    let t = &app.theme;
+    if area.width < 4 || area.height < 3 {
+        return;
+    }
+    let lines = lines(app, area.width.saturating_sub(2) as usize);
+    let rows = (area.height - 2) as usize;
+    let max = lines.len().saturating_sub(rows);
+    let from_bottom = scroll.min(max);
+    let top = max - from_bottom;
+    let title = format!(
+        " message log: {} ({}{}) Esc closes ",
+        app.log.len() + app.log.dropped,
+        if lines.len() > rows {
+            format!(
+                "lines {}-{} of {}, ",
+                top + 1,
+                (top + rows).min(lines.len()),
+                lines.len()
+            )
+        } else {
+            String::new()
+        },
+        "Up/Down PgUp/PgDn scroll"
+    );
+    frame.render_widget(Clear, area);
+    frame.render_widget(
+        Paragraph::new(lines)
+            .scroll((top.min(u16::MAX as usize) as u16, 0))
+            .block(t.block(&title, Role::Accent)),
+        area,
+    );
+}

@@ -1,0 +1,243 @@
+//! Widgets shared by several regions (as trippy keeps them): the plot, the tab bar, a status
+//! line that drops its least important segments to fit, and cut text with a marker.
+
+pub mod plot;
+
+use super::theme::{Glyph, Role, Theme};
+use ratatui::Frame;
+use ratatui::layout::{Constraint, Layout, Rect};
+use ratatui::text::{Line, Span};
+use ratatui::widgets::Tabs;
+
+/// One segment of a status line: a priority (0 = always kept, larger = dropped first) and
+/// its text.
+#[derive(Clone, Debug)]
+pub struct Segment {
+    pub priority: u8,
+    pub span: Span<'static>,
+}
+
+impl Segment {
+    pub fn new(priority: u8, span: Span<'static>) -> Self {
+        Self { priority, span }
+    }
+}
+
+/// Keeps the segments that fit in `width` (with `sep` between them), dropping the least
+/// important first and keeping the order; a segment of priority 0 that still does not fit is
+/// cut with an ellipsis.
+pub fn fit_segments(
+    segs: &[Segment],
+    sep: &Span<'static>,
+    width: usize,
+    theme: &Theme,
+) -> Line<'static> {
+    let sep_w = sep.width();
+    let total = |keep: &[bool]| -> usize {
+        let n = keep.iter().filter(|k| **k).count();
+        segs.iter()
+            .zip(keep)
+            .filter(|(_, k)| **k)
+            .map(|(s, _)| s.span.width())
+            .sum::<usize>()
+            + sep_w * n.saturating_sub(1)
+    };
+    let mut keep = vec![true; segs.len()];
+    let mut prios: Vec<u8> = segs.iter().map(|s| s.priority).filter(|p| *p > 0).collect();
+    prios.sort_unstable();
+    prios.dedup();
+    while total(&keep) > width {
+        let Some(p) = prios.pop() else { break };
+        // drop the last segment of the least important priority first, one at a time
+        if let Some(i) = (0..segs.len())
+            .rev()
+            .find(|i| keep[*i] && segs[*i].priority == p)
+        {
+            keep[i] = false;
+            if segs.iter().zip(&keep).any(|(s, k)| *k && s.priority == p) {
+                prios.push(p);
+            }
+        }
+    }
+    let mut spans: Vec<Span<'static>> = Vec::new();
+    for (s, _) in segs.iter().zip(&keep).filter(|(_, k)| **k) {
+        if !spans.is_empty() {
+            spans.push(sep.clone());
+        }
+        spans.push(s.span.clone());
+    }
+    let line = Line::from(spans);
+    if line.width() <= width {
+        return line;
+    }
+    cut_line(line, width, theme)
+}
+
+/// `line` cut to `width` columns with an ellipsis at the end.
+pub fn cut_line(line: Line<'static>, width: usize, theme: &Theme) -> Line<'static> {
+    let ell = theme.glyph(Glyph::Ellipsis);
+    let room = width.saturating_sub(ell.chars().count());
+    let mut used = 0;
+    let mut spans = Vec::new();
+    for s in line.spans {
+        let w = s.width();
+        if used + w <= room {
+            used += w;
+            spans.push(s);
+            continue;
+        }
+        let part: String = s.content.chars().take(room - used).collect();
+        spans.push(Span::styled(part, s.style));
+        break;
+    }
+    if width >= ell.chars().count() {
+        spans.push(Span::raw(ell));
+    }
+    Line::from(spans)
+}
+
+/// `s` cut to `width` characters, with an ellipsis when cut.
+pub fn cut(s: &str, width: usize, theme: &Theme) -> String {
+    if s.chars().count() <= width {
+        return s.to_string();
+    }
+    let ell = theme.glyph(Glyph::Ellipsis);
+    let room = width.saturating_sub(ell.chars().count());
+    let mut out: String = s.chars().take(room).collect();
+    if width >= ell.chars().count() {
+        out.push_str(ell);
+    }
+    out
+}
+
+/// A tab bar on the first row of `area`; returns the rest. When the names do not all fit,
+/// the selected tab keeps its name and the others show their key only.
+pub fn tab_bar(
+    frame: &mut Frame,
+    area: Rect,
+    titles: &[&str],
+    selected: usize,
+    theme: &Theme,
+) -> Rect {
+    if area.height < 2 {
+        return area;
+    }
+    let [bar, rest] = Layout::vertical([Constraint::Length(1), Constraint::Min(0)]).areas(area);
+    let sep = theme.glyph(Glyph::Sep);
+    let full: Vec<String> = titles
+        .iter()
+        .enumerate()
+        .map(|(i, t)| format!("{} {t}", i + 1))
+        .collect();
+    let width: usize = full.iter().map(|t| t.chars().count() + 3).sum();
+    let shown: Vec<String> = if width <= bar.width as usize {
+        full
+    } else {
+        titles
+            .iter()
+            .enumerate()
+            .map(|(i, t)| {
+                if i == selected {
+                    format!("{} {t}", i + 1)
+                } else {
+                    format!("{}", i + 1)
+                }
+            })
+            .collect()
+    };
+    frame.render_widget(
+        Tabs::new(shown)
+            .select(selected)
+            .highlight_style(theme.selected())
+            .style(theme.style(Role::Dim))
+            .divider(sep),
+        bar,
+    );
+    rest
+}
+
+/// Greedy word wrap of `text` to `width` columns (words longer than a line are split).
+pub fn wrap_words(text: &str, width: usize) -> Vec<String> {
+    let width = width.max(1);
+    let mut lines = Vec::new();
+    for para in text.split('\n') {
+        let mut line = String::new();
+        let mut len = 0usize;
+        for word in para.split(' ') {
+            let mut w: Vec<char> = word.chars().collect();
+            // a word longer than a line: split it
+            while w.len() > width {
+                if len > 0 {
+                    lines.push(std::mem::take(&mut line));
+                    len = 0;
+                }
+                let rest = w.split_off(width);
+                lines.push(w.iter().collect());
+                w = rest;
+            }
+            let wl = w.len();
+            if len > 0 && len + 1 + wl > width {
+                lines.push(std::mem::take(&mut line));
+                len = 0;
+            }
+            if len > 0 {
+                line.push(' ');
+                len += 1;
+            }
+            line.extend(w);
+            len += wl;
+        }
+        lines.push(line);
+    }
+    lines
+}
+
+/// The rectangle of `w`×`h` centred in `area` (clamped to it).
+pub fn centered(area: Rect, w: u16, h: u16) -> Rect {
+    let w = w.min(area.width);
+    let h = h.min(area.height);
+    Rect {
+        x: area.x + (area.width - w) / 2,
+        y: area.y + (area.height - h) / 2,
+        width: w,
+        height: h,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn segments_drop_by_priority() {
+        let t = Theme::monochrome();
+        let sep = Span::raw("|");
+        let segs = vec![
+            Segment::new(0, Span::raw("RIG")),
+            Segment::new(3, Span::raw("rec file")),
+            Segment::new(1, Span::raw("solving")),
+            Segment::new(2, Span::raw("seed 7")),
+        ];
+        let s = |w| fit_segments(&segs, &sep, w, &t).to_string();
+        assert_eq!(s(80), "RIG|rec file|solving|seed 7");
+        assert_eq!(s(20), "RIG|solving|seed 7");
+        assert_eq!(s(12), "RIG|solving");
+        assert_eq!(s(3), "RIG");
+        assert_eq!(s(2), "R…");
+        assert_eq!(cut("abcdef", 4, &t), "abc…");
+        assert_eq!(cut("abc", 4, &t), "abc");
+    }
+
+    #[test]
+    fn words_wrap() {
+        assert_eq!(wrap_words("aa bb cc", 5), ["aa bb", "cc"]);
+        assert_eq!(wrap_words("abcdefgh x", 3), ["abc", "def", "gh", "x"]);
+        assert_eq!(wrap_words("a\nb", 10), ["a", "b"]);
+        let long = "word ".repeat(50);
+        assert!(
+            wrap_words(&long, 17)
+                .iter()
+                .all(|l| l.chars().count() <= 17)
+        );
+    }
+}
