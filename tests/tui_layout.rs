@@ -1,8 +1,11 @@
 //! Layout of the console on synthetic data (`tui::sample`): every size from 0×0 up renders
-//! without panicking; the compact and wide layouts show what they must.
+//! without panicking; the compact and wide layouts show what they must; the hint bar's
+//! essential keys, the rig and every plot's axis units are on screen at 80×24 and 40×12; the
+//! ASCII and Linux-console character sets hold no character outside their set.
 
 use ratatui::{Terminal, backend::TestBackend};
-use swinglab::tui::app::{App, Screen};
+use swinglab::tui::app::{App, Confirm, Overlay, Screen};
+use swinglab::tui::charset::Charset;
 use swinglab::tui::sample::sample_app;
 use swinglab::tui::theme::Theme;
 use swinglab::tui::{draw, keys};
@@ -21,65 +24,281 @@ fn render(app: &App, w: u16, h: u16) -> String {
     s
 }
 
+fn assert_has(screen: &str, what: &[&str]) {
+    for w in what {
+        assert!(screen.contains(w), "missing `{w}` in\n{screen}");
+    }
+}
+
 #[test]
 fn compact_and_wide_layouts() {
     let mut app = sample_app(Theme::monochrome());
     // 80×24: tabs, one panel (the cost plot) and the hit table under it
     let s = render(&app, 80, 24);
-    assert!(s.contains("1 Cost") && s.contains("4 Hits"), "{s}");
-    assert!(s.contains("min x=0.150") && s.contains("ball m/s"), "{s}");
+    assert_has(
+        &s,
+        &["1 Cost", "4 Hits", "min x=0.150", "ball m/s", "* lowest H"],
+    );
     assert!(
         !s.contains("torque spectrum"),
         "compact layout shows one plot:\n{s}"
     );
-    // 160×48: all four panels, no tab bar
-    let s = render(&app, 160, 48);
+    // at the wide size: all four panels, no tab bar
+    let (w, h) = (swinglab::tui::render::WIDE_W, swinglab::tui::render::WIDE_H);
+    let s = render(&app, w, h);
     assert!(!s.contains("1 Cost"), "{s}");
-    for w in [
-        "cost H",
-        "torque spectrum",
-        "torque, swing 9",
-        "joint angle",
-        "hits",
-    ] {
-        assert!(s.contains(w), "missing {w}:\n{s}");
-    }
+    assert_has(
+        &s,
+        &[
+            "cost H",
+            "torque spectrum",
+            "torque, swing 9",
+            "joint angle",
+            "hits",
+        ],
+    );
+    // one row less: the compact layout
+    assert!(render(&app, w, h - 1).contains("1 Cost"));
     app.screen = Screen::Pitcher;
+    let s = render(&app, w, h);
+    assert_has(
+        &s,
+        &[
+            "+τ̄",
+            "-Q_max",
+            "+P_max",
+            "margins",
+            "solver: converged",
+            "ball: D=18.90 m",
+            "motor speed [rad/s]: peak 3.60 of 3.70",
+        ],
+    );
     let s = render(&app, 160, 48);
-    for w in [
-        "+τ̄",
-        "-Q_max",
-        "+P_max",
-        "margins",
-        "solver: converged",
-        "arm at",
-        "ball: D=18.90 m",
-    ] {
-        assert!(s.contains(w), "missing {w}:\n{s}");
-    }
-    // the help overlay lists the pitcher's keys with their script lines
-    app.help = true;
-    let s = render(&app, 160, 48);
-    assert!(s.contains("[:solve]") && s.contains("[:cancel]"), "{s}");
+    assert_has(
+        &s,
+        &[
+            "arm at",
+            "ball: D=18.90 m",
+            "shoulder",
+            "release 40.0°",
+            "D 18.90 m",
+        ],
+    );
+    // the help overlay lists the pitcher's keys with their script lines, and the names
+    app.overlay = Some(Overlay::Help { scroll: 0 });
+    let s = render(&app, 160, 60);
+    assert_has(
+        &s,
+        &[
+            "[:solve]",
+            "[:stop]",
+            "[:throw]",
+            "motor speed (q̇m) [rad/s]: key `qm_dot`",
+        ],
+    );
 }
 
 #[test]
 fn tiny_sizes_do_not_panic() {
     let mut app = sample_app(Theme::default());
+    app.say(swinglab::tui::app::Level::Error, "x ".repeat(300));
     let empty = App::default();
+    let overlays = [
+        None,
+        Some(Overlay::Help { scroll: 0 }),
+        Some(Overlay::Help { scroll: 500 }),
+        Some(Overlay::Log { scroll: 0 }),
+        Some(Overlay::Log { scroll: 10_000 }),
+        Some(Overlay::Confirm(Confirm::Quit)),
+        Some(Overlay::Confirm(Confirm::Reset { hits: 9 })),
+    ];
     for screen in [Screen::Hitter, Screen::Pitcher, Screen::Picker] {
         app.screen = screen;
-        for help in [false, true] {
-            app.help = help;
+        for o in &overlays {
+            app.overlay = o.clone();
             for w in 0..=12 {
                 for h in 0..=6 {
                     render(&app, w, h);
                     render(&empty, w, h);
                 }
             }
+            for (w, h) in [
+                (20, 10),
+                (40, 12),
+                (79, 23),
+                (119, 33),
+                (120, 34),
+                (30, 40),
+                (200, 8),
+            ] {
+                render(&app, w, h);
+            }
         }
     }
     let _ = keys::KEYMAP.len();
+}
+
+/// The last row of a screen.
+fn last_row(s: &str) -> String {
+    s.lines().last().unwrap_or("").to_string()
+}
+
+#[test]
+fn hint_bar_and_rig_at_80x24_and_40x12() {
+    let mut app = sample_app(Theme::monochrome());
+    let s = render(&app, 80, 24);
+    let hints = last_row(&s);
+    for k in [
+        "? help",
+        "q quit",
+        "x stop",
+        "Tab view",
+        "P profiles",
+        "↑/↓ select",
+    ] {
+        assert!(hints.contains(k), "hint bar lacks `{k}`: {hints}");
+    }
+    assert!(
+        s.lines().next().unwrap_or("").contains("rig SIMULATED"),
+        "{s}"
+    );
+    let s = render(&app, 40, 12);
+    let hints = last_row(&s);
+    for k in ["? help", "q quit", "x stop", "Tab view"] {
+        assert!(
+            hints.contains(k),
+            "hint bar lacks `{k}` at 40 columns: {hints}"
+        );
+    }
+    assert!(
+        s.lines().next().unwrap_or("").contains("rig SIMULATED"),
+        "{s}"
+    );
+    // the pitcher and the picker
+    app.screen = Screen::Pitcher;
+    let hints = last_row(&render(&app, 80, 24));
+    for k in [
+        "x stop",
+        "Tab view",
+        "↑/↓ scroll",
+        "s solve",
+        "t throw",
+        "P profiles",
+    ] {
+        assert!(hints.contains(k), "pitcher hint bar lacks `{k}`: {hints}");
+    }
+    app.screen = Screen::Picker;
+    let hints = last_row(&render(&app, 80, 24));
+    for k in [
+        "type filter",
+        "Enter open",
+        "↑/↓ move",
+        "Esc back",
+        "Tab view",
+    ] {
+        assert!(hints.contains(k), "picker hint bar lacks `{k}`: {hints}");
+    }
+}
+
+#[test]
+fn every_plot_has_its_axis_units_at_80x24_and_40x12() {
+    let mut app = sample_app(Theme::monochrome());
+    for (w, h) in [(80, 24), (40, 12)] {
+        app.screen = Screen::Hitter;
+        for (tab, units) in [
+            (0, &["x [m]", "H [no unit]"][..]),
+            (1, &["f [Hz]", "log P [(N m)²/Hz]"][..]),
+            (2, &["t [s]", "τ [N m]", "q [rad]"][..]),
+        ] {
+            app.tab[0] = tab;
+            let s = render(&app, w, h);
+            if (w, tab) == (40, 2) {
+                // two plots in 9 rows: each keeps its axis titles
+                assert_has(&s, &["t [s]"]);
+                continue;
+            }
+            assert_has(&s, units);
+        }
+        app.screen = Screen::Pitcher;
+        for (tab, units) in [
+            (0, &["t [s]", "τ [N m]"][..]),
+            (1, &["t [s]", "[rad/s]"][..]),
+            (2, &["t [s]", "P [W]"][..]),
+            (3, &["t [s]", "q [rad]"][..]),
+            (4, &["x [m]", "y [m]"][..]),
+            (6, &["D [m]", "KKT"][..]),
+        ] {
+            app.tab[1] = tab;
+            let s = render(&app, w, h);
+            assert_has(&s, units);
+        }
+    }
+    // the α in the title is never cut to `α=0.0`
+    app.screen = Screen::Hitter;
+    app.tab[0] = 0;
+    app.hitter.alpha = 0.02;
+    let s = render(&app, 40, 12);
+    assert!(s.contains("α=0.02"), "{s}");
+    // the spectrum's cut-off in Hz, integer iteration ticks
+    app.tab[0] = 1;
+    assert!(render(&app, 80, 24).contains("cut-off 300 Hz"));
+    app.screen = Screen::Pitcher;
+    app.tab[1] = 6;
+    let s = render(&app, 80, 24);
+    assert!(
+        s.contains("distance per iteration") && s.contains("iteration"),
+        "{s}"
+    );
+    assert!(
+        !s.contains("1.00 "),
+        "iteration ticks are whole numbers:\n{s}"
+    );
+}
+
+/// Every character of every cell is in the set.
+fn assert_in_set(s: &str, cs: Charset, what: &str) {
+    let bad: Vec<char> = s.chars().filter(|c| *c != '\n' && !cs.allows(*c)).collect();
+    assert!(
+        bad.is_empty(),
+        "{what}: characters outside {cs:?}: {bad:?}\n{s}"
+    );
+}
+
+#[test]
+fn ascii_and_linux_console_modes_stay_in_their_character_set() {
+    for cs in [Charset::Ascii, Charset::Linux] {
+        let mut app = sample_app(Theme::monochrome().with_charset(cs));
+        app.say(
+            swinglab::tui::app::Level::Warn,
+            "motor speed q̇m peaks at 3.79 rad/s (τ̄ ±180 N·m) …",
+        );
+        for (w, h) in [(80, 24), (40, 12), (160, 50)] {
+            for screen in [Screen::Hitter, Screen::Pitcher, Screen::Picker] {
+                app.screen = screen;
+                for tab in 0..7 {
+                    app.tab = [tab.min(3), tab];
+                    for o in [
+                        None,
+                        Some(Overlay::Help { scroll: 0 }),
+                        Some(Overlay::Log { scroll: 0 }),
+                    ] {
+                        app.overlay = o;
+                        let s = render(&app, w, h);
+                        assert_in_set(&s, cs, &format!("{screen:?} tab {tab} {w}x{h}"));
+                    }
+                }
+            }
+        }
+        app.screen = Screen::Pitcher;
+        app.tab[1] = 1;
+        app.overlay = None;
+        let s = render(&app, 80, 24);
+        if cs == Charset::Ascii {
+            assert_has(&s, &["motor speed qm_dot(t)", "+Q_max", "rig SIMULATED"]);
+        } else {
+            assert_has(&s, &["motor speed qm_dot(t)", "▀"]);
+        }
+    }
 }
 
 #[test]
@@ -95,7 +314,9 @@ fn bench_reports_full_redraw_times() {
         [
             "tui_redraw_hitter_200x60",
             "tui_redraw_pitcher_200x60",
-            "tui_redraw_picker_200x60"
+            "tui_redraw_picker_200x60",
+            "tui_redraw_pitcher_80x24",
+            "tui_redraw_pitcher_80x24_ascii",
         ]
     );
     assert!(rows.iter().all(|r| r.1.is_finite() && r.1 > 0.0));

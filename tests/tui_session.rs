@@ -268,13 +268,39 @@ fn pitcher_views_80x24_and_160x48() {
     assert_has(&s, &["power τ·q̇m(t)", "+P_max", "-P_max", "±P_max 270"]);
     handle_key(&mut app, '4');
     let s = render(&app, 80, 24);
-    assert_has(&s, &["arm at k·t_r/7", "release", "ball: D="]);
+    assert_has(&s, &["joint angles q1, q2", "q [rad]", "q1 shoulder"]);
     handle_key(&mut app, '5');
     let s = render(&app, 80, 24);
-    assert_has(&s, &["margins", "qm_dot", "power", "tau", "%"]);
+    assert_has(
+        &s,
+        &[
+            "arm at k·t_r/7",
+            "release",
+            "ball: D=",
+            "shoulder",
+            "x [m]",
+            "y [m]",
+        ],
+    );
+    // the landing is labelled with the distance (positive), not the x coordinate
+    let d = p.last.as_ref().expect("solution").distance_m;
+    assert!(s.contains(&format!("D {d:.2} m")), "{s}");
     handle_key(&mut app, '6');
     let s = render(&app, 80, 24);
-    assert_has(&s, &["solver", "iter", "distance [m]", "violation"]);
+    assert_has(
+        &s,
+        &[
+            "margins",
+            "motor speed [rad/s]",
+            "power [W]",
+            "torque [N m]",
+            "%",
+        ],
+    );
+    assert!(!s.contains("qm_dot"), "internal names are for `?`:\n{s}");
+    handle_key(&mut app, '7');
+    let s = render(&app, 80, 24);
+    assert_has(&s, &["solver", "iter", "D [m]", "KKT error", "violation"]);
     let last = p.progress.last().expect("progress");
     assert!(s.contains(&format!("{:.4}", last.distance_m)), "{s}");
 
@@ -338,28 +364,36 @@ fn assert_same_screen(a: &str, b: &str) {
     assert!(diffs.is_empty(), "screens differ:\n{}", diffs.join("\n"));
 }
 
-/// Body rows (everything but the status and bottom lines, which say "review …" / "rec …").
+/// Body rows of a live screen: everything but the status line and the hint bar.
 fn body(s: &str) -> String {
     let lines: Vec<&str> = s.lines().collect();
     lines[1..lines.len() - 1].join("\n")
+}
+
+/// Body rows of a review screen (one row taller: the timeline bar under the status line).
+fn review_body(s: &str) -> String {
+    let lines: Vec<&str> = s.lines().collect();
+    lines[2..lines.len() - 1].join("\n")
 }
 
 #[test]
 fn review_of_a_recording_draws_the_live_views() {
     let dir = tempfile::tempdir().expect("tempdir");
     let path = dir.path().join("hitter.mcap");
-    let (mut live, app) = hitter_session(Some(&path));
+    let (mut live, mut app) = hitter_session(Some(&path));
+    app.message = None;
     let live_wide = render(&app, 160, 48);
     let live_small = render(&app, 80, 24);
     live.finish(&mut app.clone());
 
     let (rev, mut rapp) = review::review_app(&path, Theme::monochrome()).expect("review");
+    rapp.message = None;
     let tl = rapp.review.clone().expect("timeline");
     assert_eq!(tl.steps, 5, "one step per hit");
     assert_eq!(tl.step, 4);
     assert_eq!(rapp.screen, Screen::Hitter);
-    assert_same_screen(&body(&render(&rapp, 160, 48)), &body(&live_wide));
-    assert_same_screen(&body(&render(&rapp, 80, 24)), &body(&live_small));
+    assert_same_screen(&review_body(&render(&rapp, 160, 49)), &body(&live_wide));
+    assert_same_screen(&review_body(&render(&rapp, 80, 25)), &body(&live_small));
 
     // stepping back shows the session after hit 3
     let reqs = rapp.on_key(match code(KeyCode::Left) {
@@ -373,17 +407,21 @@ fn review_of_a_recording_draws_the_live_views() {
     assert_eq!(rapp.review.as_ref().map(|t| t.step), Some(3));
     assert_eq!(rapp.hitter.hits.len(), 4);
     let s = render(&rapp, 80, 24);
-    assert!(s.contains("step 4/5"), "{s}");
+    assert!(s.contains("review step 4/5"), "{s}");
+    let s = render(&rapp, 40, 12);
+    assert!(s.contains("review step 4/5"), "{s}");
 }
 
 #[test]
 fn review_of_a_pitcher_recording() {
     let dir = tempfile::tempdir().expect("tempdir");
     let path = dir.path().join("pitcher.mcap");
-    let (mut live, app) = pitcher_session(Some(&path));
+    let (mut live, mut app) = pitcher_session(Some(&path));
+    app.message = None;
     let live_s = render(&app, 160, 48);
     live.finish(&mut app.clone());
-    let (_rev, rapp) = review::review_app(&path, Theme::monochrome()).expect("review");
+    let (_rev, mut rapp) = review::review_app(&path, Theme::monochrome()).expect("review");
+    rapp.message = None;
     assert_eq!(rapp.screen, Screen::Pitcher);
     let p = &rapp.pitcher;
     assert_eq!(p.progress.len(), app.pitcher.progress.len());
@@ -392,22 +430,41 @@ fn review_of_a_pitcher_recording() {
         app.pitcher.solution.as_ref().expect("solution"),
     );
     assert_eq!(a.distance_m, b.distance_m);
-    assert_eq!(a.trajectory, b.trajectory);
+    let (ta, tb) = (&a.trajectory, &b.trajectory);
+    assert_eq!(
+        (
+            &ta.t_s,
+            &ta.tau,
+            &ta.qm_dot,
+            &ta.power,
+            &ta.q1,
+            &ta.q2,
+            &ta.ball_x_m,
+            &ta.ball_y_m
+        ),
+        (
+            &tb.t_s,
+            &tb.tau,
+            &tb.qm_dot,
+            &tb.power,
+            &tb.q1,
+            &tb.q2,
+            &tb.ball_x_m,
+            &tb.ball_y_m
+        )
+    );
     assert_eq!(a.margins, b.margins);
-    let r = render(&rapp, 160, 48);
+    let r = render(&rapp, 160, 49);
     assert_has(&r, &["+Q_max", "margins", "solver"]);
-    // How the solve ended (`continue`, `converged`) is not in the recorded topics (reported to
-    // the engine's owner), so the solver panel's title is left out of the comparison.
-    let norm = |s: &str| -> String {
+    // How the solve ended and the KKT errors are not in the recorded topics, so the right
+    // column (margins, solver) is left out of the comparison: the plots must be the same.
+    let left = |s: &str| -> String {
         s.lines()
-            .map(|l| match l.find("┌ solver: ") {
-                Some(i) => format!("{}┌ solver", &l[..i]),
-                None => l.to_string(),
-            })
+            .map(|l| l.chars().take(85).collect::<String>())
             .collect::<Vec<_>>()
             .join("\n")
     };
-    assert_same_screen(&norm(&body(&r)), &norm(&body(&live_s)));
+    assert_same_screen(&left(&review_body(&r)), &left(&body(&live_s)));
 }
 
 #[test]
@@ -437,12 +494,14 @@ fn review_reevaluates_costs_after_alpha_and_cost_form_change() {
     let first = &h.hits[0];
     let expected = 0.8 * first.jerk_normalised - first.tau_ratio;
     assert!((app.hitter.hits[0].cost - expected).abs() < 1e-12);
+    app.message = None;
     let live_s = render(&app, 160, 48);
     assert!(live_s.contains("α·Jerk_n − τ_ratio  α=0.8 "), "{live_s}");
     live.finish(&mut app.clone());
-    let (_r, rapp) = review::review_app(&path, Theme::monochrome()).expect("review");
+    let (_r, mut rapp) = review::review_app(&path, Theme::monochrome()).expect("review");
+    rapp.message = None;
     assert_eq!(rapp.hitter.hits, app.hitter.hits);
-    assert_same_screen(&body(&render(&rapp, 160, 48)), &body(&live_s));
+    assert_same_screen(&review_body(&render(&rapp, 160, 49)), &body(&live_s));
 }
 
 #[test]
@@ -470,6 +529,8 @@ fn limit_key_changes_the_limit_and_resolves_warm() {
     handle_key(&mut app, '2');
     let s = render(&app, 80, 24);
     assert!(s.contains("±Q_max 5.00"), "{s}");
+    // the limits differ from the profile's: reopening it asks first
+    assert!(app.pitcher.limits_changed);
     // a bad value stops before the solve
     handle(key('l'), &mut app, &mut live).expect("key");
     for c in "-1".chars() {
@@ -514,4 +575,255 @@ fn review_export_key_writes_the_views_topic_as_csv() {
     assert!(header.starts_with("log_time_ns,swing,x_m,p_m"), "{header}");
     assert_eq!(lines.count(), swings, "one row per recorded hit");
     assert!(render(&rapp, 80, 24).contains("exported /hitter/hit"));
+}
+
+/// Polls the engine as the event loop does on its waker, until `done` or 60 s.
+fn poll_until(app: &mut App, live: &mut Live, done: impl Fn(&App) -> bool) {
+    let t0 = std::time::Instant::now();
+    loop {
+        live.poll(app);
+        live.refresh(app);
+        if done(app) || t0.elapsed().as_secs() > 60 {
+            return;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+}
+
+#[test]
+fn pitcher_mid_solve_shows_its_progress_and_stops() {
+    let (mut live, mut app) = session(None);
+    type_line(&mut app, &mut live, "profile pitchers/dlr-pitcher");
+    handle(key('s'), &mut app, &mut live).expect("key");
+    poll_until(&mut app, &mut live, |a| {
+        a.pitcher.progress.len() >= 15 || !a.pitcher.solving
+    });
+    assert!(app.pitcher.solving, "the solve still runs");
+    let last = app.pitcher.progress.last().cloned().expect("iterations");
+    for (w, h) in [(80, 24), (40, 12)] {
+        let s = render(&app, w, h);
+        let status = s.lines().next().unwrap_or("").to_string();
+        assert!(status.contains("rig SIMULATED"), "{status}");
+        assert!(
+            status.contains(&format!("solving run 1 it {}", last.iteration)),
+            "{status}"
+        );
+        if w == 80 {
+            assert!(
+                status.contains(&format!("D {:.3} m", last.distance_m)),
+                "{status}"
+            );
+            // the default tab shows the progress too, with the KKT error
+            assert_has(&s, &["solver running (x stops)", "KKT error", "iteration"]);
+        }
+    }
+    // the solver tab: the same run's iterations as the status line says
+    handle_key(&mut app, '7');
+    let s = render(&app, 80, 24);
+    assert_has(&s, &["solver: running", &format!("{:.4}", last.distance_m)]);
+    // the stop key stops it
+    handle(key('x'), &mut app, &mut live).expect("key");
+    settle(&mut app, &mut live);
+    assert!(!app.pitcher.solving);
+    assert!(
+        app.log
+            .entries
+            .iter()
+            .any(|e| e.text.contains("> stop") || e.text.contains("cancelled")),
+        "{:?}",
+        app.log.entries
+    );
+}
+
+#[test]
+fn a_throw_overlays_measured_on_planned() {
+    let (mut live, mut app) = pitcher_session(None);
+    press(key('t'), &mut app, &mut live);
+    let p = live.engine.pitcher().expect("pitcher");
+    assert_eq!(p.throws.len(), 1, "{:?}", app.log.entries);
+    let th = app
+        .pitcher
+        .throw
+        .clone()
+        .expect("the throw of the solution shown");
+    for (w, h) in [(80, 24), (40, 12)] {
+        handle_key(&mut app, '1');
+        let s = render(&app, w, h);
+        if w == 80 {
+            assert_has(&s, &["planned", "measured", "τ [N m]", "tracking rms"]);
+        } else {
+            assert_has(&s, &["τ [N m]", "t [s]"]);
+        }
+        handle_key(&mut app, '4');
+        let s = render(&app, w, h);
+        assert_has(&s, &["q [rad]"]);
+        handle_key(&mut app, '6');
+        let s = render(&app, w, h);
+        assert_has(&s, &["throw 1", "predicted"]);
+    }
+    handle_key(&mut app, '6');
+    let s = render(&app, 80, 24);
+    let planned = th.planned.distance_m;
+    assert!(s.contains(&format!("{planned:.3} m predicted")), "{s}");
+    assert_has(&s, &["measured: peak", "release at"]);
+}
+
+/// The wrapped lines of the message log overlay, page by page (Home, then PgDn): the body
+/// rows without the borders, joined with spaces.
+fn log_text(app: &mut App, w: u16, h: u16) -> String {
+    let total = swinglab::tui::render::log::lines(app, (w - 2) as usize).len();
+    let rows = (h - 2) as usize;
+    let mut seen: Vec<Option<String>> = vec![None; total];
+    let max = total.saturating_sub(rows);
+    let mut scroll = max;
+    loop {
+        app.overlay = Some(swinglab::tui::app::Overlay::Log { scroll });
+        let s = render(app, w, h);
+        let top = max - scroll.min(max);
+        for (i, l) in s.lines().skip(1).take(rows).enumerate() {
+            if top + i < total {
+                let inner: String = l.chars().skip(1).take((w - 2) as usize).collect();
+                seen[top + i] = Some(inner.trim_end().to_string());
+            }
+        }
+        if scroll == 0 {
+            break;
+        }
+        scroll = scroll.saturating_sub(rows);
+    }
+    app.overlay = None;
+    seen.into_iter()
+        .map(|l| l.expect("every line was shown"))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+fn squash(s: &str) -> String {
+    s.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+#[test]
+fn message_log_holds_every_error_in_full() {
+    let (mut live, mut app) = hitter_session(None);
+    for line in [
+        "hit 0.5",
+        "swng 2",
+        "rig connect tcp://127.0.0.1:9",
+        "set qmax -1",
+        "profile bats/no-such-bat",
+        "expect swings >= 9",
+    ] {
+        type_line(&mut app, &mut live, line);
+    }
+    // the message line shows the newest one, cut with a marker at 40 columns
+    let s = render(&app, 40, 12);
+    let msg_row = s.lines().rev().nth(1).unwrap_or("");
+    assert!(msg_row.contains("[L: full text]"), "{s}");
+    let errors: Vec<String> = app
+        .log
+        .entries
+        .iter()
+        .filter(|e| e.level != swinglab::tui::app::Level::Info)
+        .map(|e| e.text.clone())
+        .collect();
+    assert!(errors.len() >= 5, "{errors:?}");
+    let longest = app.log.longest().expect("messages").text.clone();
+    assert!(longest.chars().count() > 120, "{longest}");
+    assert!(
+        !longest.contains("hit 0.5: hit 0.5"),
+        "no doubled prefix: {longest}"
+    );
+    // wrapping may split a long word (a path) between lines: compare without white space
+    let bare = |s: &str| -> String { s.chars().filter(|c| !c.is_whitespace()).collect() };
+    for (w, h) in [(80, 24), (40, 12)] {
+        let text = log_text(&mut app, w, h);
+        for e in &errors {
+            assert!(
+                bare(&text).contains(&bare(e)),
+                "{w}x{h}: `{e}` not in full in the log:\n{text}"
+            );
+        }
+        // and the word-wrapped text is the message's words in order where no word was split
+        assert!(squash(&text).contains("expected an impact coordinate x in [0, 0.3] m"));
+    }
+    // `L` opens it
+    handle_key(&mut app, 'L');
+    assert!(matches!(
+        app.overlay,
+        Some(swinglab::tui::app::Overlay::Log { .. })
+    ));
+}
+
+#[test]
+fn picker_shows_a_broken_profiles_error_in_full() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let bats = dir.path().join("bats");
+    std::fs::create_dir_all(&bats).expect("dir");
+    std::fs::create_dir_all(dir.path().join("pitchers")).expect("dir");
+    let good = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("profiles/bats/wood-rod.toml"),
+    )
+    .expect("wood-rod");
+    std::fs::write(bats.join("good.toml"), &good).expect("write");
+    std::fs::write(
+        bats.join("typo-bat.toml"),
+        format!("{good}\nlenght_m = 1.0\n"),
+    )
+    .expect("write");
+    let (_live, mut app) = session(None);
+    app.picker.entries = swinglab::tui::picker::scan(dir.path());
+    let err = app
+        .picker
+        .entries
+        .iter()
+        .find_map(|e| e.summary.clone().err())
+        .expect("the typo is an error");
+    assert!(err.contains("lenght_m"), "{err}");
+    handle_key(&mut app, 'P');
+    // move to the broken one
+    for c in "typo".chars() {
+        handle_key(&mut app, c);
+    }
+    for (w, h) in [(80, 24), (40, 12)] {
+        let s = render(&app, w, h);
+        let rows: Vec<String> = s
+            .lines()
+            .map(|l| l.trim_matches(|c| c == '│' || c == ' ').to_string())
+            .collect();
+        let text = squash(&rows.join(" "));
+        assert!(text.contains("lenght_m"), "{w}x{h}:\n{s}");
+    }
+}
+
+#[test]
+fn help_at_80x24_and_40x12() {
+    let (_live, mut app) = hitter_session(None);
+    handle_key(&mut app, '?');
+    let s = render(&app, 80, 24);
+    assert_has(&s, &["[:swing]", "[:stop]", "[:reset]"]);
+    let s = render(&app, 40, 12);
+    assert_has(&s, &["keys (1/"]);
+    // scrolled to the end, the last rows are there
+    app.overlay = Some(swinglab::tui::app::Overlay::Help { scroll: 500 });
+    let s = render(&app, 40, 12);
+    assert_has(&s, &["lowest cost"]);
+}
+
+#[test]
+fn ascii_mode_of_a_live_session_stays_ascii() {
+    use swinglab::tui::charset::Charset;
+    let (mut live, mut app) = pitcher_session(None);
+    press(key('t'), &mut app, &mut live);
+    app.theme = Theme::monochrome().with_charset(Charset::Ascii);
+    for tab in ['1', '2', '3', '4', '5', '6', '7'] {
+        handle_key(&mut app, tab);
+        for (w, h) in [(80, 24), (40, 12)] {
+            let s = render(&app, w, h);
+            let bad: Vec<char> = s
+                .chars()
+                .filter(|c| *c != '\n' && !Charset::Ascii.allows(*c))
+                .collect();
+            assert!(bad.is_empty(), "tab {tab} {w}x{h}: {bad:?}\n{s}");
+        }
+    }
 }
