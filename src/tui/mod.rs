@@ -110,6 +110,7 @@ pub fn run(opts: TuiOptions) -> anyhow::Result<ExitCode> {
     let mut live = live::Live::new(engine, handle, Some(tx.clone()));
     let mut app = App::new(theme);
     app.started = Some(std::time::Instant::now());
+    app.now = app.started;
     app.panic_key = std::env::var("SWINGLAB_TUI_TEST_PANIC").ok().and_then(|v| {
         let mut it = v.splitn(2, ':');
         let c = it.next()?.chars().next()?;

@@ -8,7 +8,7 @@
 use crate::session::RigStatus;
 use crate::tui::app::{App, Screen};
 use crate::tui::theme::{Glyph, Role};
-use crate::tui::widgets::{Segment, fit_segments};
+use crate::tui::widgets::{Segment, status_line};
 use ratatui::Frame;
 use ratatui::layout::Rect;
 use ratatui::style::{Modifier, Style};
@@ -185,15 +185,7 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App) {
     if !rec.is_empty() {
         segs.push(Segment::new(5, Span::styled(rec, t.style(Role::Dim))));
     }
-    let segs: Vec<Segment> = segs
-        .into_iter()
-        .map(|s| Segment {
-            span: Span::styled(t.tx(&s.span.content).into_owned(), s.span.style),
-            ..s
-        })
-        .collect();
-    let sep = Span::styled(format!(" {} ", t.glyph(Glyph::Sep)), t.style(Role::Dim));
-    let line = fit_segments(&segs, &sep, area.width as usize, t);
+    let line = status_line(segs, area.width as usize, t);
     frame.render_widget(
         Paragraph::new(line).style(Style::default().add_modifier(Modifier::REVERSED)),
         area,

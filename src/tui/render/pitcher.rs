@@ -203,6 +203,12 @@ pub fn limited(frame: &mut Frame, area: Rect, app: &App, which: Signal) {
             "",
         ),
     };
+    // no solution yet: the limits over a unit time axis
+    let t_bounds = if p.solution.is_some() {
+        d.t_bounds
+    } else {
+        [0.0, 1.0]
+    };
     let lim = (limit.is_finite() && limit > 0.0).then_some(limit);
     let mut yb = plot::bounds_of(
         data.iter()
@@ -229,13 +235,13 @@ pub fn limited(frame: &mut Frame, area: Rect, app: &App, which: Signal) {
         ));
         series.push(Series::hline("", -l, Role::Limit).no_legend());
         labels.push(Label {
-            x: d.t_bounds[0],
+            x: t_bounds[0],
             y: l,
             text: format!("+{limit_name}"),
             role: Role::Limit,
         });
         labels.push(Label {
-            x: d.t_bounds[0],
+            x: t_bounds[0],
             y: -l,
             text: format!("-{limit_name}"),
             role: Role::Limit,
@@ -256,7 +262,7 @@ pub fn limited(frame: &mut Frame, area: Rect, app: &App, which: Signal) {
     let plot = Plot {
         title: format!("{title}{track}"),
         short_titles: vec![title.to_string(), short.to_string()],
-        x: Axis::new("t [s]", d.t_bounds, 4),
+        x: Axis::new("t [s]", t_bounds, 4),
         y: Axis::new(y_title, yb, 5),
         series,
         labels,

@@ -4,8 +4,8 @@
 //! Reads: `app.review`.
 
 use crate::tui::app::App;
-use crate::tui::theme::{Glyph, Role};
-use crate::tui::widgets::{Segment, fit_segments};
+use crate::tui::theme::Role;
+use crate::tui::widgets::{Segment, status_line};
 use ratatui::Frame;
 use ratatui::layout::Rect;
 use ratatui::text::Span;
@@ -43,16 +43,8 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App) {
         3,
         Span::styled(tl.status.clone(), t.style(Role::Dim)),
     ));
-    let segs: Vec<Segment> = segs
-        .into_iter()
-        .map(|s| Segment {
-            span: Span::styled(t.tx(&s.span.content).into_owned(), s.span.style),
-            ..s
-        })
-        .collect();
-    let sep = Span::styled(format!(" {} ", t.glyph(Glyph::Sep)), t.style(Role::Dim));
     frame.render_widget(
-        Paragraph::new(fit_segments(&segs, &sep, area.width as usize, t)),
+        Paragraph::new(status_line(segs, area.width as usize, t)),
         area,
     );
 }

@@ -73,6 +73,23 @@ pub fn fit_segments(
     cut_line(line, width, theme)
 }
 
+/// A status line: the segments in the theme's character set, separated by the theme's
+/// separator, the least important dropped to fit `width`.
+pub fn status_line(segs: Vec<Segment>, width: usize, theme: &Theme) -> Line<'static> {
+    let segs: Vec<Segment> = segs
+        .into_iter()
+        .map(|s| Segment {
+            span: Span::styled(theme.tx(&s.span.content).into_owned(), s.span.style),
+            ..s
+        })
+        .collect();
+    let sep = Span::styled(
+        format!(" {} ", theme.glyph(Glyph::Sep)),
+        theme.style(Role::Dim),
+    );
+    fit_segments(&segs, &sep, width, theme)
+}
+
 /// `line` cut to `width` columns with an ellipsis at the end.
 pub fn cut_line(line: Line<'static>, width: usize, theme: &Theme) -> Line<'static> {
     let ell = theme.glyph(Glyph::Ellipsis);
