@@ -1,5 +1,7 @@
-//! Recorded sessions read back by an independent reader (Python's `mcap` package, installed by
-//! `.ci/run`), a SIGKILLed run, `recover`, and a replay of the `/command` topic.
+//! Recorded sessions read back by an independent reader (Python's `mcap` and `jsonschema`:
+//! `tests/py_support`), a SIGKILLed run, `recover`, and a replay of the `/command` topic.
+
+mod py_support;
 
 use serde_json::Value;
 use std::io::{BufRead, BufReader};
@@ -15,11 +17,11 @@ fn root() -> PathBuf {
 }
 
 fn py(args: &[&str]) -> String {
-    let out = Command::new("python3")
+    let out = py_support::python3()
         .arg(root().join("tests/py/session_mcap.py"))
         .args(args)
         .output()
-        .expect("python3 (with the `mcap` package: pip install mcap) must be installed");
+        .expect("python3 runs");
     assert!(
         out.status.success(),
         "python {args:?}: {}",
@@ -354,11 +356,11 @@ fn a_replay_goes_on_after_a_command_that_failed_in_the_session() {
 
 /// `tests/py/validate_mcap.py` (Python's `mcap` + `jsonschema`) on a file.
 fn validate(args: &[&str]) -> Value {
-    let out = Command::new("python3")
+    let out = py_support::python3()
         .arg(root().join("tests/py/validate_mcap.py"))
         .args(args)
         .output()
-        .expect("python3 with `mcap` and `jsonschema` (pip install mcap jsonschema; .ci/run does)");
+        .expect("python3 runs");
     assert!(
         out.status.success(),
         "validate {args:?}: {}",
@@ -1033,7 +1035,7 @@ fn every_hit_printed_before_sigterm_or_sigint_is_in_the_finished_file() {
 /// then `q`.
 fn console(lines: &[&str]) -> (Value, tempfile::TempDir) {
     let dir = tempfile::tempdir().unwrap();
-    let out = Command::new("python3")
+    let out = py_support::python3()
         .arg(root().join("tests/py/pty_record.py"))
         .arg(bin())
         .arg(dir.path())
