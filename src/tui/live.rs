@@ -86,7 +86,7 @@ impl Live {
                 | EventKind::Refit { .. }
                 | EventKind::Reset
                 | EventKind::Thrown(_)
-                | EventKind::Pitched(_) => Some((Level::Info, ev.human())),
+                | EventKind::Pitched { .. } => Some((Level::Info, ev.human())),
                 EventKind::Rig { status, text, .. } => Some((
                     if matches!(status, RigStatus::Lost(_)) {
                         Level::Error
@@ -111,7 +111,7 @@ impl Live {
                 }
                 EventKind::Iterate(_)
                 | EventKind::Solved { .. }
-                | EventKind::Pitched(_)
+                | EventKind::Pitched { .. }
                 | EventKind::Thrown(_) => q.pitcher += 1,
                 EventKind::Session { .. } | EventKind::Param { .. } => {
                     q.hitter += 1;
