@@ -8,8 +8,9 @@ use std::process::ExitCode;
 
 #[derive(Args, Debug)]
 #[command(
-    after_help = "Exit status: 0 nothing was lost, 3 some messages were lost \
-(truncated or damaged input), 1 nothing could be read."
+    after_help = "Exit status: 0 nothing of the input was lost, 3 some data was lost \
+(a chunk, record or byte range holding data was skipped: truncated or damaged input), 1 \
+nothing could be read."
 )]
 pub struct RecoverArgs {
     /// The truncated, unfinished or damaged recording.
@@ -22,9 +23,10 @@ pub struct RecoverArgs {
 
 #[derive(Args, Debug)]
 #[command(
-    after_help = "Exit status with --summary: 0 finished, 3 truncated or damaged \
-(some messages could not be read), 1 unreadable (not MCAP, not a swinglab recording, or \
-no readable message)."
+    after_help = "Exit status with --summary: 0 finished and intact, 3 truncated, \
+unfinished or damaged (some data was lost, or the file disagrees with its own CRCs and \
+Statistics), 1 unreadable (not a regular file, not MCAP, not a swinglab recording, or no \
+readable message)."
 )]
 pub struct ReviewArgs {
     /// The recording (.mcap).
@@ -42,6 +44,12 @@ pub struct ReviewArgs {
 }
 
 #[derive(Args, Debug)]
+#[command(
+    after_help = "Arrays of one length in a message (a signal's samples, a trajectory) are \
+written in long form, one row per sample with its index `i`; other fields repeat on each row. \
+Exit status: 0 the file is finished and intact, 3 the CSV was written from a truncated or \
+damaged file (some data may be missing), 1 nothing was exported."
+)]
 pub struct ExportArgs {
     /// The recording (.mcap).
     pub file: PathBuf,
@@ -112,16 +120,25 @@ pub fn export(a: ExportArgs) -> anyhow::Result<ExitCode> {
         export::export_csv(&rec, &a.topic, &mut f)?
     };
     eprintln!(
-        "{}: {} rows × {} columns of {} written to {}{}",
+        "{}: {} rows × {} columns of {} written to {}",
         a.file.display(),
         report.rows,
         report.columns,
         a.topic,
         a.csv.display(),
-        match &rec.status {
-            record::Status::Truncated { .. } => format!(" ({})", rec.status_line()),
-            _ => String::new(),
-        }
     );
-    Ok(ExitCode::SUCCESS)
+    if rec.intact() {
+        return Ok(ExitCode::SUCCESS);
+    }
+    for p in rec.problems() {
+        if !rec.warnings.contains(&p) {
+            eprintln!("swinglab: warning: {}: {p}", a.file.display());
+        }
+    }
+    eprintln!(
+        "swinglab: warning: {}: the CSV holds what could be read ({}); some data may be missing",
+        a.file.display(),
+        rec.status_line()
+    );
+    Ok(ExitCode::from(3))
 }

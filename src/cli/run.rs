@@ -7,7 +7,8 @@
 //! - Recording: `logs/<UTC time>-<profile>.mcap` by default, `--record FILE`, or none.
 //!   The file is finished on normal exit, on Ctrl-C/SIGTERM and on a panic.
 //! - Exit status: 0 all good, 1 a command failed (or the script does not parse), 2 an
-//!   `expect` failed.
+//!   `expect` failed, 3 a replayed recording was truncated or damaged (the commands it still
+//!   held were replayed, with a warning).
 
 use crate::session::files::{SystemClock, fs_loader};
 use crate::session::recording::{
@@ -37,6 +38,7 @@ pub struct RunArgs {
 }
 
 pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
+    let mut replay_problem: Option<String> = None;
     let (name, text) = if a.script == "-" {
         let mut s = String::new();
         std::io::stdin()
@@ -44,10 +46,15 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
             .map_err(|e| anyhow::anyhow!("cannot read the script from stdin: {e}"))?;
         ("-".to_string(), s)
     } else if a.script.ends_with(".mcap") {
-        (
-            format!("{}#/command", a.script),
-            commands_of_recording(&a.script)?,
-        )
+        let r = commands_of_recording(&a.script)?;
+        if let Some(p) = &r.problem {
+            eprintln!(
+                "swinglab: warning: {}: {p}; replaying the {} command(s) it still holds",
+                a.script, r.commands
+            );
+        }
+        replay_problem = r.problem;
+        (format!("{}#/command", a.script), r.text)
     } else {
         let t = std::fs::read_to_string(&a.script)
             .map_err(|e| anyhow::anyhow!("cannot read script {}: {e}", a.script))?;
@@ -136,29 +143,71 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
             outcome.expects.len()
         );
     }
-    Ok(ExitCode::from(outcome.exit_code()))
+    let code = outcome.exit_code();
+    if code == 0 && replay_problem.is_some() {
+        eprintln!(
+            "swinglab: warning: {}: the replay is incomplete (the recording is truncated or \
+             damaged): exit 3",
+            a.script
+        );
+        return Ok(ExitCode::from(3));
+    }
+    Ok(ExitCode::from(code))
 }
 
-/// The `/command` lines of a recording, one per line: a script that replays the session (line
-/// N of it is the N-th command). Reads unfinished and truncated files too.
-pub fn commands_of_recording(path: &str) -> anyhow::Result<String> {
+/// The script of a recorded session, for a replay.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ReplayScript {
+    /// The `/command` lines, one per line (line N is the N-th command).
+    pub text: String,
+    pub commands: usize,
+    /// Why the replay may be incomplete (the file is truncated, unfinished or damaged), one
+    /// line; `None` for an intact recording.
+    pub problem: Option<String>,
+}
+
+/// The `/command` lines of a recording: a script that replays the session. Reads unfinished,
+/// truncated and damaged files too, and says so in [`ReplayScript::problem`].
+pub fn commands_of_recording(path: &str) -> anyhow::Result<ReplayScript> {
     let rec = crate::record::open(std::path::Path::new(path))
         .map_err(|e| anyhow::anyhow!("cannot replay {path}: {e}"))?;
     let mut text = String::new();
+    let mut commands = 0;
     for m in rec.iter(Some("/command")) {
         let (_, _, v) = m.map_err(|e| anyhow::anyhow!("cannot replay {path}: {e}"))?;
         match v.get("line").and_then(|l| l.as_str()) {
             Some(l) => {
                 text.push_str(l);
                 text.push('\n');
+                commands += 1;
             }
             None => anyhow::bail!("cannot replay {path}: a /command message has no `line`: {v}"),
         }
     }
     if text.is_empty() {
         anyhow::bail!(
-            "cannot replay {path}: it has no /command messages (expected a swinglab session recording)"
+            "cannot replay {path}: it has no /command messages (expected a swinglab session recording){}",
+            rec.problems()
+                .first()
+                .map(|p| format!("; {p}"))
+                .unwrap_or_default()
         );
     }
-    Ok(text)
+    let problems = rec.problems();
+    let problem = (!problems.is_empty()).then(|| {
+        let mut p = problems.join("; ");
+        if problems.len() > 3 {
+            p = format!(
+                "{}; and {} more",
+                problems[..3].join("; "),
+                problems.len() - 3
+            );
+        }
+        p
+    });
+    Ok(ReplayScript {
+        text,
+        commands,
+        problem,
+    })
 }

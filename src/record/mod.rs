@@ -1,6 +1,12 @@
-//! MCAP recording of sessions: the topic table ([`topics`]), the writer ([`writer::Recorder`]),
-//! a robust reader for finished, truncated, damaged and foreign files ([`reader::open`]),
-//! recovery into a valid indexed file ([`recover::recover`]) and CSV export ([`export`]).
+//! MCAP recording of sessions: the topic table ([`topics`]), the writer ([`writer::Recorder`],
+//! zstd chunks, exclusive create, fail-fast errors), a robust reader for finished, truncated,
+//! damaged and foreign files, compressed or not ([`reader::open`]), recovery into a valid
+//! indexed file ([`recover::recover`]) and CSV export in long form ([`export`]).
+//!
+//! Exit codes of the commands over it (`review --summary`, `export`, replay with
+//! `run FILE.mcap`, `recover`): 0 nothing lost, 3 something lost or damaged, 1 nothing
+//! readable; the details are in [`summary::ReviewSummary::exit_code`] and
+//! [`recover::RecoverReport::exit_code`].
 //!
 //! The recording layer knows nothing of the physics: messages are `serde_json::Value`s on the
 //! named topics of [`topics::TOPICS`].
@@ -17,7 +23,7 @@ pub mod writer;
 pub use reader::{MessageRef, ReadError, Recording, SessionInfo, Status, open};
 pub use recover::{RecoverReport, recover};
 pub use topics::{SCHEMA_VERSION, schema_for};
-pub use writer::{Recorder, default_log_path};
+pub use writer::{Compression, RecordOptions, Recorder, default_log_path};
 
 use std::path::PathBuf;
 
@@ -36,6 +42,26 @@ pub enum RecordError {
         #[source]
         source: mcap::McapError,
     },
+    #[error(
+        "{path} already exists: refusing to overwrite it (give another file, or --overwrite \
+         to replace it)"
+    )]
+    Exists { path: PathBuf },
+    #[error("{path} is not a directory (expected a directory to hold the recording)")]
+    NotADirectory { path: PathBuf },
+    #[error("{path} is a directory (expected the name of the recording file to create)")]
+    IsADirectory { path: PathBuf },
+    /// The first write failure, with the operating system's message (e.g. "No space left on
+    /// device (os error 28)"). Returned once; later calls return [`RecordError::Stopped`].
+    #[error("{path}: writing the recording failed: {source}")]
+    Write {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// A call after the first write failure: nothing is written any more.
+    #[error("{path}: the recording stopped at an earlier write error ({cause})")]
+    Stopped { path: PathBuf, cause: String },
     #[error("unknown topic `{topic}` (expected one of the topics in record::topics::TOPICS)")]
     UnknownTopic { topic: String },
     #[error("message on `{topic}` does not match its schema: {reason}")]

@@ -3,14 +3,23 @@
 //!   written by `swinglab recover`);
 //! - truncated or unfinished: every complete chunk, then [`Status::Truncated`] with the byte
 //!   offset where the file broke and why;
-//! - a corrupt chunk (bad CRC): skipped with a warning;
+//! - zstd, lz4 and uncompressed chunks (swinglab writes zstd; `mcap compress` and
+//!   `mcap decompress` rewrite files into the others);
+//! - a corrupt chunk (bad CRC, undecodable): skipped with a warning;
+//! - what was lost ([`Recording::losses`]) and what is damaged without loss
+//!   ([`Recording::damage`]) are listed apart: [`Recording::intact`] is true only for a finished
+//!   file with neither (the exit 0 of `review --summary`, `export` and replay);
 //! - not MCAP: [`ReadError::NotMcap`] naming the expected magic;
 //! - MCAP from another tool, or another schema version: opened and indexed, but
 //!   [`Recording::origin`] says so and the small topics are not decoded (reported, not misread).
 //!
 //! Large files stay cheap: the open builds an index (topic, times, file offset and length of
 //! every message, chunk by chunk) and decodes only the small topics; signals, spectra and
-//! trajectories are read from the file on request ([`Recording::load`]).
+//! trajectories are read from the file on request ([`Recording::load`]; for a compressed chunk
+//! that decompresses the chunk again, and the last one decompressed is kept).
+//!
+//! Only regular files are opened: a directory, FIFO or device is refused by name
+//! ([`ReadError::NotAFile`]) before anything is read from it.
 
 use super::scan::{self, ChunkInfo, Item, ScanEnd, ScanReport};
 use super::topics;
@@ -35,6 +44,8 @@ pub enum ReadError {
          (\"\\x89MCAP0\\r\\n\"), found {found}"
     )]
     NotMcap { path: PathBuf, found: String },
+    #[error("{path}: not a regular file but {kind}; expected an MCAP recording (.mcap)")]
+    NotAFile { path: PathBuf, kind: &'static str },
     #[error("{path}: message at byte {offset} on `{topic}` is not valid JSON: {reason}")]
     BadMessage {
         path: PathBuf,
@@ -172,6 +183,18 @@ pub struct TopicInfo {
     pub messages: u64,
 }
 
+/// An attachment of the file (e.g. the session's profile, `application/toml`).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct AttachmentInfo {
+    pub name: String,
+    pub media_type: String,
+    pub log_time_ns: u64,
+    pub create_time_ns: u64,
+    /// Absolute file offset and length of the data.
+    pub offset: u64,
+    pub len: u64,
+}
+
 #[derive(Clone, Debug)]
 enum Backing {
     File(PathBuf),
@@ -206,9 +229,57 @@ pub struct Recording {
     pub tail_messages: u64,
     /// Damaged bytes in the middle of the file, skipped up to the next intact chunk.
     pub damaged_bytes: u64,
+    /// Attachments, in file order.
+    pub attachments: Vec<AttachmentInfo>,
+    /// What was lost: chunks, records or byte ranges holding (or that may have held) data that
+    /// were skipped, messages whose channel definition was lost.
+    pub losses: Vec<String>,
+    /// Damage that lost nothing (a repaired length field, a damaged summary or index, bytes
+    /// after the end magic, messages that are not valid JSON).
+    pub damage: Vec<String>,
     messages: Vec<MessageRef>,
     by_topic: HashMap<String, Vec<usize>>,
     backing: Backing,
+    /// The last compressed chunk decompressed by a load: (chunk index, records).
+    chunk_cache: std::sync::Mutex<Option<(u32, Arc<Vec<u8>>)>>,
+}
+
+/// Refuses what is not a regular file (a directory, FIFO, socket or device), naming it, before
+/// it is opened: opening a FIFO would block, `/dev/zero` would read without end.
+pub fn check_regular_file(path: &Path) -> Result<(), ReadError> {
+    let meta = std::fs::metadata(path).map_err(|e| ReadError::Io {
+        path: path.to_path_buf(),
+        source: e,
+    })?;
+    let t = meta.file_type();
+    if t.is_file() {
+        return Ok(());
+    }
+    #[cfg(unix)]
+    let special = {
+        use std::os::unix::fs::FileTypeExt;
+        if t.is_fifo() {
+            Some("a FIFO (named pipe)")
+        } else if t.is_char_device() {
+            Some("a character device")
+        } else if t.is_block_device() {
+            Some("a block device")
+        } else if t.is_socket() {
+            Some("a socket")
+        } else {
+            None
+        }
+    };
+    #[cfg(not(unix))]
+    let special: Option<&'static str> = None;
+    Err(ReadError::NotAFile {
+        path: path.to_path_buf(),
+        kind: if t.is_dir() {
+            "a directory"
+        } else {
+            special.unwrap_or("a special file")
+        },
+    })
 }
 
 /// Opens a recording file.
@@ -217,6 +288,7 @@ pub fn open(path: &Path) -> Result<Recording, ReadError> {
         path: path.to_path_buf(),
         source: e,
     };
+    check_regular_file(path)?;
     let file = File::open(path).map_err(io)?;
     let len = file.metadata().map_err(io)?.len();
     let mut src = BufReader::with_capacity(1 << 20, file);
@@ -242,6 +314,7 @@ struct Collector {
     schemas: HashMap<u16, (String, String)>,
     channels: HashMap<u16, (String, String, u16)>, // topic, encoding, schema id
     metadata: Vec<(String, BTreeMap<String, String>)>,
+    attachments: Vec<AttachmentInfo>,
     raw: Vec<MessageRef>,
     /// Decoded small messages by raw index (only for channels known at the time).
     bad_json: usize,
@@ -280,6 +353,21 @@ impl scan::Visitor for Collector {
                 });
             }
             Item::Metadata { name, entries } => self.metadata.push((name.to_string(), entries)),
+            Item::Attachment {
+                log_time,
+                create_time,
+                name,
+                media_type,
+                data,
+                offset,
+            } => self.attachments.push(AttachmentInfo {
+                name: name.to_string(),
+                media_type: media_type.to_string(),
+                log_time_ns: log_time,
+                create_time_ns: create_time,
+                offset,
+                len: data.len() as u64,
+            }),
             Item::Message {
                 channel_id,
                 sequence,
@@ -363,18 +451,24 @@ fn build(
             .push(messages.len());
         messages.push(m);
     }
+    let mut losses = rep.losses.clone();
+    let mut damage = rep.damage.clone();
     if orphans > 0 {
-        warnings.push(format!(
+        let what = format!(
             "{orphans} messages refer to a channel whose definition was lost (in a skipped \
              chunk); they are not shown"
-        ));
+        );
+        warnings.push(what.clone());
+        losses.push(what);
     }
     if c.bad_json > 0 {
-        warnings.push(format!(
+        let what = format!(
             "{} messages are not valid JSON (first: {})",
             c.bad_json,
             c.first_bad_json.clone().unwrap_or_default()
-        ));
+        );
+        warnings.push(what.clone());
+        damage.push(what);
     }
 
     let mut rec = Recording {
@@ -393,9 +487,13 @@ fn build(
         skipped_messages: rep.skipped_messages,
         tail_messages: rep.tail_messages,
         damaged_bytes: rep.damaged_bytes,
+        attachments: std::mem::take(&mut c.attachments),
+        losses,
+        damage,
         messages,
         by_topic,
         backing,
+        chunk_cache: std::sync::Mutex::new(None),
     };
 
     // Small messages whose channel came later were not decoded during the scan.
@@ -516,22 +614,122 @@ impl Recording {
         })
     }
 
+    /// The decompressed records of compressed chunk `ci` (from the cache, or the file).
+    fn chunk_data(&self, r: &mut RawReader, ci: u32) -> Result<Arc<Vec<u8>>, ReadError> {
+        if let Ok(cache) = self.chunk_cache.lock()
+            && let Some((i, data)) = cache.as_ref()
+            && *i == ci
+        {
+            return Ok(data.clone());
+        }
+        let c = &self.chunks[ci as usize];
+        let bad = |reason: String| ReadError::Io {
+            path: self.path.clone(),
+            source: std::io::Error::new(std::io::ErrorKind::InvalidData, reason),
+        };
+        let n = usize::try_from(c.records_len).map_err(|_| bad("chunk too large".into()))?;
+        let mut compressed = vec![0u8; n];
+        r.read_at(c.records_offset, &mut compressed)
+            .map_err(|e| ReadError::Io {
+                path: self.path.clone(),
+                source: e,
+            })?;
+        let data = Arc::new(scan::chunk_records(c, &compressed).map_err(bad)?);
+        if let Ok(mut cache) = self.chunk_cache.lock() {
+            *cache = Some((ci, data.clone()));
+        }
+        Ok(data)
+    }
+
     fn load_with(&self, r: &mut RawReader, m: &MessageRef) -> Result<Value, ReadError> {
         if let Some(v) = &m.value {
             return Ok((**v).clone());
         }
         let topic = self.topic_name(m).to_string();
+        let parse = |bytes: &[u8]| {
+            serde_json::from_slice(bytes).map_err(|e| ReadError::BadMessage {
+                path: self.path.clone(),
+                topic: topic.clone(),
+                offset: m.offset,
+                reason: e.to_string(),
+            })
+        };
+        if let Some(ci) = m.chunk
+            && self
+                .chunks
+                .get(ci as usize)
+                .is_some_and(|c| !c.compression.is_empty())
+        {
+            let data = self.chunk_data(r, ci)?;
+            let start = usize::try_from(m.offset).unwrap_or(usize::MAX);
+            let bytes = start
+                .checked_add(m.len as usize)
+                .and_then(|end| data.get(start..end))
+                .ok_or_else(|| ReadError::BadMessage {
+                    path: self.path.clone(),
+                    topic: topic.clone(),
+                    offset: m.offset,
+                    reason: "the message lies outside its decompressed chunk".into(),
+                })?;
+            return parse(bytes);
+        }
         let mut buf = vec![0u8; m.len as usize];
         r.read_at(m.offset, &mut buf).map_err(|e| ReadError::Io {
             path: self.path.clone(),
             source: e,
         })?;
-        serde_json::from_slice(&buf).map_err(|e| ReadError::BadMessage {
+        parse(&buf)
+    }
+
+    /// Reads the data of attachment `i` of [`Recording::attachments`].
+    pub fn attachment_data(&self, i: usize) -> Result<Vec<u8>, ReadError> {
+        let a = self.attachments.get(i).ok_or_else(|| ReadError::Io {
             path: self.path.clone(),
-            topic,
-            offset: m.offset,
-            reason: e.to_string(),
-        })
+            source: std::io::Error::new(
+                std::io::ErrorKind::NotFound,
+                format!(
+                    "no attachment {i} (the file has {})",
+                    self.attachments.len()
+                ),
+            ),
+        })?;
+        let mut r = self.raw_reader()?;
+        let mut buf = vec![0u8; usize::try_from(a.len).unwrap_or(0)];
+        r.read_at(a.offset, &mut buf).map_err(|e| ReadError::Io {
+            path: self.path.clone(),
+            source: e,
+        })?;
+        Ok(buf)
+    }
+
+    /// True for a finished file from which nothing was lost and that shows no damage: the
+    /// condition for exit 0 of `review --summary`, `export` and replay.
+    pub fn intact(&self) -> bool {
+        matches!(self.status, Status::Finished | Status::Recovered { .. })
+            && self.losses.is_empty()
+            && self.damage.is_empty()
+    }
+
+    /// Why the file is not [`Recording::intact`], one sentence per problem (empty when it is).
+    pub fn problems(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        let break_listed = self
+            .losses
+            .iter()
+            .chain(&self.damage)
+            .any(|l| l.starts_with("the file breaks at byte"));
+        if let Status::Truncated { at_byte, reason } = &self.status
+            && !break_listed
+        {
+            out.push(format!(
+                "the file is not finished: it breaks at byte {at_byte} of {}: {reason}",
+                self.file_len
+            ));
+        }
+        out.extend(self.losses.iter().cloned());
+        out.extend(self.damage.iter().cloned());
+        out.dedup();
+        out
     }
 
     /// Total messages indexed.

@@ -1,14 +1,20 @@
 //! `swinglab recover IN OUT`: rewrites a truncated, unfinished or damaged recording into a
 //! valid, indexed (finished) MCAP file.
 //!
-//! Everything the reader trusts is kept: every complete chunk whose CRC checks out, with its
-//! schemas, channels (same IDs), messages (same sequence numbers and times) and the metadata
-//! records. Dropped: chunks with a bad CRC, the broken tail (an unclosed or cut chunk), and
-//! messages whose channel definition was lost. The output also carries a metadata record
-//! `swinglab.recovered` with the counts, so review reports the file as recovered.
+//! Everything a CRC vouches for is kept: every complete chunk whose CRC checks out (zstd, lz4
+//! or uncompressed, also one whose outer length field is damaged but whose own header locates
+//! it), with its schemas, channels (same IDs), messages (same sequence numbers and times), the
+//! metadata records and the attachments (whose CRC checks out). Dropped: chunks with a bad CRC
+//! or that do not decode, the broken tail (an unclosed or cut chunk), damaged byte ranges, and
+//! messages whose channel definition was lost. The output is written like a recording (zstd
+//! chunks) and also carries a metadata record `swinglab.recovered` with the counts, so review
+//! reports the file as recovered.
 //!
-//! Exit codes (like the mcap CLI's `recover`): 0 nothing was lost, 3 some messages (or a cut
-//! record) were lost, 1 nothing could be read.
+//! Exit codes (like the mcap CLI's `recover`): 0 nothing of the input was lost (a finished
+//! input, or one that ends cleanly after a record or in its summary section), 3 some data was
+//! lost ([`RecoverReport::losses`]: a chunk, record or byte range that held data was skipped,
+//! the data section's CRC or the Statistics record disagree with what was read), 1 nothing
+//! could be read (no message kept).
 
 use super::reader::ReadError;
 use super::scan::{self, Item, ScanEnd};
@@ -62,16 +68,19 @@ pub struct RecoverReport {
     /// Damaged bytes in the middle of the input, skipped up to the next intact chunk (what
     /// they held is unknown, so it counts as lost).
     pub damaged_bytes: u64,
+    /// Attachments copied.
+    pub attachments: u64,
+    /// What was lost, one sentence each (empty: nothing).
+    pub losses: Vec<String>,
     pub warnings: Vec<String>,
 }
 
 impl RecoverReport {
-    /// 0 nothing lost, 3 some lost, 1 nothing readable.
+    /// 0 nothing lost, 3 some lost, 1 nothing readable (no message kept).
     pub fn exit_code(&self) -> u8 {
-        let lost = self.dropped > 0 || self.data_record_cut || self.damaged_bytes > 0;
-        if self.kept == 0 && lost {
+        if self.kept == 0 {
             1
-        } else if lost {
+        } else if !self.losses.is_empty() || self.dropped > 0 {
             3
         } else {
             0
@@ -81,6 +90,9 @@ impl RecoverReport {
     /// A human summary, e.g. for the CLI.
     pub fn describe(&self) -> String {
         let mut s = format!("kept {} messages, dropped {}", self.kept, self.dropped);
+        if self.attachments > 0 {
+            s.push_str(&format!(", {} attachment(s) kept", self.attachments));
+        }
         if self.skipped_chunks > 0 {
             s.push_str(&format!(
                 " ({} chunks skipped for bad CRC or malformed records)",
@@ -157,6 +169,7 @@ struct Copier<'a> {
     error: Option<mcap::McapError>,
     library: Option<String>,
     metadata: Vec<Metadata>,
+    attachments: u64,
 }
 
 impl scan::Visitor for Copier<'_> {
@@ -196,6 +209,26 @@ impl scan::Visitor for Copier<'_> {
                 name: name.to_string(),
                 metadata: entries,
             }),
+            Item::Attachment {
+                log_time,
+                create_time,
+                name,
+                media_type,
+                data,
+                ..
+            } => {
+                let a = mcap::Attachment {
+                    log_time,
+                    create_time,
+                    name: name.to_string(),
+                    media_type: media_type.to_string(),
+                    data: std::borrow::Cow::Borrowed(data),
+                };
+                match self.out.attach(&a) {
+                    Ok(()) => self.attachments += 1,
+                    Err(e) => self.error = Some(e),
+                }
+            }
             Item::Header { library, .. } => self.library = Some(library.to_string()),
             _ => {}
         }
@@ -207,6 +240,7 @@ fn open_src(path: &Path) -> Result<(BufReader<File>, u64), RecoverError> {
         path: path.to_path_buf(),
         source: e,
     };
+    super::reader::check_regular_file(path)?;
     let f = File::open(path).map_err(io)?;
     let len = f.metadata().map_err(io)?.len();
     Ok((BufReader::with_capacity(1 << 20, f), len))
@@ -234,7 +268,9 @@ pub fn recover(input: &Path, output: &Path) -> Result<RecoverReport, RecoverErro
         path: output.to_path_buf(),
         source: e,
     })?;
-    let mut out = write_options().create(BufWriter::new(file)).map_err(werr)?;
+    let mut out = write_options(super::writer::Compression::default())
+        .create(BufWriter::new(file))
+        .map_err(werr)?;
     let mut warnings = Vec::new();
     for (id, (name, enc, data)) in &defs.schemas {
         if *id == 0 {
@@ -275,6 +311,7 @@ pub fn recover(input: &Path, output: &Path) -> Result<RecoverReport, RecoverErro
         error: None,
         library: None,
         metadata: Vec::new(),
+        attachments: 0,
     };
     let rep = scan::scan(&mut src, len, &name, &mut copier)?;
     if let Some(e) = copier.error.take() {
@@ -285,19 +322,28 @@ pub fn recover(input: &Path, output: &Path) -> Result<RecoverReport, RecoverErro
     let invalid = copier.invalid;
     let metadata = std::mem::take(&mut copier.metadata);
     let source_library = copier.library.take();
+    let attachments = copier.attachments;
     for m in &metadata {
         out.write_metadata(m).map_err(werr)?;
     }
     warnings.extend(rep.warnings.iter().cloned());
+    let mut losses = rep.losses.clone();
     if orphans > 0 {
-        warnings.push(format!(
-            "{orphans} messages dropped: their channel definition was lost"
-        ));
+        let what = format!("{orphans} messages dropped: their channel definition was lost");
+        warnings.push(what.clone());
+        losses.push(what);
     }
     if invalid > 0 {
-        warnings.push(format!(
+        let what = format!(
             "{invalid} messages dropped: their JSON does not parse (damaged outside a chunk)"
-        ));
+        );
+        warnings.push(what.clone());
+        losses.push(what);
+    }
+    for d in &rep.damage {
+        if !warnings.contains(d) {
+            warnings.push(d.clone());
+        }
     }
     let broke_at = match &rep.end {
         ScanEnd::Broken { at_byte, reason } => Some((*at_byte, reason.clone())),
@@ -323,6 +369,8 @@ pub fn recover(input: &Path, output: &Path) -> Result<RecoverReport, RecoverErro
         input_finished: rep.end == ScanEnd::Finished,
         data_record_cut,
         damaged_bytes: rep.damaged_bytes,
+        attachments,
+        losses,
         warnings,
     };
     let mut entries = BTreeMap::new();

@@ -33,16 +33,25 @@ pub struct ReviewSummary {
     pub skipped_messages: u64,
     /// Damaged bytes skipped in the middle of the file.
     pub damaged_bytes: u64,
+    /// Attachments (name, media type).
+    pub attachments: Vec<(String, String)>,
+    /// Why the exit code is not 0 (not finished, something lost, damage), one sentence each.
+    pub problems: Vec<String>,
+    /// Data was lost (a chunk, record or byte range holding data was skipped).
+    pub data_lost: bool,
     pub warnings: Vec<String>,
 }
 
 impl ReviewSummary {
-    /// 0 finished (nothing lost), 3 truncated or damaged (some messages lost), 1 unreadable.
+    /// 0 finished and intact (nothing lost, no damage, the Statistics record and the CRCs
+    /// agree with what was read), 3 readable but truncated, unfinished, damaged or with data
+    /// lost ([`ReviewSummary::problems`] says which), 1 unreadable (not a regular file, not
+    /// MCAP, not a swinglab recording, or no readable message).
     pub fn exit_code(&self) -> u8 {
         match self.status {
-            "finished" if self.skipped_messages == 0 && self.damaged_bytes == 0 => 0,
-            "finished" | "truncated" => 3,
-            _ => 1,
+            "unreadable" => 1,
+            _ if self.problems.is_empty() => 0,
+            _ => 3,
         }
     }
 
@@ -66,6 +75,9 @@ impl ReviewSummary {
             reason: Some(reason),
             skipped_messages: 0,
             damaged_bytes: 0,
+            attachments: Vec::new(),
+            problems: Vec::new(),
+            data_lost: false,
             warnings: Vec::new(),
         }
     }
@@ -122,6 +134,13 @@ impl ReviewSummary {
             reason,
             skipped_messages: rec.skipped_messages,
             damaged_bytes: rec.damaged_bytes,
+            attachments: rec
+                .attachments
+                .iter()
+                .map(|a| (a.name.clone(), a.media_type.clone()))
+                .collect(),
+            problems: rec.problems(),
+            data_lost: !rec.losses.is_empty(),
             warnings: rec.warnings.clone(),
         }
     }
@@ -155,6 +174,9 @@ impl ReviewSummary {
             "reason": self.reason,
             "skipped_messages": self.skipped_messages,
             "damaged_bytes": self.damaged_bytes,
+            "attachments": self.attachments.iter().map(|(n, t)| json!({"name": n, "media_type": t})).collect::<Vec<_>>(),
+            "problems": self.problems,
+            "data_lost": self.data_lost,
             "warnings": self.warnings,
             "exit_code": self.exit_code(),
         })
@@ -199,9 +221,15 @@ impl ReviewSummary {
             if let Some(d) = self.distance_m {
                 s.push_str(&format!("  distance    {d:.3} m\n"));
             }
+            for (n, t) in &self.attachments {
+                s.push_str(&format!("  attachment  {n} ({t})\n"));
+            }
         }
         for w in &self.warnings {
             s.push_str(&format!("  warning: {w}\n"));
+        }
+        for p in self.problems.iter().filter(|p| !self.warnings.contains(p)) {
+            s.push_str(&format!("  problem: {p}\n"));
         }
         s
     }

@@ -1,7 +1,7 @@
 //! A synthetic session (random but seeded values on every topic), for the recording tests and
 //! the open-time benchmark. It exercises the recording layer only: the numbers are not physics.
 
-use super::{RecordError, Recorder};
+use super::{Compression, RecordError, RecordOptions, Recorder};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde_json::{Value, json};
@@ -26,6 +26,11 @@ pub struct Spec {
     pub flush_each: bool,
     /// Finish the file. `false` leaves it as a killed writer would after its last flush.
     pub finish: bool,
+    /// Chunk compression (the recorder's default: zstd).
+    pub compression: Compression,
+    /// Attach the bat profile (`application/toml`) after the first `/session`, as the
+    /// session recorder does.
+    pub attach_profile: bool,
 }
 
 impl Default for Spec {
@@ -38,6 +43,8 @@ impl Default for Spec {
             seed: 7,
             flush_each: true,
             finish: true,
+            compression: Compression::default(),
+            attach_profile: true,
         }
     }
 }
@@ -91,7 +98,13 @@ fn session(kind: &str, name: &str, text: &str, seed: u64) -> Value {
 /// Writes the synthetic session to `path`. The in-memory log of values is kept only for
 /// sessions up to 1000 hits (the benchmark's 10 000 would hold the whole file in memory).
 pub fn write_session(path: &Path, spec: &Spec) -> Result<Written, RecordError> {
-    let mut rec = Recorder::create(path)?;
+    let mut rec = Recorder::create_with(
+        path,
+        &RecordOptions {
+            overwrite: false,
+            compression: spec.compression,
+        },
+    )?;
     let written = write_into(&mut rec, spec)?;
     if spec.finish {
         rec.finish()?;
@@ -118,6 +131,13 @@ pub fn write_into(rec: &mut Recorder, spec: &Spec) -> Result<Written, RecordErro
         t,
         session("bat", "wood-rod", BAT_PROFILE_TEXT, spec.seed),
     )?;
+    if spec.attach_profile {
+        w.rec.attach(
+            "wood-rod.toml",
+            "application/toml",
+            BAT_PROFILE_TEXT.as_bytes(),
+        )?;
+    }
     for swing in 1..=spec.hits {
         t += 1500 * ms;
         let x: f64 = rng.random_range(0.0..0.3);
