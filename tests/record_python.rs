@@ -77,9 +77,10 @@ fn a_killed_writer_reads_back_linearly_in_python_and_in_ours() {
         }
         s => panic!("expected truncated, got {s:?}"),
     }
-    // The open chunk's complete records were counted, not shown: the command (and maybe
-    // the signal, if it reached the disk whole).
-    assert!(rec.tail_messages >= 1, "{}", rec.tail_messages);
+    // The open chunk's records are not shown (no CRC vouches for them); what of its zstd
+    // stream reached the file is decoded only to count them, and the loss is listed.
+    assert!(!rec.losses.is_empty());
+    assert!(!rec.intact());
     // Values equal what was written.
     let hits: Vec<_> = rec
         .iter(Some("/hitter/hit"))
@@ -102,7 +103,7 @@ fn recover_output_is_read_by_python_make_reader() {
     let out_path = dir.path().join("recovered.mcap");
     let rep = record::recover(&path, &out_path).unwrap();
     assert_eq!(rep.kept, w.messages);
-    assert!(rep.dropped >= 1);
+    assert!(!rep.losses.is_empty(), "the cut chunk is a loss");
     assert_eq!(rep.exit_code(), 3);
     let out = python(&["indexed", out_path.to_str().unwrap()]);
     assert!(out["error"].is_null(), "{}", out["error"]);
@@ -147,14 +148,59 @@ fn csv_export_matches_the_json_in_python() {
         let mut f = std::fs::File::create(&csv).unwrap();
         let rep = record::export::export_csv(&rec, topic, &mut f).unwrap();
         drop(f);
-        assert_eq!(rep.rows as u64, w.per_topic[topic]);
+        let n = w.per_topic[topic];
+        // Rows: one per sample for array topics, one per message otherwise.
+        let (rows, long) = match topic {
+            "/hitter/signal" | "/hitter/spectrum" => {
+                let per = if topic == "/hitter/signal" { 500 } else { 251 };
+                (n * per, true)
+            }
+            "/pitcher/trajectory" => (n * 200, true),
+            "/pitcher/margins" => (n * 2, true),
+            _ => (n, false),
+        };
+        assert_eq!((rep.rows as u64, rep.long), (rows, long), "{topic}");
+        assert_eq!(rep.messages as u64, n, "{topic}");
         let out = python(&["csv", path.to_str().unwrap(), topic, csv.to_str().unwrap()]);
         assert_eq!(out["mismatches"], serde_json::json!([]), "{topic}");
-        assert_eq!(out["rows"], out["messages"], "{topic}");
-        assert_eq!(out["rows"], w.per_topic[topic], "{topic}");
+        assert_eq!(out["messages"], n, "{topic}");
+        assert_eq!(out["rows"], rows, "{topic}");
+        assert_eq!(out["long"], long, "{topic}");
         assert!(out["cells"].as_u64().unwrap() > 0);
         assert_eq!(out["header"][0], "log_time_ns");
     }
+    // The signal in long form, the way pandas loads it.
+    let mut buf = Vec::new();
+    record::export::export_csv(&rec, "/hitter/signal", &mut buf).unwrap();
+    let text = String::from_utf8(buf).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "log_time_ns,swing,rate_hz,t0_s,i,torque_nm,angle_rad"
+    );
+    let first_signal = &w
+        .log
+        .iter()
+        .find(|(t, _, _)| t == "/hitter/signal")
+        .unwrap();
+    let row1: Vec<&str> = lines.nth(1).unwrap().split(',').collect();
+    assert_eq!(row1[0], first_signal.1.to_string());
+    assert_eq!(row1[1], "1");
+    assert_eq!(row1[4], "1");
+    assert_eq!(row1[5], first_signal.2["torque_nm"][1].to_string());
+    assert_eq!(row1[6], first_signal.2["angle_rad"][1].to_string());
+    // Margins: one row per limit.
+    let mut buf = Vec::new();
+    record::export::export_csv(&rec, "/pitcher/margins", &mut buf).unwrap();
+    let text = String::from_utf8(buf).unwrap();
+    assert!(
+        text.starts_with("log_time_ns,i,margins.limit,margins.margin,margins.name,margins.peak,margins.worst_time_s\n"),
+        "{text}"
+    );
+    assert_eq!(
+        text.lines().nth(2).unwrap().split(',').nth(4),
+        Some("qm_dot")
+    );
     // The hit table's columns: log time, then the table's field order, arrays indexed.
     let mut buf = Vec::new();
     record::export::export_csv(&rec, "/hitter/hit", &mut buf).unwrap();
@@ -165,4 +211,55 @@ fn csv_export_matches_the_json_in_python() {
         "{header}"
     );
     assert!(header.contains(",coefficients.0,coefficients.1,coefficients.2,coefficients.3,"));
+}
+
+#[test]
+fn the_readme_python_snippets_read_finished_and_truncated_files() {
+    let dir = tmp();
+    let (path, w) = finished(dir.path(), &Spec::default());
+    let fin = path.to_str().unwrap();
+    // Snippet 0 (make_reader) on a finished file: every message.
+    let out = python(&["snippet", "0", fin]);
+    assert_eq!(out["snippets"], 2, "{out}");
+    assert_eq!(out["messages"], w.messages, "{out}");
+    // Snippet 1 (NonSeekingReader, log_time_order=False) on a killed writer's file: every
+    // flushed message, then the note where the file breaks.
+    let (cut, wk, _) = killed(dir.path(), 4);
+    let out = python(&["snippet", "1", cut.to_str().unwrap()]);
+    assert_eq!(out["messages"], wk.messages, "{out}");
+    assert!(
+        out["other"][0]
+            .as_str()
+            .unwrap()
+            .starts_with("stopped at the break"),
+        "{out}"
+    );
+    // ... and on the finished file: everything, no break.
+    let out = python(&["snippet", "1", fin]);
+    assert_eq!(out["messages"], w.messages, "{out}");
+    assert_eq!(out["other"], serde_json::json!([]), "{out}");
+}
+
+#[test]
+fn the_profile_attachment_is_read_by_python_and_kept_by_recover() {
+    let dir = tmp();
+    let (path, _) = finished(dir.path(), &Spec::default());
+    let out = python(&["attachments", path.to_str().unwrap()]);
+    assert_eq!(
+        out,
+        serde_json::json!([{"name": "wood-rod.toml", "media_type": "application/toml",
+                            "text": synthetic::BAT_PROFILE_TEXT}])
+    );
+    let rec = record::open(&path).unwrap();
+    assert_eq!(rec.attachments.len(), 1);
+    assert_eq!(rec.attachments[0].media_type, "application/toml");
+    assert_eq!(
+        rec.attachment_data(0).unwrap(),
+        synthetic::BAT_PROFILE_TEXT.as_bytes()
+    );
+    let fixed = dir.path().join("fixed.mcap");
+    let rep = record::recover(&path, &fixed).unwrap();
+    assert_eq!((rep.attachments, rep.exit_code()), (1, 0));
+    let out = python(&["attachments", fixed.to_str().unwrap()]);
+    assert_eq!(out[0]["text"], synthetic::BAT_PROFILE_TEXT);
 }

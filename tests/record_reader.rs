@@ -5,23 +5,10 @@ mod record_support;
 use record_support::*;
 use serde_json::{Value, json};
 use std::collections::BTreeMap;
-use std::process::Command;
 use swinglab::record::reader::{Origin, open_bytes};
 use swinglab::record::summary::ReviewSummary;
 use swinglab::record::synthetic::{self, Spec};
-use swinglab::record::{self, Recorder, Status};
-
-fn swinglab(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_swinglab"))
-        .args(args)
-        .output()
-        .expect("run swinglab");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+use swinglab::record::{self, Compression, Recorder, Status};
 
 fn summary_json(path: &std::path::Path) -> (i32, Value) {
     let (code, out, err) = swinglab(&["review", path.to_str().unwrap(), "--summary", "--json"]);
@@ -199,10 +186,20 @@ fn a_killed_writer_is_truncated_in_the_summary_and_recover_says_what_it_dropped(
 
 #[test]
 fn a_chunk_with_a_bad_crc_is_skipped_with_a_warning() {
+    for compression in [Compression::None, Compression::Zstd, Compression::Lz4] {
+        bad_crc_chunk(compression);
+    }
+}
+
+fn bad_crc_chunk(compression: Compression) {
     let dir = tmp();
-    let (path, w) = finished(dir.path(), &Spec::default());
+    let spec = Spec {
+        compression,
+        ..Spec::default()
+    };
+    let (path, w) = finished(dir.path(), &spec);
     let clean = record::open(&path).unwrap();
-    // Flip one byte inside the records of the third hit's chunk.
+    // Flip one byte inside the (compressed) records of the third hit's chunk.
     let hit3 = clean.topic_messages("/hitter/hit")[2];
     let chunk = &clean.chunks[hit3.chunk.unwrap() as usize];
     let in_chunk = clean
@@ -211,19 +208,27 @@ fn a_chunk_with_a_bad_crc_is_skipped_with_a_warning() {
         .filter(|m| m.chunk == hit3.chunk)
         .count() as u64;
     let mut bytes = std::fs::read(&path).unwrap();
-    bytes[hit3.offset as usize + 5] ^= 0x20;
+    let at = if compression == Compression::None {
+        hit3.offset as usize + 5
+    } else {
+        (chunk.records_offset + chunk.records_len / 2) as usize
+    };
+    bytes[at] ^= 0x20;
     let rec = open_bytes(bytes.clone(), "damaged.mcap").unwrap();
     assert_eq!(rec.status, Status::Finished);
     assert_eq!(rec.message_count() as u64, w.messages - in_chunk);
-    assert_eq!(rec.skipped_messages, in_chunk);
+    // Counted from the records, or (a chunk that no longer decodes) from its message index.
+    assert_eq!(rec.skipped_messages, in_chunk, "{compression:?}");
     assert_eq!(rec.count("/hitter/hit"), 11);
     assert!(
         rec.warnings
             .iter()
-            .any(|x| x.contains(&format!("chunk at byte {}: bad CRC", chunk.offset))),
+            .any(|x| x.contains(&format!("chunk at byte {}", chunk.offset))
+                && (x.contains("bad CRC") || x.contains("does not decode"))),
         "{:?}",
         rec.warnings
     );
+    assert!(!rec.losses.is_empty());
     // The summary reports the damage: exit 3.
     let s = ReviewSummary::of(&rec);
     assert_eq!((s.status, s.exit_code()), ("finished", 3));
@@ -452,8 +457,18 @@ fn the_timeline_gives_each_steps_views() {
 
 #[test]
 fn damage_in_the_middle_is_skipped_up_to_the_next_intact_chunk() {
+    for compression in [Compression::None, Compression::Zstd] {
+        damage_in_the_middle(compression);
+    }
+}
+
+fn damage_in_the_middle(compression: Compression) {
     let dir = tmp();
-    let (path, w) = finished(dir.path(), &Spec::default());
+    let spec = Spec {
+        compression,
+        ..Spec::default()
+    };
+    let (path, w) = finished(dir.path(), &spec);
     let clean = record::open(&path).unwrap();
     let hit3 = clean.topic_messages("/hitter/hit")[2];
     let ci = hit3.chunk.unwrap() as usize;
@@ -465,10 +480,46 @@ fn damage_in_the_middle_is_skipped_up_to_the_next_intact_chunk() {
         .count();
     let bytes = std::fs::read(&path).unwrap();
 
-    // 1. The chunk's length field smashed: that chunk is lost, the rest is read.
+    // 1. The chunk's outer length field smashed (too long, too short): its own header still
+    // locates its records and its CRC vouches for them, so nothing is lost; the data
+    // section's CRC, computed with the repaired length, proves it.
+    for smashed in [u64::MAX - 7, chunk.length - 9 - 1, chunk.length - 9 + 100] {
+        let mut b = bytes.clone();
+        let at = chunk.offset as usize + 1;
+        b[at..at + 8].copy_from_slice(&smashed.to_le_bytes());
+        let rec = open_bytes(b.clone(), "smashed.mcap").unwrap();
+        assert_eq!(rec.status, Status::Finished, "{:?}", rec.warnings);
+        assert_eq!(rec.message_count() as u64, w.messages, "{:?}", rec.warnings);
+        assert!(rec.losses.is_empty(), "{:?}", rec.losses);
+        assert!(
+            rec.damage.iter().any(|x| x.contains(&format!(
+                "chunk at byte {}: its record length",
+                chunk.offset
+            ))),
+            "{:?}",
+            rec.damage
+        );
+        let s = ReviewSummary::of(&rec);
+        assert_eq!(
+            (s.status, s.exit_code()),
+            ("finished", 3),
+            "damaged: exit 3"
+        );
+        let p = dir.path().join("smashed.mcap");
+        std::fs::write(&p, &b).unwrap();
+        let out = dir.path().join("smashed-fixed.mcap");
+        let _ = std::fs::remove_file(&out);
+        let rep = record::recover(&p, &out).unwrap();
+        assert_eq!((rep.kept, rep.exit_code()), (w.messages, 0), "{rep:?}");
+        assert_doctor_clean(&out);
+    }
+    // ... but with the chunk's CRC damaged too, nothing vouches for it: lost, the scan goes
+    // on at the next intact chunk.
     let mut b = bytes.clone();
     let at = chunk.offset as usize + 1;
     b[at..at + 8].copy_from_slice(&(u64::MAX - 7).to_le_bytes());
+    let crc_at = chunk.offset as usize + 9 + 24;
+    b[crc_at] ^= 0x01;
     let rec = open_bytes(b, "smashed.mcap").unwrap();
     assert_eq!(rec.status, Status::Finished, "{:?}", rec.warnings);
     assert_eq!(rec.message_count(), w.messages as usize - in_chunk);
@@ -483,6 +534,7 @@ fn damage_in_the_middle_is_skipped_up_to_the_next_intact_chunk() {
     );
     let s = ReviewSummary::of(&rec);
     assert_eq!((s.status, s.exit_code()), ("finished", 3));
+    assert!(s.data_lost);
 
     // 2. Junk inserted between two chunks: nothing lost but the junk.
     let mut b = bytes.clone();

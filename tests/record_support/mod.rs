@@ -4,8 +4,8 @@
 use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use swinglab::record::Recorder;
 use swinglab::record::synthetic::{self, Spec, Written};
+use swinglab::record::{Compression, RecordOptions, Recorder};
 
 /// Runs the independent Python reader (`tests/py/mcap_check.py`) and parses its JSON output.
 /// Fails with a clear message when Python or its `mcap` package is missing.
@@ -53,8 +53,20 @@ pub fn finished(dir: &Path, spec: &Spec) -> (PathBuf, Written) {
 /// messages (more than the BufWriter holds) were written but neither flushed nor finished, so
 /// the file ends inside a chunk that still has its placeholder header.
 pub fn killed(dir: &Path, hits: usize) -> (PathBuf, Written, u64) {
+    killed_with(dir, hits, Compression::default())
+}
+
+/// [`killed`] with another chunk compression.
+pub fn killed_with(dir: &Path, hits: usize, compression: Compression) -> (PathBuf, Written, u64) {
     let path = dir.join("killed.mcap");
-    let mut rec = Recorder::create(&path).expect("create");
+    let mut rec = Recorder::create_with(
+        &path,
+        &RecordOptions {
+            overwrite: false,
+            compression,
+        },
+    )
+    .expect("create");
     let spec = Spec {
         hits,
         iterations: 0,
@@ -69,7 +81,10 @@ pub fn killed(dir: &Path, hits: usize) -> (PathBuf, Written, u64) {
         &json!({"line": "swing 1", "source": "script"}),
     )
     .unwrap();
-    let torque: Vec<f64> = (0..4000).map(|i| (i as f64).sin()).collect();
+    // Pseudo-random samples: they do not compress, so part of the chunk reaches the file.
+    let torque: Vec<f64> = (0..20_000)
+        .map(|i| ((i as f64) * 12.9898).sin() * 43_758.545)
+        .collect();
     rec.write(
         "/hitter/signal",
         9_000_000_000_001,
@@ -84,4 +99,49 @@ pub fn killed(dir: &Path, hits: usize) -> (PathBuf, Written, u64) {
         "part of the open chunk should have reached the file"
     );
     (path, w, flushed)
+}
+
+/// Runs the official mcap CLI (`../shared/tools/mcap`, relative to the project root).
+pub fn mcap_cli(args: &[&str]) -> (i32, String) {
+    let tool = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/tools/mcap");
+    assert!(
+        tool.exists(),
+        "the official mcap CLI is expected at {} (see the project's tools)",
+        tool.display()
+    );
+    let out = Command::new(&tool).args(args).output().expect("run mcap");
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    (out.status.code().unwrap_or(-1), text)
+}
+
+/// `mcap doctor FILE` exits 0 and prints no warning or error.
+pub fn assert_doctor_clean(path: &Path) {
+    let (code, text) = mcap_cli(&["doctor", path.to_str().unwrap()]);
+    assert_eq!(code, 0, "mcap doctor {}: {text}", path.display());
+    let lower = text.to_lowercase();
+    assert!(
+        !lower.contains("warn") && !lower.contains("error"),
+        "mcap doctor {}: {text}",
+        path.display()
+    );
+    let (code, text) = mcap_cli(&["info", path.to_str().unwrap()]);
+    assert_eq!(code, 0, "mcap info {}: {text}", path.display());
+}
+
+/// Runs the swinglab binary: (exit code, stdout, stderr).
+pub fn swinglab(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_swinglab"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("run swinglab");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
 }
