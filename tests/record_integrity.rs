@@ -520,3 +520,33 @@ fn a_killed_zstd_writer_keeps_every_flushed_hit() {
     let (code, v) = summary_json(&path);
     assert_eq!(code, 3, "{v}");
 }
+
+#[test]
+fn flush_if_older_batches_by_log_time() {
+    let dir = tmp();
+    let p = dir.path().join("batched.mcap");
+    let mut r = Recorder::create(&p).unwrap();
+    let ms = 1_000_000u64;
+    let mut flushes = 0;
+    // 100 iterations 40 ms apart (25 per second), batched to 1 s of log time.
+    for it in 1..=100u64 {
+        r.write(
+            "/pitcher/iterate",
+            it * 40 * ms,
+            &json!({"iteration": it, "objective": -1.0, "distance_m": 15.0,
+                    "constraint_violation": 0.0, "step_size": 0.5}),
+        )
+        .unwrap();
+        if r.flush_if_older(1000 * ms).unwrap() {
+            flushes += 1;
+        }
+    }
+    r.flush().unwrap();
+    r.finish().unwrap();
+    // A chunk closes when its first and last messages are 1 s apart: 26 iterations each.
+    assert_eq!(flushes, 3);
+    let rec = record::open(&p).unwrap();
+    assert_eq!(rec.chunks.len(), 4);
+    assert_eq!(rec.chunks[0].messages, 26);
+    assert!(rec.intact());
+}

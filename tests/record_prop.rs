@@ -118,9 +118,7 @@ fn bases() -> &'static [Base] {
     })
 }
 
-/// What the reader and `recover` make of `bytes`: (review exit code, messages shown,
-/// recover's (exit code, kept messages) if it ran).
-/// (review exit code, messages shown, recover's (exit code, messages kept)).
+/// What the reader and `recover` make of `bytes`: (review exit code, messages shown, recover's (exit code, messages kept)).
 type Judged = (u8, Vec<String>, Option<(u8, Vec<String>)>);
 
 fn judge(bytes: &[u8], dir: &Path) -> Judged {
@@ -206,9 +204,24 @@ fn truncation_at_and_inside_every_record() {
                     && s.end <= data_end
                     && DATA_OPCODES.contains(&s.opcode)
             });
+            // The cut lies in the body of a message index that follows a complete chunk:
+            // only index bytes are gone.
+            let cut_index = base.spans.iter().enumerate().any(|(k, s)| {
+                s.opcode == 0x07
+                    && s.start + 9 <= cut
+                    && cut < s.end
+                    && base.spans[..k]
+                        .iter()
+                        .rev()
+                        .find(|p| p.opcode != 0x07)
+                        .is_some_and(|p| p.opcode == 0x06)
+            });
             match recovered {
                 Some((rc, kept)) => {
                     assert_eq!(kept, shown, "{label}: recover keeps what the reader reads");
+                    if cut_index {
+                        assert_eq!(rc, 0, "{label}: a cut message index loses no data");
+                    }
                     if kept.is_empty() {
                         assert_eq!(rc, 1, "{label}");
                     } else if cut_data {
@@ -293,4 +306,40 @@ proptest! {
             prop_assert_eq!(rc, 0, "garbage after the end magic holds no data");
         }
     }
+}
+
+/// A message index whose length field is damaged into running past the end of the file
+/// hides the chunk after it; with that chunk damaged too (no CRC to salvage it by) its
+/// messages are lost, which `recover` must say (proptest found exit 0 here, see
+/// record_prop.proptest-regressions: a break in a message index counted as harmless).
+#[test]
+fn a_message_index_running_past_the_end_hides_a_loss() {
+    let base = &bases()[1];
+    let k = (1..base.spans.len())
+        .find(|&k| {
+            base.spans[k].opcode == 0x07
+                && base.spans[k + 1].opcode == 0x06
+                && base.spans[k + 1].messages > 0
+        })
+        .expect("a message index followed by a chunk with messages");
+    let (index, chunk) = (&base.spans[k], &base.spans[k + 1]);
+    let mut b = base.bytes.clone();
+    let past_end = (b.len() - index.start) as u64;
+    b[index.start + 1..index.start + 9].copy_from_slice(&past_end.to_le_bytes());
+    b[(chunk.start + chunk.end) / 2] ^= 1;
+    let dir = tmp();
+    let (code, shown, recovered) = judge(&b, dir.path());
+    assert_eq!(code, 3);
+    // Every chunk but the damaged one is still found (by the summary's chunk indexes).
+    let rest = base.messages.len() as u64 - chunk.messages;
+    assert_eq!(
+        shown.len() as u64,
+        rest,
+        "index at {}, chunk at {}",
+        index.start,
+        chunk.start
+    );
+    let (rc, kept) = recovered.expect("recover reads it");
+    assert_eq!(kept, shown);
+    assert_eq!(rc, 3, "messages lost: recover must not exit 0");
 }

@@ -191,6 +191,9 @@ pub struct ScanReport {
     pub attachments: u64,
     /// The Statistics record, if the summary held one.
     pub statistics: Option<Statistics>,
+    /// The file breaks in a message index record that is only cut (what remains of it is a
+    /// valid start of the index of the chunk before it): no data record was lost.
+    pub benign_break: bool,
     /// Data lost: a chunk, record or byte range that held (or may have held) data was
     /// skipped. Empty: everything the file holds was delivered.
     pub losses: Vec<String>,
@@ -412,7 +415,18 @@ fn decompress(
     out.try_reserve(reserve)
         .map_err(|_| "out of memory for the decompressed chunk".to_string())?;
     match compression {
+        // One call into a reused context when the claimed size is plausible: 64× the input
+        // bounds what zstd makes of real JSON chunks (2–4×); a larger claim, a wrong one, or
+        // data that does not decode fall back to the bounded stream below, which says why.
+        "zstd"
+            if claimed <= budget
+                && claimed <= (input.len() as u64).saturating_mul(64) + (64 << 10)
+                && zstd_bulk(input, claimed as usize, &mut out) =>
+        {
+            debug_assert_eq!(out.len() as u64, claimed);
+        }
         "zstd" => {
+            out.clear();
             let mut d = zstd::stream::read::Decoder::with_buffer(input)
                 .map_err(|e| format!("the zstd decoder did not start: {e}"))?;
             read_bounded(&mut d, &mut out, budget, partial)?;
@@ -431,6 +445,33 @@ fn decompress(
         }
     }
     Ok(out)
+}
+
+/// Decompresses a zstd chunk of exactly `size` bytes into `out` with a decompression context
+/// reused across chunks (creating one per chunk was 5 % of opening a 10 000-hit file).
+/// `false`: it did not decode to exactly `size` bytes (`out` is then in an unspecified state).
+fn zstd_bulk(input: &[u8], size: usize, out: &mut Vec<u8>) -> bool {
+    thread_local! {
+        static DCTX: std::cell::RefCell<Option<zstd::bulk::Decompressor<'static>>> =
+            const { std::cell::RefCell::new(None) };
+    }
+    out.clear();
+    if out.try_reserve_exact(size).is_err() {
+        return false;
+    }
+    DCTX.with(|cell| {
+        let Ok(mut slot) = cell.try_borrow_mut() else {
+            return false;
+        };
+        if slot.is_none() {
+            *slot = zstd::bulk::Decompressor::new().ok();
+        }
+        let Some(d) = slot.as_mut() else {
+            return false;
+        };
+        // zstd writes into the vector's spare capacity only, and fails when it is too small.
+        matches!(d.decompress_to_buffer(input, out), Ok(n) if n == size)
+    })
 }
 
 /// Parses one schema/channel/message record into an item. `None`: malformed.
@@ -562,6 +603,36 @@ fn message_index_entries(body: &[u8]) -> Option<u64> {
     Some(entries.len() as u64 / 16)
 }
 
+/// Whether `tail` (what the file still holds of a message index record claiming `len` body
+/// bytes) is the start of a valid index of `chunk`: the channel and array length agree with
+/// `len`, and every complete entry lies in the chunk (log time within its times, offset within
+/// its records). A length field damaged into running past the end fails this on the first
+/// entry that is really the next record.
+fn cut_message_index(tail: &[u8], len: u64, chunk: &ChunkInfo) -> bool {
+    if chunk.skipped {
+        return false;
+    }
+    let mut c = Cur::new(tail);
+    let (Some(_channel), Some(array_len)) = (c.u16(), c.u32()) else {
+        return tail.len() < 6;
+    };
+    if u64::from(array_len) + 6 != len || !array_len.is_multiple_of(16) {
+        return false;
+    }
+    while c.b.len() >= 16 {
+        let (Some(t), Some(offset)) = (c.u64(), c.u64()) else {
+            return false;
+        };
+        if t < chunk.message_start_time
+            || t > chunk.message_end_time
+            || offset >= chunk.uncompressed_len
+        {
+            return false;
+        }
+    }
+    true
+}
+
 /// The source of a scan: any seekable reader of known length.
 pub trait Source: Read + Seek {}
 impl<T: Read + Seek> Source for T {}
@@ -643,6 +714,7 @@ pub fn scan(
         channel_messages: BTreeMap::new(),
         attachments: 0,
         statistics: None,
+        benign_break: false,
         losses: Vec::new(),
         damage: Vec::new(),
     };
@@ -790,6 +862,14 @@ pub fn scan(
             };
             if opcode == op::CHUNK && len <= avail.saturating_add(MAX_CHUNK_LEN) {
                 rep.tail_messages = tail_count(src, pos, file_len, &mut body);
+            }
+            if opcode == op::MESSAGE_INDEX
+                && len <= MAX_RECORD_LEN
+                && let Some(ci) = last_chunk
+            {
+                src.seek(SeekFrom::Start(body_at)).map_err(io)?;
+                read_exact_at(src, &mut body, avail).map_err(io)?;
+                rep.benign_break = cut_message_index(&body, len, &rep.chunks[ci]);
             }
             break;
         }
@@ -1071,7 +1151,7 @@ fn finalize(rep: &mut ScanReport, delivered: &Delivered, summary_crc_ok: Option<
     if let ScanEnd::Broken { at_byte, reason } = &rep.end {
         // A cut message index at the very end (after a complete chunk) or damage in the
         // summary section loses no data; anything else in the data section may have.
-        let harmless = rep.data_end_seen || rep.broken_opcode == Some(op::MESSAGE_INDEX);
+        let harmless = rep.data_end_seen || rep.benign_break;
         let tail = if rep.tail_messages > 0 {
             format!(
                 " ({} complete message records in it dropped)",

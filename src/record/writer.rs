@@ -42,7 +42,8 @@
 //! rec.write(topic, log_time_ns, &serde_json::Value) -> Result<(), RecordError>
 //! rec.attach(name, media_type, &[u8]) -> Result<(), RecordError>  // profile: application/toml
 //! rec.metadata(name, BTreeMap<String, String>) -> Result<(), RecordError>
-//! rec.flush() -> Result<(), RecordError>        // after every hit / batch of iterations
+//! rec.flush() -> Result<(), RecordError>        // after every hit, at the end of a solve
+//! rec.flush_if_older(1_000_000_000) -> Result<bool, RecordError>  // after each iteration
 //! rec.finish() -> Result<PathBuf, RecordError>
 //! rec.failure() -> Option<&str>                 // the first error's cause, once failed
 //! ```
@@ -181,6 +182,8 @@ pub struct Recorder {
     channels: HashMap<String, ChannelState>,
     messages: u64,
     last_log_time_ns: u64,
+    /// Log time of the first message since the last chunk close (`None`: none written).
+    open_chunk_since_ns: Option<u64>,
     first_error: Arc<Mutex<FirstError>>,
     /// The cause of the first failure; once set, nothing is written any more.
     failed: Option<String>,
@@ -301,6 +304,7 @@ impl Recorder {
             channels: HashMap::new(),
             messages: 0,
             last_log_time_ns: 0,
+            open_chunk_since_ns: None,
             first_error,
             failed: None,
         };
@@ -441,6 +445,7 @@ impl Recorder {
         self.with_writer(|w| w.write_to_known_channel(&header, &data))?;
         self.messages += 1;
         self.last_log_time_ns = self.last_log_time_ns.max(log_time_ns);
+        self.open_chunk_since_ns.get_or_insert(log_time_ns);
         if topic == "/session"
             && let Some(obj) = message.as_object()
         {
@@ -469,7 +474,9 @@ impl Recorder {
             name: name.to_string(),
             metadata: entries,
         };
-        self.with_writer(|w| w.write_metadata(&record))
+        self.with_writer(|w| w.write_metadata(&record))?;
+        self.open_chunk_since_ns = None;
+        Ok(())
     }
 
     /// Writes an MCAP attachment (this closes the current chunk), e.g. the session's profile
@@ -483,13 +490,33 @@ impl Recorder {
             media_type: media_type.to_string(),
             data: std::borrow::Cow::Borrowed(data),
         };
-        self.with_writer(|w| w.attach(&a))
+        self.with_writer(|w| w.attach(&a))?;
+        self.open_chunk_since_ns = None;
+        Ok(())
     }
 
     /// Closes the current chunk and flushes the file: everything written so far survives a
     /// killed process. Call after every hit and every (batch of) optimiser iteration(s).
     pub fn flush(&mut self) -> Result<(), RecordError> {
-        self.with_writer(|w| w.flush())
+        self.with_writer(|w| w.flush())?;
+        self.open_chunk_since_ns = None;
+        Ok(())
+    }
+
+    /// Batching: [`Recorder::flush`] only when the open chunk's messages span `max_span_ns`
+    /// of log time or more (e.g. 1 s for optimiser iterations, which come at tens per second);
+    /// returns whether it flushed. One chunk per iteration makes a pitcher file 3–4× larger
+    /// than batched chunks (framing, indexes, and zstd frames too small to compress); a kill
+    /// loses at most the open batch. Call `flush` at the end of the batch's work (a solve's
+    /// end) so nothing waits for the next message.
+    pub fn flush_if_older(&mut self, max_span_ns: u64) -> Result<bool, RecordError> {
+        match self.open_chunk_since_ns {
+            Some(since) if self.last_log_time_ns.saturating_sub(since) >= max_span_ns => {
+                self.flush()?;
+                Ok(true)
+            }
+            _ => Ok(false),
+        }
     }
 
     fn finish_inner(&mut self) -> Result<(), RecordError> {
