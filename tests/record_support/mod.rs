@@ -7,20 +7,14 @@ use std::process::Command;
 use swinglab::record::synthetic::{self, Spec, Written};
 use swinglab::record::{Compression, RecordOptions, Recorder};
 
+#[path = "../py_support/mod.rs"]
+mod py_support;
+
 /// Runs the independent Python reader (`tests/py/mcap_check.py`) and parses its JSON output.
-/// Fails with a clear message when Python or its `mcap` package is missing.
+/// The interpreter has the packages of `tests/py/requirements.txt` (see `py_support`).
 pub fn python(args: &[&str]) -> Value {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/py/mcap_check.py");
-    let probe = Command::new("python3")
-        .args(["-c", "import mcap"])
-        .output()
-        .unwrap_or_else(|e| panic!("these tests need python3 with the `mcap` package: {e}"));
-    assert!(
-        probe.status.success(),
-        "Python's `mcap` package is missing: run `python3 -m pip install mcap` (.ci/run does): {}",
-        String::from_utf8_lossy(&probe.stderr)
-    );
-    let out = Command::new("python3")
+    let out = py_support::python3()
         .arg(&script)
         .args(args)
         .output()
