@@ -57,7 +57,14 @@ fn interpreter() -> &'static Path {
             }
             run(
                 Command::new(&python)
-                    .args(["-m", "pip", "install", "--quiet", "--disable-pip-version-check", "-r"])
+                    .args([
+                        "-m",
+                        "pip",
+                        "install",
+                        "--quiet",
+                        "--disable-pip-version-check",
+                        "-r",
+                    ])
                     .arg(root.join("tests/py/requirements.txt")),
                 "installing the tests' Python packages (needs the package index)",
             );
