@@ -37,32 +37,19 @@ fn the_readme_topic_table_is_the_schema_registry() {
     );
 }
 
-/// The README's ```python block whose first line starts with `first`.
-fn snippet(first: &str) -> String {
-    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
-    readme
-        .split("```python\n")
-        .skip(1)
-        .map(|b| b.split("```").next().unwrap().to_string())
-        .find(|b| b.starts_with(first))
-        .unwrap_or_else(|| panic!("README: no python snippet starting with `{first}`"))
-}
-
-fn python(code: &str, file: &std::path::Path) -> String {
-    let dir = tempfile::tempdir().unwrap();
-    let script = dir.path().join("snippet.py");
-    std::fs::write(&script, code).unwrap();
+/// `tests/py/mcap_check.py ARGS` (Python's `mcap`), its JSON output.
+fn py(script: &str, args: &[&str]) -> serde_json::Value {
     let out = py_support::python3()
-        .arg(&script)
-        .arg(file)
+        .arg(root().join("tests/py").join(script))
+        .args(args)
         .output()
         .unwrap();
     assert!(
         out.status.success(),
-        "{}",
+        "{script} {args:?}: {}",
         String::from_utf8_lossy(&out.stderr)
     );
-    String::from_utf8(out.stdout).unwrap()
+    serde_json::from_slice(&out.stdout).unwrap()
 }
 
 #[test]
@@ -80,26 +67,28 @@ fn the_readme_python_snippets_read_finished_and_truncated_recordings() {
         .output()
         .unwrap();
     assert!(st.status.success());
-    let out = python(&snippet("# finished recording"), &mcap);
-    let lines: Vec<&str> = out.lines().collect();
-    assert_eq!(lines.len(), 7, "{out}");
+    let fin = mcap.to_str().unwrap();
+    let total = py("validate_mcap.py", &[fin])["messages"].as_u64().unwrap();
     assert!(
-        lines[0].trim_start().starts_with("3.000 s  swing 1"),
-        "{out}"
+        total > 6 * 700,
+        "a sample message per torque sample: {total}"
     );
-    assert!(
-        lines[5].trim_start().starts_with("18.000 s  swing 6"),
-        "{out}"
-    );
-    assert!(lines[6].contains("torque samples"), "{out}");
-    // cut inside the last hit's chunk: the first hits are still read
+    // snippet 0 (make_reader) on a real session: one line per message
+    let out = py("mcap_check.py", &["snippet", "0", fin]);
+    assert_eq!(out["messages"].as_u64(), Some(total), "{out}");
+    // snippet 1 (NonSeekingReader) on the session cut inside its last chunks: the first
+    // hits' messages, then the note where the file breaks
     let bytes = std::fs::read(&mcap).unwrap();
     let cut = dir.path().join("cut.mcap");
     std::fs::write(&cut, &bytes[..bytes.len() * 3 / 4]).unwrap();
-    let out = python(&snippet("# truncated recording"), &cut);
-    assert!(out.contains("truncated:"), "{out}");
-    let last = out.lines().last().unwrap();
-    let n: usize = last.split_whitespace().next().unwrap().parse().unwrap();
-    assert!((2..6).contains(&n), "{out}");
-    assert!(last.ends_with(&format!("the last: {n}")), "{out}");
+    let out = py("mcap_check.py", &["snippet", "1", cut.to_str().unwrap()]);
+    let read = out["messages"].as_u64().unwrap();
+    assert!(read > 700 && read < total, "{read} of {total}: {out}");
+    assert!(
+        out["other"][0]
+            .as_str()
+            .unwrap()
+            .starts_with("stopped at the break"),
+        "{out}"
+    );
 }

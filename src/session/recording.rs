@@ -36,10 +36,13 @@
 
 use super::encode::{Outgoing, encode};
 use super::{Event, EventKind, WorkItem};
-use crate::record::{RecordError, Recorder};
+use crate::record::{RecordError, RecordOptions, Recorder};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant, SystemTime};
+
+/// Media type of the profile attachment.
+pub const PROFILE_MEDIA_TYPE: &str = "application/toml";
 
 /// Longest wall-clock time between chunk closes while the optimiser iterates.
 pub const ITERATION_FLUSH_INTERVAL: Duration = Duration::from_secs(1);
@@ -270,31 +273,33 @@ fn open(s: &mut Slot, stem: &str) {
     }
 }
 
-/// The recorder for the target (the writer creates files exclusively unless overwriting).
+/// The recorder for the target: created exclusively (an existing file is refused) unless
+/// `--overwrite`; default names never collide (`-2`, `-3`, … when taken).
 fn create(target: &Target, stem: &str) -> Result<Recorder, RecordError> {
+    let options = RecordOptions::default();
     match target {
-        Target::File(p) => {
-            if std::fs::symlink_metadata(p).is_ok() {
-                return Err(RecordError::Io {
-                    path: p.clone(),
-                    source: std::io::Error::new(
-                        std::io::ErrorKind::AlreadyExists,
-                        "the file exists; refusing to overwrite it (--overwrite replaces it)",
-                    ),
-                });
-            }
-            Recorder::create(p)
-        }
-        Target::Overwrite(p) => Recorder::create(p),
+        Target::File(p) => Recorder::create_with(p, &options),
+        Target::Overwrite(p) => Recorder::create_with(
+            p,
+            &RecordOptions {
+                overwrite: true,
+                ..options
+            },
+        ),
         Target::Default { logs_dir, started } => {
-            let utc = rfc3339_utc(*started).replace(':', "-");
-            Recorder::create(&crate::record::default_log_path(logs_dir, &utc, stem))
+            Recorder::create_in(logs_dir, stem, *started, &options)
         }
     }
 }
 
+/// The profile's text as an attachment (`application/toml`).
 fn attach(s: &mut Slot, name: &str, text: &str) {
-    let _ = (name, text, &s.rec);
+    let Some(r) = s.rec.as_mut() else {
+        return;
+    };
+    if let Err(e) = r.attach(name, PROFILE_MEDIA_TYPE, text.as_bytes()) {
+        fail(s, e);
+    }
 }
 
 fn fail(s: &mut Slot, e: RecordError) {
