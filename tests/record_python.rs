@@ -182,7 +182,7 @@ fn csv_export_matches_the_json_in_python() {
     let mut lines = text.lines();
     assert_eq!(
         lines.next().unwrap(),
-        "log_time_ns,swing,rate_hz,t0_s,i,torque_nm,angle_rad"
+        "log_time_ns,swing,rate_hz,t0_s,t0_ns,i,t_s,torque_nm,angle_rad"
     );
     let first_signal = &w
         .log
@@ -192,9 +192,11 @@ fn csv_export_matches_the_json_in_python() {
     let row1: Vec<&str> = lines.nth(1).unwrap().split(',').collect();
     assert_eq!(row1[0], first_signal.1.to_string());
     assert_eq!(row1[1], "1");
-    assert_eq!(row1[4], "1");
-    assert_eq!(row1[5], first_signal.2["torque_nm"][1].to_string());
-    assert_eq!(row1[6], first_signal.2["angle_rad"][1].to_string());
+    assert_eq!(row1[5], "1");
+    // each sample with its time (schema 2's time array)
+    assert_eq!(row1[6], first_signal.2["t_s"][1].to_string());
+    assert_eq!(row1[7], first_signal.2["torque_nm"][1].to_string());
+    assert_eq!(row1[8], first_signal.2["angle_rad"][1].to_string());
     // Margins: one row per limit.
     let mut buf = Vec::new();
     record::export::export_csv(&rec, "/pitcher/margins", &mut buf).unwrap();
