@@ -17,6 +17,7 @@
 pub mod bat;
 pub mod cli;
 pub mod hitter;
+pub mod live;
 pub mod pitch;
 pub mod profile;
 pub mod record;

@@ -33,6 +33,8 @@ pub struct Cli {
     /// Console only: do not record this session.
     #[arg(long)]
     pub no_record: bool,
+    #[command(flatten)]
+    pub live: crate::live::LiveArgs,
 }
 
 #[derive(Subcommand, Debug)]
@@ -71,6 +73,7 @@ pub fn main() -> ExitCode {
             profile: cli.profile,
             record: cli.record,
             no_record: cli.no_record,
+            live: cli.live,
         }),
     };
     match result {

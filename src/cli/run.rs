@@ -34,6 +34,11 @@ pub struct RunArgs {
     /// Print one JSON object per event on stdout instead of human-readable lines.
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub live: crate::live::LiveArgs,
+    /// With --live: hold the script until N viewers are subscribed to every topic.
+    #[arg(long, value_name = "N", requires = "live")]
+    pub live_wait: Option<usize>,
 }
 
 pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
@@ -85,6 +90,8 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         Some(handle)
     };
 
+    let live = a.live.start(&mut engine, &mut |l| eprintln!("{l}"));
+    let live = live.map_err(anyhow::Error::msg)?;
     // The printer subscribes after the recorder: when a hit's line appears on stdout it is
     // already flushed to the file (the SIGKILL test relies on that order).
     let json = a.json;
@@ -103,6 +110,11 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         let _ = out.flush();
     }));
 
+    if let (Some(l), Some(n)) = (&live, a.live_wait) {
+        eprintln!("live: waiting for {n} viewer(s) subscribed to every topic");
+        l.wait_for_viewers(n);
+        eprintln!("live: {n} viewer(s) subscribed; the session starts");
+    }
     let outcome = script::run_with(
         &mut engine,
         &parsed,
@@ -132,6 +144,15 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         for e in h.errors() {
             eprintln!("swinglab: recording error: {e}");
         }
+    }
+    if let Some(l) = &live {
+        l.finish(crate::live::RUN_LINGER);
+        let st = l.status();
+        eprintln!(
+            "live: stopped ({} messages published, {} events dropped)",
+            l.published(),
+            st.dropped
+        );
     }
     let failed = outcome.failed_expects();
     if failed > 0 {

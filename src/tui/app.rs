@@ -143,6 +143,8 @@ pub struct App {
     /// The message in the bottom bar (cleared by the next key).
     pub message: Option<(Level, String)>,
     pub recording: Option<String>,
+    /// The live server's status (`live :8765 · 1 viewer`), when serving.
+    pub live: Option<String>,
     pub review: Option<Timeline>,
     pub quit: bool,
     /// Test hook (`SWINGLAB_TUI_TEST_PANIC=KEY[:thread]`): this key panics, on the main thread

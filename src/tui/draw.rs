@@ -150,6 +150,9 @@ fn draw_status(frame: &mut Frame, area: Rect, app: &App) {
             spans.push(Span::raw("profiles"));
         }
     }
+    if let Some(l) = &app.live {
+        spans.extend([sep.clone(), Span::raw(l.clone())]);
+    }
     spans.push(sep);
     spans.push(Span::styled(
         match &app.recording {

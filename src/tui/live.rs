@@ -25,6 +25,8 @@ type Notices = Arc<Mutex<Vec<(Level, String)>>>;
 pub struct Live {
     pub engine: Engine,
     pub recording: Option<RecordingHandle>,
+    /// The Foxglove live server (`--live`), for the status line.
+    pub foxglove: Option<crate::live::LiveHandle>,
     notices: Notices,
     /// Identity of the hits already copied into the view (signals are copied once).
     seen_hits: Vec<*const HitRecord>,
@@ -73,6 +75,7 @@ impl Live {
         Self {
             engine,
             recording,
+            foxglove: None,
             notices,
             seen_hits: Vec::new(),
             seen_solution: None,
@@ -159,6 +162,7 @@ impl Live {
             .as_ref()
             .and_then(|h| h.path())
             .map(|p| p.display().to_string());
+        app.live = self.foxglove.as_ref().map(|h| h.status().label());
         self.sync_hitter(app);
         self.sync_pitcher(app);
     }
@@ -320,11 +324,17 @@ impl Shell for Live {
     fn poll(&mut self, app: &mut App) {
         if self.engine.poll() {
             self.sync(app);
+        } else {
+            // a viewer connected or left
+            app.live = self.foxglove.as_ref().map(|h| h.status().label());
         }
     }
 
     fn finish(&mut self, _app: &mut App) -> Option<String> {
         self.engine.shutdown();
+        if let Some(h) = &self.foxglove {
+            h.finish(std::time::Duration::ZERO);
+        }
         let h = self.recording.as_ref()?;
         Some(match h.finish() {
             Ok(Some(p)) => {

@@ -39,6 +39,8 @@ pub struct TuiOptions {
     pub record: Option<std::path::PathBuf>,
     /// Do not record this session.
     pub no_record: bool,
+    /// `--live [ADDR]`: serve the session to Foxglove.
+    pub live: crate::live::LiveArgs,
 }
 
 /// `swinglab` with no arguments: the console on the default profile.
@@ -59,6 +61,11 @@ pub fn run(opts: TuiOptions) -> anyhow::Result<ExitCode> {
         SessionRecorder, Target, default_logs_dir, install_panic_hook, utc_stamp,
     };
     let theme = make_theme(&opts)?;
+    // before the terminal is taken: a bad address or a busy port is a plain error
+    let foxglove = match opts.live.options().map_err(anyhow::Error::msg)? {
+        Some(o) => Some(crate::live::start(&o).map_err(anyhow::Error::msg)?),
+        None => None,
+    };
     // Fails with a clear error (no panic, no file created) when there is no terminal.
     let guard = term::TerminalGuard::enter()?;
     let (tx, rx) = std::sync::mpsc::channel();
@@ -97,7 +104,16 @@ pub fn run(opts: TuiOptions) -> anyhow::Result<ExitCode> {
         install_panic_hook(h.clone());
         h
     });
+    let foxglove = foxglove.map(|(publisher, h)| {
+        engine.subscribe(Box::new(publisher));
+        let t = std::sync::Mutex::new(tx.clone());
+        h.set_on_change(std::sync::Arc::new(move || {
+            let _ = t.lock().map(|t| t.send(runtime::Msg::Engine));
+        }));
+        h
+    });
     let mut live = live::Live::new(engine, handle, Some(tx.clone()));
+    live.foxglove = foxglove.clone();
     let mut app = App::new(theme);
     app.panic_key = std::env::var("SWINGLAB_TUI_TEST_PANIC").ok().and_then(|v| {
         let mut it = v.splitn(2, ':');
@@ -122,6 +138,9 @@ pub fn run(opts: TuiOptions) -> anyhow::Result<ExitCode> {
             }
         });
     live.run_line(&format!("profile {first}"), &mut app);
+    if let Some(line) = foxglove.and_then(|h| h.banner().into_iter().nth(1)) {
+        app.say(app::Level::Warn, line); // the warning of a public --live address
+    }
     run_shell(guard, &mut app, &mut live, tx, rx)
 }
 

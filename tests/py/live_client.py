@@ -1,0 +1,318 @@
+"""An independent client of the Foxglove WebSocket protocol (subprotocol `foxglove.sdk.v1`, on the
+`websockets` package) that watches `swinglab run --live` and compares what it received with the
+MCAP recording of the same run (Python's `mcap` reader).
+
+Usage:
+  live_client.py check BIN SCRIPT OUT.mcap [--state-topics T1,T2,...]
+      Runs `BIN run SCRIPT --live 127.0.0.1:0 --live-wait 1 --record OUT.mcap`, connects as the
+      one viewer it waits for, subscribes to every advertised channel, and reads until it holds
+      as many messages as the finished recording. Then a second viewer joins (the run keeps
+      serving while viewers are connected) and must receive, at once, the latest message of
+      each state topic. Prints a JSON report; exit 1 on any difference.
+  live_client.py bench BIN SCRIPT OUT.mcap --viewer stalled|reading|none
+      Runs the session with one viewer that reads everything, or that subscribes to everything
+      and then stops reading, or without --live; prints the session's hits per second (from the times the hit
+      lines appear on the run's stdout), the recording's hit count and the run's exit status.
+
+The run's stderr line `live: serving ws://HOST:PORT ...` gives the port; `recorded FILE (...)`
+says the recording is finished.
+"""
+import argparse
+import asyncio
+import json
+import re
+import struct
+import subprocess
+import sys
+import threading
+import time
+
+from mcap.reader import make_reader
+from websockets.asyncio.client import connect
+
+SUBPROTOCOL = "foxglove.sdk.v1"
+OP_MESSAGE_DATA = 0x01
+TIMEOUT_S = 120.0
+
+
+class Run:
+    """A `swinglab run` child whose stdout and stderr lines are collected with their times."""
+
+    def __init__(self, argv):
+        self.proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                     stdin=subprocess.DEVNULL, text=True)
+        self.err, self.out = [], []
+        self.cond = threading.Condition()
+        for stream, sink in ((self.proc.stderr, self.err), (self.proc.stdout, self.out)):
+            threading.Thread(target=self._pump, args=(stream, sink), daemon=True).start()
+
+    def _pump(self, stream, sink):
+        for line in stream:
+            with self.cond:
+                sink.append((time.monotonic(), line.rstrip("\n")))
+                self.cond.notify_all()
+        with self.cond:
+            sink.append((time.monotonic(), None))
+            self.cond.notify_all()
+
+    def wait_err(self, pattern, timeout=TIMEOUT_S):
+        """The first stderr match of `pattern` (a regex), or raises with what was printed."""
+        rx = re.compile(pattern)
+        deadline = time.monotonic() + timeout
+        with self.cond:
+            while True:
+                for _, line in self.err:
+                    if line is None:
+                        raise SystemExit(f"run ended before `{pattern}`: {self.stderr_text()}")
+                    m = rx.search(line)
+                    if m:
+                        return m
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    raise SystemExit(f"timed out waiting for `{pattern}`: {self.stderr_text()}")
+                self.cond.wait(left)
+
+    def stderr_text(self):
+        return "\n".join(l for _, l in self.err if l is not None)
+
+    def finish(self, timeout=TIMEOUT_S):
+        return self.proc.wait(timeout=timeout)
+
+    def kill(self):
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait()
+
+
+class Viewer:
+    """One connection: the channels advertised, the messages received in order."""
+
+    def __init__(self, ws):
+        self.ws = ws
+        self.channels = {}  # channel id -> advertisement
+        self.subscriptions = {}  # subscription id -> channel id
+        self.messages = []  # (topic, log_time, payload bytes)
+        self.server_info = None
+
+    @classmethod
+    async def open(cls, url, max_queue=None):
+        kwargs = {"subprotocols": [SUBPROTOCOL], "max_size": None}
+        if max_queue is not None:
+            kwargs["max_queue"] = max_queue
+        ws = await connect(url, **kwargs)
+        if ws.subprotocol != SUBPROTOCOL:
+            raise SystemExit(f"server chose subprotocol {ws.subprotocol!r}")
+        return cls(ws)
+
+    def handle(self, m):
+        if isinstance(m, str):
+            j = json.loads(m)
+            op = j.get("op")
+            if op == "serverInfo":
+                self.server_info = j
+            elif op == "advertise":
+                for c in j["channels"]:
+                    self.channels[c["id"]] = c
+                return "advertise"
+            elif op == "status" and j.get("level", 0) >= 2:
+                raise SystemExit(f"server error status: {j}")
+            return op
+        if m[0] != OP_MESSAGE_DATA:
+            return "binary"
+        _, sub, log_time = struct.unpack_from("<BIQ", m)
+        topic = self.channels[self.subscriptions[sub]]["topic"]
+        self.messages.append((topic, log_time, bytes(m[13:])))
+        return "message"
+
+    async def subscribe_all(self):
+        """Reads until the channels are advertised, then subscribes to every one of them."""
+        while not self.channels:
+            self.handle(await asyncio.wait_for(self.ws.recv(), TIMEOUT_S))
+        subs = []
+        for i, cid in enumerate(sorted(self.channels), start=1):
+            self.subscriptions[i] = cid
+            subs.append({"id": i, "channelId": cid})
+        await self.ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+
+    async def read_until(self, n, timeout=TIMEOUT_S):
+        deadline = time.monotonic() + timeout
+        while len(self.messages) < n:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise SystemExit(f"received {len(self.messages)} of {n} messages")
+            self.handle(await asyncio.wait_for(self.ws.recv(), left))
+
+
+def read_mcap(path):
+    """Messages in file order, and each topic's channel and schema."""
+    with open(path, "rb") as f:
+        r = make_reader(f)
+        summary = r.get_summary()
+        channels = {}
+        for ch in summary.channels.values():
+            sc = summary.schemas[ch.schema_id]
+            channels[ch.topic] = {"encoding": ch.message_encoding, "schemaName": sc.name,
+                                  "schemaEncoding": sc.encoding, "schema": sc.data.decode()}
+        msgs = []
+        for _, channel, message in r.iter_messages(log_time_order=False):
+            if message.publish_time != message.log_time:
+                raise SystemExit(f"publish_time != log_time on {channel.topic}")
+            msgs.append((channel.topic, message.log_time, bytes(message.data)))
+    return msgs, channels
+
+
+def first_difference(a, b):
+    for i, (x, y) in enumerate(zip(a, b)):
+        if x != y:
+            return {"index": i, "live": [x[0], x[1], x[2][:200].decode(errors="replace")],
+                    "mcap": [y[0], y[1], y[2][:200].decode(errors="replace")]}
+    if len(a) != len(b):
+        return {"index": min(len(a), len(b)), "live_len": len(a), "mcap_len": len(b)}
+    return None
+
+
+def run_argv(a, viewer=True):
+    argv = [a.bin, "run", a.script, "--record", a.out]
+    if viewer:
+        argv += ["--live", "127.0.0.1:0", "--live-wait", "1"]
+    return argv
+
+
+async def check(a):
+    run = Run(run_argv(a))
+    try:
+        return await check_run(a, run)
+    except BaseException:
+        print("swinglab's stderr:\n" + run.stderr_text(), file=sys.stderr)
+        raise
+    finally:
+        run.kill()
+
+
+async def check_run(a, run):
+    url = run.wait_err(r"live: serving (ws://\S+)").group(1)
+    v = await Viewer.open(url)
+    await v.subscribe_all()
+    # read while the session runs; the recording tells how many messages there are
+    reader = asyncio.ensure_future(v.read_until(10**12))
+    while not reader.done():
+        done = any(l is not None and l.startswith("recorded ") for _, l in list(run.err))
+        if done:
+            break
+        await asyncio.sleep(0.02)
+    reader.cancel()
+    try:
+        await reader
+    except (asyncio.CancelledError, SystemExit):
+        pass
+    run.wait_err(r"^recorded ")
+    mcap_msgs, mcap_channels = read_mcap(a.out)
+    await v.read_until(len(mcap_msgs))
+
+    # A viewer joining now gets the latest state at once.
+    state_topics = [t for t in a.state_topics.split(",") if t]
+    # the latest of each state topic since the profile last changed (a new profile's
+    # header makes the old profile's fit and solution stale)
+    expected_join, profile = {}, None
+    for topic, t, data in mcap_msgs:
+        if topic == "/session":
+            s = json.loads(data)
+            key = (s["profile_kind"], s["profile_path"])
+            if key != profile:
+                expected_join, profile = {}, key
+        if topic in state_topics:
+            expected_join[topic] = (topic, t, data)
+    late = await Viewer.open(url)
+    await late.subscribe_all()
+    await late.read_until(len(expected_join), timeout=30)
+    join_ok = sorted(late.messages) == sorted(expected_join.values())
+
+    advertised = {c["topic"]: {k: c.get(k) for k in
+                               ("encoding", "schemaName", "schemaEncoding", "schema")}
+                  for c in v.channels.values()}
+    schema_diffs = {t: {"live": advertised.get(t), "mcap": c}
+                    for t, c in mcap_channels.items() if advertised.get(t) != c}
+    await late.ws.close()
+    await v.ws.close()
+    code = run.finish()
+    counts = {}
+    for topic, _, _ in v.messages:
+        counts[topic] = counts.get(topic, 0) + 1
+    times = [t for _, t, _ in v.messages]
+    report = {
+        "run_exit": code,
+        "live_messages": len(v.messages),
+        "mcap_messages": len(mcap_msgs),
+        "first_difference": first_difference(v.messages, mcap_msgs),
+        "counts": counts,
+        "advertised_topics": sorted(advertised),
+        "schema_differences": schema_diffs,
+        "log_times_non_decreasing": all(x <= y for x, y in zip(times, times[1:])),
+        "last_log_time_ns": times[-1] if times else None,
+        "join_received": [[t, lt] for t, lt, _ in late.messages],
+        "join_expected": sorted([t, lt] for t, lt, _ in expected_join.values()),
+        "join_equal": join_ok,
+        "server_name": (v.server_info or {}).get("name"),
+        "stderr": run.stderr_text(),
+    }
+    print(json.dumps(report))
+    ok = (code == 0 and report["first_difference"] is None and not schema_diffs and join_ok)
+    return 0 if ok else 1
+
+
+async def bench(a):
+    run = Run(run_argv(a, viewer=a.viewer != "none"))
+    try:
+        return await bench_run(a, run)
+    except BaseException:
+        print("swinglab's stderr:\n" + run.stderr_text(), file=sys.stderr)
+        raise
+    finally:
+        run.kill()
+
+
+async def bench_run(a, run):
+    stalled = a.viewer == "stalled"
+    v = reader = None
+    if a.viewer != "none":
+        url = run.wait_err(r"live: serving (ws://\S+)").group(1)
+        # A stalled viewer: the library stops reading the socket once one message is queued,
+        # so the kernel's buffers fill and the server's queue for it backs up.
+        v = await Viewer.open(url, max_queue=1 if stalled else None)
+        await v.subscribe_all()
+        reader = None if stalled else asyncio.ensure_future(v.read_until(10**12))
+    while not any(l is not None and l.startswith("recorded ") for _, l in list(run.err)):
+        if run.proc.poll() is not None:
+            break
+        await asyncio.sleep(0.05)
+    mcap_hits = sum(1 for t, _, _ in read_mcap(a.out)[0] if t == "/hitter/hit")
+    if reader is not None:
+        reader.cancel()
+    received = len(v.messages) if v else 0
+    if stalled:
+        v.ws.transport.abort()
+    elif v:
+        await v.ws.close()
+    code = run.finish()
+    hit_times = [t for t, l in run.out if l is not None and l.startswith("swing ")]
+    rate = (len(hit_times) - 1) / (hit_times[-1] - hit_times[0]) if len(hit_times) > 1 else None
+    print(json.dumps({"viewer": a.viewer, "run_exit": code, "hits_printed": len(hit_times),
+                      "mcap_hits": mcap_hits, "hits_per_s": rate, "received": received,
+                      "stderr": run.stderr_text()}))
+    return 0 if code == 0 else 1
+
+
+def main():
+    p = argparse.ArgumentParser()
+    p.add_argument("mode", choices=["check", "bench"])
+    p.add_argument("bin")
+    p.add_argument("script")
+    p.add_argument("out")
+    p.add_argument("--state-topics", default="")
+    p.add_argument("--viewer", choices=["stalled", "reading", "none"], default="reading")
+    a = p.parse_args()
+    sys.exit(asyncio.run(check(a) if a.mode == "check" else bench(a)))
+
+
+if __name__ == "__main__":
+    main()
