@@ -3,31 +3,24 @@
 //! time; it forwards what the recorder's encoder returns, so the live view and the recording
 //! cannot differ.
 
-use crate::record::topics;
-use crate::session::recording::messages_for;
+use crate::record::topics::{self, MESSAGE_ENCODING, SCHEMA_ENCODING};
 use crate::session::{Event, EventKind};
-use serde_json::Value;
 
-/// One message to publish, exactly as the recorder writes it.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Outgoing {
-    /// A topic of [`topics::TOPICS`].
-    pub topic: &'static str,
-    /// Its place on the session's time axis, ns (the recording's log time and publish time).
-    pub log_time_ns: u64,
-    pub payload: Value,
+/// One message to publish, exactly as the recorder writes it (the encoder's type).
+pub use crate::session::encode::Outgoing;
+
+/// Everything `event` publishes, in the recorder's order: the session's one encoder
+/// ([`crate::session::encode::encode`]), which the MCAP recorder calls too.
+pub fn encode(event: &Event) -> Vec<Outgoing> {
+    crate::session::encode::encode(event)
 }
 
-/// Everything `event` publishes, in the recorder's order (the recorder's encoder).
-pub fn encode(event: &Event) -> Vec<Outgoing> {
-    let (msgs, _flush) = messages_for(event);
-    msgs.into_iter()
-        .map(|(topic, payload)| Outgoing {
-            topic,
-            log_time_ns: event.t_ns,
-            payload,
-        })
-        .collect()
+/// The bytes of a message as the recorder writes them (compact JSON), or `None` when the
+/// recorder would refuse it (not valid for its topic, [`topics::check`]): a viewer gets exactly
+/// the messages the recording holds.
+pub fn bytes_of(m: &Outgoing) -> Option<Vec<u8>> {
+    topics::check(m.topic, &m.payload).ok()?;
+    serde_json::to_vec(&m.payload).ok()
 }
 
 /// How a topic is advertised: the recording's channel and schema, field for field.
@@ -42,11 +35,6 @@ pub struct ChannelSpec {
     /// The schema, as the recording stores it (serialised JSON Schema).
     pub schema: Vec<u8>,
 }
-
-/// Message encoding of every swinglab channel (as the recorder registers them).
-const MESSAGE_ENCODING: &str = "json";
-/// Schema encoding of every swinglab schema (as the recorder registers them).
-const SCHEMA_ENCODING: &str = "jsonschema";
 
 /// Every topic the recorder can write, in the order of the topic table.
 pub fn channels() -> Vec<ChannelSpec> {
@@ -67,12 +55,13 @@ pub fn channels() -> Vec<ChannelSpec> {
 
 /// Topics that hold the session's current state rather than a stream of happenings: a viewer
 /// that subscribes mid-session gets the latest message of each at once (the session header,
-/// the fit, the solution).
+/// the fit, the solution and the 3D scene of the latest solution or throw).
 pub const STATE_TOPICS: &[&str] = &[
     "/session",
     "/hitter/fit",
     "/pitcher/trajectory",
     "/pitcher/margins",
+    "/pitcher/scene",
 ];
 
 /// The profile an event selects (`Session`: kind and path), if any: when it changes, the

@@ -178,10 +178,10 @@ impl Shared {
     }
 
     fn publish(&self, m: Outgoing) {
-        let bytes: Arc<[u8]> = match serde_json::to_vec(&m.payload) {
-            Ok(b) => b.into(),
-            Err(_) => return,
+        let Some(bytes) = adapter::bytes_of(&m) else {
+            return;
         };
+        let bytes: Arc<[u8]> = bytes.into();
         let mut t = lock(&self.table);
         let Some(channel) = t.channel(m.topic).cloned() else {
             return;

@@ -336,16 +336,6 @@ impl Shell for Live {
             h.finish(std::time::Duration::ZERO);
         }
         let h = self.recording.as_ref()?;
-        Some(match h.finish() {
-            Ok(Some(p)) => {
-                let (hits, iterations) = h.counts();
-                format!(
-                    "recorded {} ({hits} hits, {iterations} iterations)",
-                    p.display()
-                )
-            }
-            Ok(None) => "nothing recorded (no profile was selected)".to_string(),
-            Err(e) => format!("swinglab: error: finishing the recording: {e}"),
-        })
+        Some(h.finish_line(false).0)
     }
 }

@@ -9,10 +9,12 @@ Usage:
       as many messages as the finished recording. Then a second viewer joins (the run keeps
       serving while viewers are connected) and must receive, at once, the latest message of
       each state topic. Prints a JSON report; exit 1 on any difference.
-  live_client.py bench BIN SCRIPT OUT.mcap --viewer stalled|reading|none
-      Runs the session with one viewer that reads everything, or that subscribes to everything
-      and then stops reading, or without --live; prints the session's hits per second (from the times the hit
-      lines appear on the run's stdout), the recording's hit count and the run's exit status.
+  live_client.py bench BIN SCRIPT OUT.mcap [--viewer none,reading,stalled] [--repeat N]
+      Runs the session without --live (none), with one viewer that reads everything (reading),
+      or with one that subscribes to everything and then stops reading (stalled), N rounds of
+      the modes interleaved; prints each run's hits per second (from the times the hit lines
+      appear on the run's stdout), the recording's hit count and exit status, then the median
+      hits per second of each mode. Exit 1 if a run failed or recorded fewer hits than printed.
 
 The run's stderr line `live: serving ws://HOST:PORT ...` gives the port; `recorded FILE (...)`
 says the recording is finished.
@@ -20,7 +22,9 @@ says the recording is finished.
 import argparse
 import asyncio
 import json
+import os
 import re
+import statistics
 import struct
 import subprocess
 import sys
@@ -72,11 +76,21 @@ class Run:
                     raise SystemExit(f"timed out waiting for `{pattern}`: {self.stderr_text()}")
                 self.cond.wait(left)
 
+    def has_err(self, pattern):
+        rx = re.compile(pattern)
+        with self.cond:
+            return any(l is not None and rx.search(l) for _, l in self.err)
+
     def stderr_text(self):
         return "\n".join(l for _, l in self.err if l is not None)
 
     def finish(self, timeout=TIMEOUT_S):
-        return self.proc.wait(timeout=timeout)
+        """Waits for the exit and for the end of both streams (their last lines read)."""
+        code = self.proc.wait(timeout=timeout)
+        with self.cond:
+            while sum(1 for _, l in self.err + self.out if l is None) < 2:
+                self.cond.wait(timeout)
+        return code
 
     def kill(self):
         if self.proc.poll() is None:
@@ -193,21 +207,19 @@ async def check_run(a, run):
     url = run.wait_err(r"live: serving (ws://\S+)").group(1)
     v = await Viewer.open(url)
     await v.subscribe_all()
-    # read while the session runs; the recording tells how many messages there are
-    reader = asyncio.ensure_future(v.read_until(10**12))
-    while not reader.done():
-        done = any(l is not None and l.startswith("recorded ") for _, l in list(run.err))
-        if done:
-            break
-        await asyncio.sleep(0.02)
-    reader.cancel()
-    try:
-        await reader
-    except (asyncio.CancelledError, SystemExit):
-        pass
-    run.wait_err(r"^recorded ")
-    mcap_msgs, mcap_channels = read_mcap(a.out)
-    await v.read_until(len(mcap_msgs))
+    # read while the session runs; the finished recording tells how many messages there are
+    mcap_msgs = mcap_channels = None
+    deadline = time.monotonic() + TIMEOUT_S
+    while mcap_msgs is None or len(v.messages) < len(mcap_msgs):
+        if time.monotonic() > deadline:
+            raise SystemExit(f"received {len(v.messages)} messages, the recording has "
+                             f"{None if mcap_msgs is None else len(mcap_msgs)}")
+        try:
+            v.handle(await asyncio.wait_for(v.ws.recv(), 0.1))
+        except asyncio.TimeoutError:
+            pass
+        if mcap_msgs is None and run.has_err(r"^recorded "):
+            mcap_msgs, mcap_channels = read_mcap(a.out)
 
     # A viewer joining now gets the latest state at once.
     state_topics = [t for t in a.state_topics.split(",") if t]
@@ -261,9 +273,29 @@ async def check_run(a, run):
 
 
 async def bench(a):
-    run = Run(run_argv(a, viewer=a.viewer != "none"))
+    """`--repeat` rounds of the `--viewer` modes, interleaved (so a change of the machine's load
+    falls on every mode alike); prints each run, then the median hits/s of each mode."""
+    modes = a.viewer.split(",")
+    rates = {m: [] for m in modes}
+    worst = 0
+    for _ in range(a.repeat):
+        for m in modes:
+            code, rate = await bench_one(a, m)
+            worst = max(worst, code)
+            if rate is not None:
+                rates[m].append(rate)
+    print(json.dumps({"median_hits_per_s": {m: statistics.median(r) if r else None
+                                            for m, r in rates.items()},
+                      "runs": a.repeat, "script": a.script}))
+    return worst
+
+
+async def bench_one(a, mode):
+    if os.path.exists(a.out):
+        os.remove(a.out)
+    run = Run(run_argv(a, viewer=mode != "none"))
     try:
-        return await bench_run(a, run)
+        return await bench_run(a, run, mode)
     except BaseException:
         print("swinglab's stderr:\n" + run.stderr_text(), file=sys.stderr)
         raise
@@ -271,10 +303,10 @@ async def bench(a):
         run.kill()
 
 
-async def bench_run(a, run):
-    stalled = a.viewer == "stalled"
+async def bench_run(a, run, mode):
+    stalled = mode == "stalled"
     v = reader = None
-    if a.viewer != "none":
+    if mode != "none":
         url = run.wait_err(r"live: serving (ws://\S+)").group(1)
         # A stalled viewer: the library stops reading the socket once one message is queued,
         # so the kernel's buffers fill and the server's queue for it backs up.
@@ -288,6 +320,10 @@ async def bench_run(a, run):
     mcap_hits = sum(1 for t, _, _ in read_mcap(a.out)[0] if t == "/hitter/hit")
     if reader is not None:
         reader.cancel()
+        try:
+            await reader
+        except (asyncio.CancelledError, Exception):
+            pass
     received = len(v.messages) if v else 0
     if stalled:
         v.ws.transport.abort()
@@ -296,10 +332,11 @@ async def bench_run(a, run):
     code = run.finish()
     hit_times = [t for t, l in run.out if l is not None and l.startswith("swing ")]
     rate = (len(hit_times) - 1) / (hit_times[-1] - hit_times[0]) if len(hit_times) > 1 else None
-    print(json.dumps({"viewer": a.viewer, "run_exit": code, "hits_printed": len(hit_times),
+    stopped = [l for _, l in run.err if l is not None and l.startswith("live: stopped")]
+    print(json.dumps({"viewer": mode, "run_exit": code, "hits_printed": len(hit_times),
                       "mcap_hits": mcap_hits, "hits_per_s": rate, "received": received,
-                      "stderr": run.stderr_text()}))
-    return 0 if code == 0 else 1
+                      "live": stopped[0] if stopped else None}))
+    return (0 if code == 0 and mcap_hits == len(hit_times) else 1), rate
 
 
 def main():
@@ -309,7 +346,9 @@ def main():
     p.add_argument("script")
     p.add_argument("out")
     p.add_argument("--state-topics", default="")
-    p.add_argument("--viewer", choices=["stalled", "reading", "none"], default="reading")
+    p.add_argument("--viewer", default="none,reading,stalled",
+                   help="bench: comma-separated modes among none, reading, stalled")
+    p.add_argument("--repeat", type=int, default=1, help="bench: rounds of the modes")
     a = p.parse_args()
     sys.exit(asyncio.run(check(a) if a.mode == "check" else bench(a)))
 
