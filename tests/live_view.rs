@@ -98,7 +98,8 @@ fn a_hitter_session_live_is_its_recording_and_a_late_viewer_gets_the_fit() {
     );
     assert_same_as_recording(&r);
     let n_hits = r["counts"]["/hitter/hit"].as_u64().unwrap();
-    assert!(n_hits >= 5, "{n_hits} hits: 3 swings + 1 hit + auto");
+    // 3 swings and a hit, then auto up to 4 hits in all
+    assert_eq!(n_hits, 4, "{r:#}");
     assert_eq!(r["counts"]["/hitter/fit"], n_hits);
     assert!(r["counts"]["/hitter/sample"].as_u64().unwrap() > 100 * n_hits);
     assert_eq!(r["join_equal"], true, "{r:#}");
