@@ -177,25 +177,35 @@ impl Shared {
         }
     }
 
-    fn publish(&self, m: Outgoing) {
-        let Some(bytes) = adapter::bytes_of(&m) else {
+    /// Publishes one event's messages: serialised outside the lock, delivered under one lock
+    /// (so a viewer subscribing meanwhile gets the latest state before any later message).
+    fn publish(&self, ms: Vec<Outgoing>) {
+        let ready: Vec<(Outgoing, Arc<[u8]>)> = ms
+            .into_iter()
+            .filter_map(|m| {
+                let b = adapter::bytes_of(&m)?;
+                Some((m, b.into()))
+            })
+            .collect();
+        if ready.is_empty() {
             return;
-        };
-        let bytes: Arc<[u8]> = bytes.into();
+        }
         let mut t = lock(&self.table);
-        let Some(channel) = t.channel(m.topic).cloned() else {
-            return;
-        };
-        if adapter::STATE_TOPICS.contains(&m.topic) {
-            t.latest.insert(m.topic, (m.log_time_ns, bytes.clone()));
-        }
-        if let Some(sinks) = t.subscribers.get(&channel.id()) {
-            let meta = PartialMetadata::with_log_time(m.log_time_ns);
-            for s in sinks {
-                channel.log_with_meta_to_sink(&bytes, meta, Some(*s));
+        for (m, bytes) in ready {
+            let Some(channel) = t.channel(m.topic).cloned() else {
+                continue;
+            };
+            if adapter::STATE_TOPICS.contains(&m.topic) {
+                t.latest.insert(m.topic, (m.log_time_ns, bytes.clone()));
             }
+            if let Some(sinks) = t.subscribers.get(&channel.id()) {
+                let meta = PartialMetadata::with_log_time(m.log_time_ns);
+                for s in sinks {
+                    channel.log_with_meta_to_sink(&bytes, meta, Some(*s));
+                }
+            }
+            self.published.fetch_add(1, Ordering::Relaxed);
         }
-        self.published.fetch_add(1, Ordering::Relaxed);
     }
 
     fn on_event(&self, ev: &Event) {
@@ -211,9 +221,7 @@ impl Shared {
                 t.latest.remove(topic);
             }
         }
-        for m in adapter::encode(ev) {
-            self.publish(m);
-        }
+        self.publish(adapter::encode(ev));
     }
 }
 
@@ -221,11 +229,7 @@ fn publisher(shared: Arc<Shared>, rx: Receiver<Item>) {
     for item in rx {
         match item {
             Item::Event(ev) => shared.on_event(&ev),
-            Item::Messages(ms) => {
-                for m in ms {
-                    shared.publish(m);
-                }
-            }
+            Item::Messages(ms) => shared.publish(ms),
             Item::Stop => return,
         }
     }

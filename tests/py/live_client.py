@@ -9,12 +9,14 @@ Usage:
       as many messages as the finished recording. Then a second viewer joins (the run keeps
       serving while viewers are connected) and must receive, at once, the latest message of
       each state topic. Prints a JSON report; exit 1 on any difference.
-  live_client.py bench BIN SCRIPT OUT.mcap [--viewer none,reading,stalled] [--repeat N]
-      Runs the session without --live (none), with one viewer that reads everything (reading),
-      or with one that subscribes to everything and then stops reading (stalled), N rounds of
+  live_client.py bench BIN SCRIPT OUT.mcap [--viewer none,idle,stalled,reading] [--repeat N]
+      Runs the session without --live (none), with --live and no viewer (idle), with one viewer
+      that subscribes to everything and then stops reading (stalled), or with one that reads
+      everything (reading; this Python reader's own CPU competes with the session), N rounds of
       the modes interleaved; prints each run's hits per second (from the times the hit lines
       appear on the run's stdout), the recording's hit count and exit status, then the median
-      hits per second of each mode. Exit 1 if a run failed or recorded fewer hits than printed.
+      hits per second and CPU seconds (the run's, all threads) of each mode. Exit 1 if a run
+      failed or recorded fewer hits than printed.
 
 The run's stderr line `live: serving ws://HOST:PORT ...` gives the port; `recorded FILE (...)`
 says the recording is finished.
@@ -24,6 +26,7 @@ import asyncio
 import json
 import os
 import re
+import resource
 import statistics
 import struct
 import subprocess
@@ -185,10 +188,12 @@ def first_difference(a, b):
     return None
 
 
-def run_argv(a, viewer=True):
+def run_argv(a, viewer=True, live=True):
     argv = [a.bin, "run", a.script, "--record", a.out]
     if viewer:
         argv += ["--live", "127.0.0.1:0", "--live-wait", "1"]
+    elif live:
+        argv += ["--live", "127.0.0.1:0"]
     return argv
 
 
@@ -277,15 +282,20 @@ async def bench(a):
     falls on every mode alike); prints each run, then the median hits/s of each mode."""
     modes = a.viewer.split(",")
     rates = {m: [] for m in modes}
+    cpu = {m: [] for m in modes}
     worst = 0
     for _ in range(a.repeat):
         for m in modes:
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
             code, rate = await bench_one(a, m)
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+            # the run is the only child waited for in between: its CPU time, all threads
+            cpu[m].append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
             worst = max(worst, code)
             if rate is not None:
                 rates[m].append(rate)
-    print(json.dumps({"median_hits_per_s": {m: statistics.median(r) if r else None
-                                            for m, r in rates.items()},
+    med = lambda d: {m: statistics.median(r) if r else None for m, r in d.items()}
+    print(json.dumps({"median_hits_per_s": med(rates), "median_cpu_s": med(cpu),
                       "runs": a.repeat, "script": a.script}))
     return worst
 
@@ -293,7 +303,7 @@ async def bench(a):
 async def bench_one(a, mode):
     if os.path.exists(a.out):
         os.remove(a.out)
-    run = Run(run_argv(a, viewer=mode != "none"))
+    run = Run(run_argv(a, viewer=mode in ("reading", "stalled"), live=mode != "none"))
     try:
         return await bench_run(a, run, mode)
     except BaseException:
@@ -306,7 +316,7 @@ async def bench_one(a, mode):
 async def bench_run(a, run, mode):
     stalled = mode == "stalled"
     v = reader = None
-    if mode != "none":
+    if mode in ("reading", "stalled"):
         url = run.wait_err(r"live: serving (ws://\S+)").group(1)
         # A stalled viewer: the library stops reading the socket once one message is queued,
         # so the kernel's buffers fill and the server's queue for it backs up.
@@ -346,8 +356,8 @@ def main():
     p.add_argument("script")
     p.add_argument("out")
     p.add_argument("--state-topics", default="")
-    p.add_argument("--viewer", default="none,reading,stalled",
-                   help="bench: comma-separated modes among none, reading, stalled")
+    p.add_argument("--viewer", default="none,idle,stalled,reading",
+                   help="bench: comma-separated modes among none, idle, stalled, reading")
     p.add_argument("--repeat", type=int, default=1, help="bench: rounds of the modes")
     a = p.parse_args()
     sys.exit(asyncio.run(check(a) if a.mode == "check" else bench(a)))
