@@ -5,9 +5,10 @@
 //! of the same run (read with Python's `mcap`); a second viewer joining after the session gets
 //! the latest session header, fit and solution at once.
 
+mod py_support;
+
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use swinglab::live::adapter::STATE_TOPICS;
 use swinglab::record::topics::TOPICS;
 
@@ -16,20 +17,10 @@ fn root() -> PathBuf {
 }
 
 fn check(script_text: &str, dir: &Path) -> Value {
-    let probe = Command::new("python3")
-        .args(["-c", "import websockets, mcap"])
-        .output()
-        .unwrap_or_else(|e| panic!("this test needs python3 with `websockets` and `mcap`: {e}"));
-    assert!(
-        probe.status.success(),
-        "Python's `websockets` or `mcap` is missing: run `python3 -m pip install websockets mcap` \
-         (.ci/run does): {}",
-        String::from_utf8_lossy(&probe.stderr)
-    );
     let script = dir.join("s.swl");
     std::fs::write(&script, script_text).unwrap();
     let mcap = dir.join("s.mcap");
-    let out = Command::new("python3")
+    let out = py_support::python3()
         .current_dir(root())
         .arg(root().join("tests/py/live_client.py"))
         .arg("check")
