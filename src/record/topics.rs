@@ -668,8 +668,8 @@ pub const TOPICS: &[Topic] = &[
             f(
                 "cost",
                 Number,
-                "cost H of eq. 37 with the α and cost form in force at the hit (`inverse`: \
-                 α·Jerk_n + τ₁/τ_ratio, `paper`: α·Jerk_n − τ_ratio)",
+                "cost H of eq. 37 with the α and cost form in force at the hit (`inverse`, the \
+                 default: α·Jerk_n + τ₁/τ_ratio; `paper`: α·Jerk_n − τ_ratio)",
             ),
             opt(
                 "ball_speed_mps",
