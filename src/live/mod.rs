@@ -247,7 +247,8 @@ impl LiveHandle {
         self.shared.wait_for_viewers(n);
     }
 
-    /// Messages published so far.
+    /// Messages the encoder gave the live server so far (serialised and sent only to the
+    /// topics a viewer subscribed to, and kept for the state topics).
     pub fn published(&self) -> u64 {
         self.shared.published()
     }

@@ -177,16 +177,32 @@ impl Shared {
         }
     }
 
-    /// Publishes one event's messages: serialised outside the lock, delivered under one lock
-    /// (so a viewer subscribing meanwhile gets the latest state before any later message).
+    /// Publishes one event's messages: serialised outside the lock (only those someone
+    /// receives: a subscribed topic or a state topic), delivered under one lock (so a viewer
+    /// subscribing meanwhile gets the latest state before any later message).
     fn publish(&self, ms: Vec<Outgoing>) {
+        let wanted: HashSet<&'static str> = {
+            let t = lock(&self.table);
+            t.channels
+                .iter()
+                .filter(|(topic, c)| {
+                    adapter::STATE_TOPICS.contains(topic)
+                        || t.subscribers.get(&c.id()).is_some_and(|s| !s.is_empty())
+                })
+                .map(|(topic, _)| *topic)
+                .collect()
+        };
+        let n = ms.len() as u64;
         let ready: Vec<(Outgoing, Arc<[u8]>)> = ms
             .into_iter()
+            .filter(|m| wanted.contains(m.topic))
             .filter_map(|m| {
                 let b = adapter::bytes_of(&m)?;
                 Some((m, b.into()))
             })
             .collect();
+        // counted whether or not anyone was watching
+        self.published.fetch_add(n, Ordering::Relaxed);
         if ready.is_empty() {
             return;
         }
@@ -204,7 +220,6 @@ impl Shared {
                     channel.log_with_meta_to_sink(&bytes, meta, Some(*s));
                 }
             }
-            self.published.fetch_add(1, Ordering::Relaxed);
         }
     }
 
