@@ -81,6 +81,8 @@ pub struct Cli {
     /// Console only: do not record this session.
     #[arg(long)]
     pub no_record: bool,
+    #[command(flatten)]
+    pub live: crate::live::LiveArgs,
 }
 
 #[derive(Subcommand, Debug)]
@@ -120,6 +122,7 @@ pub fn main() -> ExitCode {
             record: cli.record,
             overwrite: cli.overwrite,
             no_record: cli.no_record,
+            live: cli.live,
         }),
     };
     match result {

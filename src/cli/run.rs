@@ -42,6 +42,11 @@ pub struct RunArgs {
     /// Print one JSON object per event on stdout instead of human-readable lines.
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub live: crate::live::LiveArgs,
+    /// With --live: hold the script until N viewers are subscribed to every topic.
+    #[arg(long, value_name = "N", requires = "live")]
+    pub live_wait: Option<usize>,
 }
 
 pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
@@ -117,6 +122,8 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         Some(handle)
     };
 
+    let live = a.live.start(&mut engine, &mut |l| eprintln!("{l}"));
+    let live = live.map_err(anyhow::Error::msg)?;
     // The printer subscribes after the recorder, and prints under the recording's lock only
     // while it is open: when a hit's line appears on stdout it is already flushed to the file,
     // and a signal finishing the file cannot come in between (tested with repeated kills).
@@ -143,6 +150,11 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         }
     }));
 
+    if let (Some(l), Some(n)) = (&live, a.live_wait) {
+        eprintln!("live: waiting for {n} viewer(s) subscribed to every topic");
+        l.wait_for_viewers(n);
+        eprintln!("live: {n} viewer(s) subscribed; the session starts");
+    }
     let outcome = script::run_with(
         &mut engine,
         &parsed,
@@ -176,6 +188,15 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         if refused > 0 {
             eprintln!("swinglab: {refused} later replayed command(s) were refused for it");
         }
+    }
+    if let Some(l) = &live {
+        l.finish(crate::live::RUN_LINGER);
+        let st = l.status();
+        eprintln!(
+            "live: stopped ({} messages published, {} events dropped)",
+            l.published(),
+            st.dropped
+        );
     }
     let failed = outcome.failed_expects();
     if failed > 0 {

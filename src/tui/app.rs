@@ -219,6 +219,8 @@ pub struct App {
     pub message: Option<(Level, String)>,
     pub log: Log,
     pub recording: Option<String>,
+    /// The live server's status (`live :8765 · 1 viewer`), when serving.
+    pub live: Option<String>,
     pub review: Option<Timeline>,
     pub activity: Activity,
     pub rig: RigLine,

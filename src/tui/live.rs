@@ -42,6 +42,8 @@ type Shared = Arc<Mutex<Inbox>>;
 pub struct Live {
     pub engine: Engine,
     pub recording: Option<RecordingHandle>,
+    /// The Foxglove live server (`--live`), for the status line.
+    pub foxglove: Option<crate::live::LiveHandle>,
     inbox: Shared,
     /// Identity of the hits already copied into the view (signals are copied once).
     seen_hits: Vec<*const HitRecord>,
@@ -135,6 +137,7 @@ impl Live {
         Self {
             engine,
             recording,
+            foxglove: None,
             inbox,
             seen_hits: Vec::new(),
             seen_solution: None,
@@ -227,6 +230,7 @@ impl Live {
             .as_ref()
             .and_then(|h| h.path())
             .map(|p| p.display().to_string());
+        app.live = self.foxglove.as_ref().map(|h| h.status().label());
         app.profile_path = match self.engine.active() {
             Some(Experiment::Hitter) => self.engine.hitter().map(|h| h.profile.path.clone()),
             Some(Experiment::Pitcher) => self.engine.pitcher().map(|p| p.profile.path.clone()),
@@ -404,9 +408,12 @@ impl Shell for Live {
         }
     }
 
-    fn poll(&mut self, _app: &mut App) {
+    fn poll(&mut self, app: &mut App) {
         if self.engine.poll() {
             self.dirty = true;
+        } else {
+            // a viewer connected or left (the live server's change callback wakes the loop)
+            app.live = self.foxglove.as_ref().map(|h| h.status().label());
         }
     }
 
@@ -425,6 +432,9 @@ impl Shell for Live {
 
     fn finish(&mut self, _app: &mut App) -> Option<String> {
         self.engine.shutdown();
+        if let Some(h) = &self.foxglove {
+            h.finish(std::time::Duration::ZERO);
+        }
         let h = self.recording.as_ref()?;
         Some(h.finish_line(false).0)
     }

@@ -1,9 +1,9 @@
 //! The status line: the rig (always), the work in progress with its elapsed time, the profile,
-//! the view's state, the recording. Segments are dropped least important first when the line
+//! the view's state, the live view (`live :8765 · 1 viewer`), the recording. Segments are dropped least important first when the line
 //! is too narrow; the rig and the running work are never dropped.
 //!
 //! Reads: `app.rig`, `app.activity`, `app.now`, `app.hitter` / `app.pitcher` (profile, counts,
-//! the newest iteration), `app.recording`.
+//! the newest iteration), `app.live`, `app.recording`.
 
 use crate::session::RigStatus;
 use crate::tui::app::{App, Screen};
@@ -171,6 +171,13 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App) {
             }
         }
         Screen::Picker => segs.push(Segment::new(1, Span::raw("profiles"))),
+    }
+    if let Some(l) = &app.live {
+        // as important as the profile's counts: a colleague may be watching
+        segs.push(Segment::new(
+            2,
+            Span::styled(l.clone(), t.style(Role::Accent)),
+        ));
     }
     let rec = match &app.recording {
         Some(f) => format!(
