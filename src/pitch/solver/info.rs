@@ -1,0 +1,115 @@
+//! What a solve hands back and reports (clarabel's info and status types): the controls of (33),
+//! the progress of each iteration, why the iteration stopped, the errors, and the solution with
+//! its trajectory and the margins of every limit checked pointwise.
+
+/// Controls of (33): the paper's η (torque increments, η_k held from t_{k−1}) and x_r.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Controls {
+    pub eta: Vec<f64>,
+    pub x_r_m: f64,
+}
+
+/// What the console shows while solving.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Progress {
+    pub iteration: usize,
+    pub objective: f64,
+    pub distance_m: f64,
+    /// max(0, c_i) in the normalised constraints (0 while the method stays feasible).
+    pub constraint_violation: f64,
+    pub step_size: f64,
+    pub forward_passes: usize,
+    pub adjoint_passes: usize,
+    /// Barrier parameter μ and the KKT error.
+    pub mu: f64,
+    pub kkt_error: f64,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum StepStatus {
+    Continue,
+    Converged,
+    /// Stopped with a reason: iteration cap, wall clock, cancelled, no progress...
+    Stopped(String),
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum SolveError {
+    /// Nonsensical limits (Q_max ≤ 0, P_max < 0, ...).
+    InvalidLimits(String),
+    /// No feasible starting control could be found.
+    Infeasible(String),
+    /// The given controls cannot be evaluated (no release, ...).
+    Evaluation(String),
+    /// A linear system could not be solved.
+    Numerical(String),
+}
+
+impl std::fmt::Display for SolveError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SolveError::InvalidLimits(s) => write!(f, "invalid limits: {s}"),
+            SolveError::Infeasible(s) => write!(f, "infeasible: {s}"),
+            SolveError::Evaluation(s) => write!(f, "cannot evaluate the controls: {s}"),
+            SolveError::Numerical(s) => write!(f, "numerical failure: {s}"),
+        }
+    }
+}
+
+impl std::error::Error for SolveError {}
+
+/// The state trajectory up to the release: `t_s[k] = k Δt` for k = 0..=j; `tau[k]` held over
+/// [t_k, t_{k+1}); states at t_k; `power[k] = tau[k]·qm_dot[k]`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Trajectory {
+    pub t_s: Vec<f64>,
+    pub tau: Vec<f64>,
+    pub qm_dot: Vec<f64>,
+    pub power: Vec<f64>,
+    pub q1: Vec<f64>,
+    pub q2: Vec<f64>,
+    pub qm: Vec<f64>,
+    pub q1_dot: Vec<f64>,
+    pub q2_dot: Vec<f64>,
+    pub ball_x_m: Vec<f64>,
+    pub ball_y_m: Vec<f64>,
+}
+
+/// A limit checked pointwise on the solution.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Margin {
+    pub name: String,
+    pub limit: f64,
+    pub peak: f64,
+    pub margin: f64,
+    pub worst_time_s: f64,
+}
+
+#[derive(Clone, Debug)]
+pub struct Solution {
+    pub controls: Controls,
+    pub distance_m: f64,
+    pub t_r_s: f64,
+    pub x_r_m: f64,
+    pub release_speed_mps: f64,
+    pub release_angle_deg: f64,
+    pub max_qm_dot: f64,
+    pub max_tau: f64,
+    pub max_power: f64,
+    pub trajectory: Trajectory,
+    pub margins: Vec<Margin>,
+    pub iterations: usize,
+    pub converged: bool,
+    pub warnings: Vec<String>,
+    /// Release grid index j and weight β.
+    pub release_step: usize,
+    pub release_beta: f64,
+    pub forward_passes: usize,
+    pub adjoint_passes: usize,
+    /// Which start produced this solution (multi-start), e.g. "backward ramp".
+    pub start_label: String,
+    /// Lᵖ bound factors used (1 = the paper's (30); < 1 after a pointwise repair).
+    pub lp_tighten: [f64; 2],
+    /// Why the optimiser stopped.
+    pub stop_reason: String,
+}

@@ -1,0 +1,108 @@
+//! The truncated-Newton step (Lᵖ mode): preconditioned conjugate gradients on the barrier
+//! Newton system with exact Hessian–vector products, the L-BFGS Newton matrix as the
+//! preconditioner.
+
+#![allow(clippy::needless_range_loop)] // index loops mirror the equations
+
+use super::SolveError;
+use super::ipm::Optimizer;
+use super::kkt::{Factor, tridiag_parts};
+use super::problem::evaluate_point;
+use crate::pitch::ocp::dot;
+
+pub(super) const CG_REL_TOL: f64 = 0.1; // truncated Newton: relative (preconditioned) residual
+
+impl Optimizer {
+    /// Truncated Newton: solve K dx = rhs with K = ∇²L + Σ-terms by preconditioned CG, ∇²L v
+    /// by a forward difference of the adjoint gradient of the Lagrangian (one forward and one
+    /// adjoint pass per product), the L-BFGS Newton matrix as preconditioner. Stops at
+    /// negative curvature or when the preconditioned residual fell by `CG_REL_TOL`; from the
+    /// zero start every CG iterate is a descent direction of φ_μ, and with no CG progress the
+    /// L-BFGS step is returned.
+    pub(super) fn newton_cg(
+        &mut self,
+        pre: &Factor,
+        rhs: &[f64],
+        sig_box: &[f64],
+        sig_rate: &[f64],
+        sig_n: &[f64],
+    ) -> Result<Vec<f64>, SolveError> {
+        let n1 = rhs.len();
+        let (td, toff) = tridiag_parts(0.0, sig_box, sig_rate);
+        let g0 = self.grad_lagrangian(&self.pt, &self.z_n, false);
+        let x0 = self.pt.x.clone();
+        let j0 = self.pt.release.0;
+        let kv = |me: &mut Self, v: &[f64]| -> Option<Vec<f64>> {
+            let vmax = v.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+            if vmax == 0.0 || !vmax.is_finite() {
+                return None;
+            }
+            // perturb the torques by at most 1e-5 Nm (x_r by 1e-5 m)
+            let eps = 1e-5 / vmax;
+            let xt: Vec<f64> = x0.iter().zip(v).map(|(a, b)| a + eps * b).collect();
+            me.forward_passes += 1;
+            me.adjoint_passes += 1;
+            let pt = evaluate_point(&me.ocp, &xt, true).ok()?;
+            if pt.release.0 != j0 {
+                return None; // the release index moved: the derivative kinks there
+            }
+            let g1 = me.grad_lagrangian(&pt, &me.z_n, false);
+            let mut out: Vec<f64> = g1.iter().zip(&g0).map(|(a, b)| (a - b) / eps).collect();
+            // barrier terms of the linear constraints (tridiagonal) and of the nonlinear ones
+            let nt = n1 - 1;
+            for k in 0..nt {
+                let mut t = td[k] * v[k];
+                if k > 0 {
+                    t += toff[k] * v[k - 1];
+                }
+                if k + 1 < nt {
+                    t += toff[k + 1] * v[k + 1];
+                }
+                out[k] += t;
+            }
+            out[nt] += td[nt] * v[nt];
+            let jv: Vec<f64> = me
+                .pt
+                .jac
+                .mul(v)
+                .iter()
+                .zip(sig_n)
+                .map(|(a, s)| a * s)
+                .collect();
+            me.pt.jac.mul_t_add(&jv, &mut out);
+            Some(out)
+        };
+        let mut x = vec![0.0; n1];
+        let mut r = rhs.to_vec();
+        let mut z = pre.solve(&r)?;
+        let z0 = z.clone();
+        let mut p = z.clone();
+        let mut rz = dot(&r, &z);
+        let rz0 = rz;
+        let mut moved = false;
+        for _ in 0..self.opts.newton_cg_iterations {
+            let Some(kp) = kv(self, &p) else { break };
+            let pkp = dot(&p, &kp);
+            if pkp <= 0.0 || !pkp.is_finite() {
+                break; // negative curvature: keep the last iterate
+            }
+            let a = rz / pkp;
+            for i in 0..n1 {
+                x[i] += a * p[i];
+                r[i] -= a * kp[i];
+            }
+            moved = true;
+            z = pre.solve(&r)?;
+            let rz1 = dot(&r, &z);
+            if rz1 <= CG_REL_TOL * CG_REL_TOL * rz0 {
+                break;
+            }
+            let b = rz1 / rz;
+            rz = rz1;
+            for i in 0..n1 {
+                p[i] = z[i] + b * p[i];
+            }
+        }
+        Ok(if moved { x } else { z0 })
+    }
+}

@@ -1,0 +1,304 @@
+//! The start and continuation policy: the start (46) and its mirror, the multi-start, the
+//! continuation in Q_max, exact mode's start from the Lᵖ optimum, and the pointwise repairs.
+
+#![allow(clippy::needless_range_loop)] // index loops mirror the equations
+
+use super::ipm::Optimizer;
+use super::report::simulate_ocp;
+use super::{Controls, Progress, Solution, SolveError, SolveOptions, StepStatus, validate_limits};
+use crate::pitch::ocp::{Mode, Ocp, tau_from_eta};
+use crate::pitch::profile::{Limits, PitcherProfile};
+
+// ---------------------------------------------------------------------------------------------
+// Starts, simulation, the multi-start driver.
+
+/// The start (46): η_k = sign/6 Nm for k = 10..80 (1-based), else 0, and the release line that
+/// throws farthest for that torque (a 1-D search over first crossings, ERRATA 5).
+pub fn paper_start(ocp: &Ocp, sign: f64) -> Controls {
+    let mut eta = vec![0.0; ocp.n];
+    for k in 10..=80usize.min(ocp.n) {
+        eta[k - 1] = sign / 6.0; // eq. (46)
+    }
+    let tau = tau_from_eta(ocp.tau0, &eta);
+    let x_r = best_release_line(ocp, &tau).unwrap_or(0.0);
+    Controls { eta, x_r_m: x_r }
+}
+
+/// For a fixed torque, the release line (on a grid over |x_r| ≤ l1 + l2) whose first admissible
+/// crossing throws farthest while meeting the nonlinear constraints; `None` if none does.
+pub fn best_release_line(ocp: &Ocp, tau: &[f64]) -> Option<f64> {
+    let mut best: Option<(f64, f64)> = None;
+    let m = 160;
+    for i in 0..=m {
+        let x_r = ocp.x_r_max * 0.98 * (2.0 * i as f64 / m as f64 - 1.0);
+        if let Ok(ev) = ocp.evaluate(tau, x_r) {
+            let feasible = match ocp.mode {
+                Mode::Lp => ev.g_raw.iter().all(|g| *g < 0.0),
+                Mode::Exact => ocp
+                    .pointwise(&ev, tau, false)
+                    .values
+                    .iter()
+                    .all(|c| *c < 0.0),
+            };
+            if feasible && best.is_none_or(|(d, _)| ev.distance_m() > d) {
+                best = Some((ev.distance_m(), x_r));
+            }
+        }
+    }
+    best.map(|(_, x)| x)
+}
+
+/// Run one optimiser to the end.
+pub(super) fn run_one(
+    mut opt: Optimizer,
+    on_progress: &mut dyn FnMut(&Progress),
+) -> Result<(Solution, StepStatus), SolveError> {
+    loop {
+        let before = opt.iteration;
+        let st = opt.step()?;
+        if opt.iteration != before {
+            on_progress(&opt.progress());
+        }
+        if st != StepStatus::Continue {
+            return Ok((opt.solution(), st));
+        }
+    }
+}
+
+pub(super) fn make_ocp(profile: &PitcherProfile, limits: &Limits, opts: &SolveOptions) -> Ocp {
+    let mode = if opts.exact { Mode::Exact } else { Mode::Lp };
+    let mut ocp = Ocp::new(profile, limits, mode);
+    ocp.release_above_ground = opts.release_above_ground;
+    ocp
+}
+
+/// The multi-start of ERRATA 9 (documented in the module docs and the report): the start (46),
+/// forward ramp η = +1/6 Nm for k = 10..80, and its mirror image η = −1/6 Nm ("no a priori
+/// preference on the starting direction"), each with the release line that throws farthest for
+/// that torque.
+pub fn standard_starts(ocp: &Ocp) -> Vec<(String, Controls)> {
+    vec![
+        ("forward ramp (46)".into(), paper_start(ocp, 1.0)),
+        ("backward ramp (46 mirrored)".into(), paper_start(ocp, -1.0)),
+    ]
+}
+
+/// Run the given starts on `ocp`, keep the farthest converged throw that meets the pointwise
+/// limits (else the farthest converged one, else the farthest of all; in exact mode simply the
+/// farthest).
+pub(super) fn best_of(
+    ocp: &Ocp,
+    starts: Vec<(String, Controls)>,
+    opts: &SolveOptions,
+    on_progress: &mut dyn FnMut(&Progress),
+) -> Result<Solution, SolveError> {
+    let mut best: Option<Solution> = None;
+    let mut last_err = None;
+    let (mut fp, mut ap, mut it) = (0, 0, 0);
+    for (label, st) in starts {
+        // exact mode: a start that meets the pointwise limits (the Lᵖ optimum) is itself a
+        // feasible answer; if the run from it ends shorter, the start is kept
+        let start_sol = (ocp.mode == Mode::Exact)
+            .then(|| simulate_ocp(ocp, &st).ok())
+            .flatten()
+            .filter(|s| s.margins.iter().all(|m| m.margin >= -1e-9 * m.limit));
+        match Optimizer::from_start(ocp.clone(), st, opts.clone()) {
+            Ok(opt) => {
+                let (mut sol, _) = run_one(opt, on_progress)?;
+                fp += sol.forward_passes;
+                ap += sol.adjoint_passes;
+                it += sol.iterations;
+                if let Some(s0) = start_sol
+                    && s0.distance_m > sol.distance_m
+                {
+                    let reason = format!(
+                        "the run from this start ended shorter ({:.3} m, {}); the start is \
+                         returned",
+                        sol.distance_m, sol.stop_reason
+                    );
+                    sol = Solution {
+                        stop_reason: reason,
+                        converged: false,
+                        iterations: sol.iterations,
+                        ..s0
+                    };
+                }
+                if std::env::var_os("PITCH_DEBUG").is_some() {
+                    eprintln!(
+                        "start {label}: D {:.3} converged {} ({})",
+                        sol.distance_m, sol.converged, sol.stop_reason
+                    );
+                }
+                sol.start_label = label;
+                // Lᵖ mode: a converged result meeting the pointwise limits (no repair needed)
+                // beats a converged one that breaks them, which beats an unconverged one; then
+                // the farther throw. Exact mode: every iterate meets the limits (the method is
+                // feasible), the farther throw wins (converged or not, as reported)
+                let key = |s: &Solution| {
+                    let ok = violation_ratios(s).iter().all(|v| *v <= 1.0);
+                    let conv = s.converged || ocp.mode == Mode::Exact;
+                    (conv && ok, conv, s.distance_m)
+                };
+                let better = |b: &Solution| key(&sol) > key(b);
+                if best.as_ref().is_none_or(better) {
+                    best = Some(sol);
+                }
+            }
+            Err(e) => last_err = Some(e),
+        }
+    }
+    match best {
+        Some(mut b) => {
+            b.forward_passes = fp;
+            b.adjoint_passes = ap;
+            b.iterations = it;
+            Ok(b)
+        }
+        None => Err(last_err.unwrap_or_else(|| SolveError::Infeasible("no start".into()))),
+    }
+}
+
+/// Pointwise violation ratios (peak/limit) of q̇m and power.
+pub(super) fn violation_ratios(s: &Solution) -> [f64; 2] {
+    let r = |name: &str| {
+        s.margins
+            .iter()
+            .find(|m| m.name == name)
+            .map(|m| m.peak / m.limit)
+            .unwrap_or(0.0)
+    };
+    [r("qm_dot"), r("power")]
+}
+
+/// Solve (33). With a `start`, one run from there. Without, the multi-start of
+/// [`standard_starts`]; the best converged result wins. In Lᵖ mode a solution breaking a
+/// pointwise limit triggers a re-solve with the Lᵖ bound tightened by the violation ratio.
+pub fn solve(
+    profile: &PitcherProfile,
+    limits: &Limits,
+    start: Option<&Controls>,
+    opts: SolveOptions,
+    on_progress: &mut dyn FnMut(&Progress),
+) -> Result<Solution, SolveError> {
+    solve_with_starts(
+        profile,
+        limits,
+        start.map(|s| vec![("given start".to_string(), s.clone())]),
+        opts,
+        on_progress,
+    )
+}
+
+/// [`solve`] with an explicit list of labelled starts (`None` = [`standard_starts`]).
+pub fn solve_with_starts(
+    profile: &PitcherProfile,
+    limits: &Limits,
+    starts: Option<Vec<(String, Controls)>>,
+    opts: SolveOptions,
+    on_progress: &mut dyn FnMut(&Progress),
+) -> Result<Solution, SolveError> {
+    validate_limits(limits, profile.initial.tau0_nm)?;
+    let mut ocp = make_ocp(profile, limits, &opts);
+    let starts = match starts {
+        Some(s) => s,
+        // exact mode starts from the Lᵖ optimum: it meets the pointwise limits (checked and
+        // repaired there), so it is a feasible start, and exact mode shows what the
+        // approximation (15)-(16) gives away
+        None if opts.exact => {
+            let lp_opts = SolveOptions {
+                exact: false,
+                ..opts.clone()
+            };
+            let lp = solve_with_starts(profile, limits, None, lp_opts, on_progress)?;
+            vec![(format!("Lᵖ optimum ({})", lp.start_label), lp.controls)]
+        }
+        None if opts.multistart => {
+            let mut st = standard_starts(&ocp);
+            // continuation in Q_max (see the module docs): from the profile's own limit up to
+            // the requested one through the whole numbers in between, each warm-started from the
+            // last; its end point joins the multi-start
+            let q_base = profile.limits.qm_dot_max_rad_s;
+            let q_goal = limits.qm_dot_max_rad_s;
+            if q_goal > q_base + 1e-9 {
+                let mut lim = limits.clone();
+                lim.qm_dot_max_rad_s = q_base;
+                let inner = SolveOptions {
+                    multistart: false,
+                    ..opts.clone()
+                };
+                let mut cur = solve_with_starts(profile, &lim, None, inner.clone(), on_progress)?;
+                // through the whole numbers between (the Table 2 grid: solve --qmax 7 takes
+                // the path of the table, 3.787 → 4 → 5 → 6 → 7)
+                let mut q = q_base;
+                loop {
+                    let next = (q + 1e-9).ceil();
+                    if next >= q_goal - 1e-9 {
+                        break;
+                    }
+                    q = next;
+                    lim.qm_dot_max_rad_s = q;
+                    let warm = vec![("continuation".to_string(), cur.controls.clone())];
+                    cur = solve_with_starts(profile, &lim, Some(warm), inner.clone(), on_progress)?;
+                }
+                st.push((format!("continuation in Q_max from {q_base}"), cur.controls));
+            }
+            st
+        }
+        None => standard_starts(&ocp).into_iter().take(1).collect(),
+    };
+    for s in &starts {
+        if s.1.eta.len() != ocp.n {
+            return Err(SolveError::Evaluation(format!(
+                "start has {} torque increments, the profile's grid has N = {}",
+                s.1.eta.len(),
+                ocp.n
+            )));
+        }
+    }
+    let mut opts = opts;
+    if ocp.mode == Mode::Exact && opts.initial_mu.is_none() {
+        opts.initial_mu = Some(1e-4);
+    }
+    let mut sol = best_of(&ocp, starts.clone(), &opts, on_progress)?;
+    if ocp.mode == Mode::Lp {
+        for _ in 0..opts.pointwise_repairs {
+            let r = violation_ratios(&sol);
+            if r.iter().all(|v| *v <= 1.0) {
+                break;
+            }
+            for i in 0..2 {
+                if r[i] > 1.0 {
+                    ocp.lp_tighten[i] /= r[i] * 1.002;
+                }
+            }
+            // re-solve from the solution that broke the limit (slowed down just enough to meet
+            // the tightened bound, see `from_start`)
+            let st = vec![(
+                format!("repair of {}", sol.start_label),
+                sol.controls.clone(),
+            )];
+            // warm start from a converged solution: a small initial barrier parameter (as for
+            // exact mode) keeps the barrier from pushing the nearly optimal iterate back into the
+            // interior. An unconverged one keeps μ0: the larger barrier lets it leave its bad
+            // neighbourhood (measured before segment pinning: with 1e-4, row 9 ended at 18 m).
+            let repair_opts = SolveOptions {
+                initial_mu: match (opts.initial_mu, sol.converged) {
+                    (None, true) => Some(REPAIR_MU),
+                    (mu, _) => mu,
+                },
+                ..opts.clone()
+            };
+            let mut s2 = best_of(&ocp, st, &repair_opts, on_progress)?;
+            s2.iterations += sol.iterations;
+            s2.forward_passes += sol.forward_passes;
+            s2.adjoint_passes += sol.adjoint_passes;
+            sol = s2;
+        }
+        sol.lp_tighten = ocp.lp_tighten;
+    }
+    Ok(sol)
+}
+
+/// Initial barrier parameter of a pointwise repair's warm start: the μ exact mode uses for its
+/// warm start from the Lᵖ optimum (see [`SolveOptions::initial_mu`]).
+pub(super) const REPAIR_MU: f64 = 1e-4;
