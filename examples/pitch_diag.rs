@@ -2,7 +2,8 @@
 //! prints every 100th iteration (distance, μ, KKT error, step) from the start (46).
 //! Environment: `EVERY=N` print every N-th iteration; `FTOLW=N` objective-stall window (0 =
 //! off); `CG=N` truncated-Newton CG iterations; `CHAIN=3.787,4,5` start from the Table 2
-//! continuation through those rows; `PITCH_DEBUG=1` per-iteration and pinning trace.
+//! continuation through those rows; `TRACE=1` every iteration with its release step, line-search
+//! trials and solver events (pinning, failed line searches) from the progress report.
 use swinglab::pitch::{Optimizer, PitcherProfile, SolveOptions, StepStatus};
 
 fn main() {
@@ -46,6 +47,20 @@ fn main() {
     loop {
         let st = opt.step().unwrap();
         let pr = opt.progress();
+        if std::env::var_os("TRACE").is_some() {
+            println!(
+                "it {:5} D {:8.4} mu {:.1e} kkt {:.2e} step {:.2e} j {} β {:.4} trials {} {}",
+                pr.iteration,
+                pr.distance_m,
+                pr.mu,
+                pr.kkt_error,
+                pr.step_size,
+                pr.release_step,
+                pr.release_beta,
+                pr.line_search_trials,
+                pr.event.map(|e| format!("{e:?}")).unwrap_or_default()
+            );
+        }
         if pr.iteration.is_multiple_of(
             std::env::var("EVERY")
                 .ok()

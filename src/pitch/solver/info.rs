@@ -9,20 +9,56 @@ pub struct Controls {
     pub x_r_m: f64,
 }
 
-/// What the console shows while solving.
+/// One iteration as a caller watches it (clarabel's callback payload). Plain numbers, no heap:
+/// reporting every iteration costs a copy of this struct.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Progress {
+    /// Iteration of the current run (each start, continuation row, repair and exact-mode phase
+    /// is a run of its own and counts from 1).
     pub iteration: usize,
+    /// J of (32), m (negative: the ball lands at −x).
     pub objective: f64,
     pub distance_m: f64,
     /// max(0, c_i) in the normalised constraints (0 while the method stays feasible).
     pub constraint_violation: f64,
+    /// Step length α the line search accepted (0: no step was taken).
     pub step_size: f64,
     pub forward_passes: usize,
     pub adjoint_passes: usize,
     /// Barrier parameter μ and the KKT error.
     pub mu: f64,
     pub kkt_error: f64,
+    /// Which run of the solve this iteration belongs to, counted from 0 in the order the runs
+    /// are made (see `policy.rs`): a plot can show one run at a time.
+    pub run: usize,
+    /// Release grid index j of (27) and weight β of (28) of the iterate.
+    pub release_step: usize,
+    pub release_beta: f64,
+    /// Trial points the line search evaluated in this iteration (second-order corrections
+    /// included).
+    pub line_search_trials: usize,
+    /// Anything besides the step that happened since the previous report.
+    pub event: Option<SolverEvent>,
+}
+
+/// Events of the iteration beyond the step itself: what a debugging reader wants to see, reported
+/// through the progress callback (no output of the solver's own).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SolverEvent {
+    /// The release was pinned to segment `segment` of (28) (see `release.rs`).
+    Pinned { segment: usize },
+    /// The pinned problem was solved on grid point `grid_point` and both one-sided x_r slopes
+    /// pointed to the neighbouring segment, which is pinned now.
+    PinnedNeighbour { segment: usize, grid_point: usize },
+    /// Back from segment `segment` to the free problem; its Clarke stationarity and
+    /// complementarity there (scaled).
+    Unpinned {
+        segment: usize,
+        stationarity: f64,
+        complementarity: f64,
+    },
+    /// No acceptable step: the quasi-Newton memory was reset (`stalls` in a row so far).
+    LineSearchFailed { stalls: usize },
 }
 
 #[derive(Clone, Debug, PartialEq)]

@@ -1,6 +1,12 @@
 //! The Newton (KKT) matrix of the barrier problem, K = B + Σ-terms, assembled and factored:
 //! Woodbury on tridiagonal + low rank in Lᵖ mode, the structured pointwise Jacobian in exact
 //! mode, and the dense reference assembly.
+//!
+//! Linear algebra: Lᵖ mode uses Woodbury on tridiagonal + low rank (O(N·m²) per iteration);
+//! exact mode exploits the structure of the pointwise Jacobian (each row is α·∇q̇m(t_k) + β e_k):
+//! per sensitivity row the β-parts go exactly into the tridiagonal matrix and one rank-one term
+//! per active/near-active row into the Woodbury low-rank part (`factor_structured`, O(N·r²) for
+//! r ≈ 250 kept rows, instead of a dense 801² assembly and Cholesky).
 
 #![allow(clippy::needless_range_loop)] // index loops mirror the equations
 

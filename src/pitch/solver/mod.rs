@@ -32,8 +32,11 @@
 //! | `info.rs` | what comes out: [`Progress`], [`StepStatus`], [`SolveError`], [`Solution`] |
 //! | `limits.rs` | the limits (8)-(11) a solve accepts |
 //! | `problem.rs` | (33) as the method sees it: x, J (32), c(x) ≤ 0 normalised, linear slacks |
-//! | `ipm.rs` | the iteration [`Optimizer::step`]: barrier, residuals, Newton, line search |
+//! | `ipm.rs` | the iteration [`Optimizer::step`], phase by phase |
+//! | `start.rs` | a run's start made feasible (slowing the motion down, Sec. 4) |
+//! | `residuals.rs` | ∇L, the scaled KKT error (Clarke at a kink), the barrier function |
 //! | `newton.rs` | the truncated-Newton step (CG with Hessian–vector products) |
+//! | `line_search.rs` | backtracking Armijo on φ_μ with second-order corrections |
 //! | `kkt.rs` | the Newton matrix assembled and factored (Woodbury, structured, dense) |
 //! | `lbfgs.rs` | the quasi-Newton memory |
 //! | `linalg.rs` | kernels: tridiagonal and small dense LU |
@@ -50,16 +53,21 @@ mod kkt;
 mod lbfgs;
 mod limits;
 mod linalg;
+mod line_search;
 mod newton;
 mod policy;
 mod problem;
 mod release;
 mod report;
+mod residuals;
 mod settings;
+mod start;
 mod table;
 
 pub use bench::bench;
-pub use info::{Controls, Margin, Progress, Solution, SolveError, StepStatus, Trajectory};
+pub use info::{
+    Controls, Margin, Progress, Solution, SolveError, SolverEvent, StepStatus, Trajectory,
+};
 pub use ipm::Optimizer;
 pub use limits::validate_limits;
 pub use policy::{best_release_line, paper_start, solve, solve_with_starts, standard_starts};

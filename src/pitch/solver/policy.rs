@@ -1,5 +1,25 @@
 //! The start and continuation policy: the start (46) and its mirror, the multi-start, the
 //! continuation in Q_max, exact mode's start from the Lᵖ optimum, and the pointwise repairs.
+//!
+//! Local optima and how the paper's family is reached (measured, see the report and
+//! `examples/pitch_local_optima.rs`):
+//! - the start (46) with its best release line throws 1.4 m (released at the apex of a slow
+//!   forward swing); the method leaves it and for Q_max = 3.787 ends in the paper's
+//!   backswing-then-throw family (13.45 m, x_r 0.52 m, t_r 0.86 s);
+//! - from the same start Q_max = 4 ends in a weaker backswing optimum (12.2 m, x_r 0.36 m, 32°),
+//!   Q_max = 5…8 in a "backswing + over-the-top" family (q1 up to 2.0–2.4 rad, released near
+//!   x_r ≈ 0.07–0.17 m at 30°, 16.9–20.1 m) and Q_max = 9 in a short backswing (18.5 m);
+//! - the mirrored start (η = −1/6, "no a priori preference on the starting direction") spins the
+//!   arm backwards: with the ground constraint it has no admissible release at all; without it
+//!   it finds an "underhand" family releasing below the ground line (y_r ≈ −0.63 m, x_r ≈ −0.54
+//!   m, D ≈ 43–45 m for Q_max ≥ 7; `pitch_local_optima --no-ground`);
+//! - continuation in Q_max reaches the paper's family (one backswing, then the throw; x_r
+//!   0.52–0.56 m, t_r 0.86–1.03 s) for every row without being told the answer: a solution for
+//!   Q_max is feasible for any larger Q_max, so each row is warm-started from the previous one
+//!   (and the distances are monotone in Q_max, unlike the paper's row 9, which is therefore a
+//!   local optimum). [`solve`] does this by itself when the requested Q_max exceeds the
+//!   profile's (through the whole numbers in between); [`solve_table`] chains the rows. The
+//!   best of all starts is returned, with its label.
 
 #![allow(clippy::needless_range_loop)] // index loops mirror the equations
 
@@ -46,6 +66,22 @@ pub fn best_release_line(ocp: &Ocp, tau: &[f64]) -> Option<f64> {
         }
     }
     best.map(|(_, x)| x)
+}
+
+/// The caller's progress callback with [`Progress::run`] numbered: a run starts whenever the
+/// iteration count starts again (each run counts its iterations from 1).
+pub(super) fn numbered_runs(on_progress: &mut dyn FnMut(&Progress)) -> impl FnMut(&Progress) + '_ {
+    let mut run = 0;
+    let mut last_iteration = 0;
+    move |p: &Progress| {
+        if p.iteration <= last_iteration {
+            run += 1;
+        }
+        last_iteration = p.iteration;
+        let mut p = p.clone();
+        p.run = run;
+        on_progress(&p)
+    }
 }
 
 /// Run one optimiser to the end.
@@ -123,12 +159,6 @@ pub(super) fn best_of(
                         ..s0
                     };
                 }
-                if std::env::var_os("PITCH_DEBUG").is_some() {
-                    eprintln!(
-                        "start {label}: D {:.3} converged {} ({})",
-                        sol.distance_m, sol.converged, sol.stop_reason
-                    );
-                }
                 sol.start_label = label;
                 // Lᵖ mode: a converged result meeting the pointwise limits (no repair needed)
                 // beats a converged one that breaks them, which beats an unconverged one; then
@@ -180,12 +210,13 @@ pub fn solve(
     opts: SolveOptions,
     on_progress: &mut dyn FnMut(&Progress),
 ) -> Result<Solution, SolveError> {
+    let mut numbered = numbered_runs(on_progress);
     solve_with_starts(
         profile,
         limits,
         start.map(|s| vec![("given start".to_string(), s.clone())]),
         opts,
-        on_progress,
+        &mut numbered,
     )
 }
 

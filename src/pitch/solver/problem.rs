@@ -4,6 +4,24 @@
 //! the ground, no earlier crossing, and the segment bounds of a pinned release), their
 //! gradients by the discrete adjoint (34)-(41), and the slacks of the linear constraints (26),
 //! (45).
+//!
+//! The release index j is an integer hidden in the smooth problem (ERRATA 9). With the
+//! interpolation (28) J and the Lᵖ norms (29) are continuous when j moves by one (the partial
+//! step becomes a full one), only their derivatives kink. Two edges of the domain are made
+//! explicit constraints so the method sees them instead of stepping off a cliff:
+//! - the rising condition of (27), interpolated to the release,
+//!   ρ = (1 − β)(y_{j+1} − y_j) + β(y_{j+2} − y_{j+1}) ≥ 0 (continuous in j; without it the
+//!   release slides to the apex of the swing and the next admissible crossing is a revolution
+//!   later);
+//! - the release above the ground, y_b(t_r) ≥ 0 (`release_above_ground`, on by default; Fig. 3
+//!   puts the ground at y = 0 and (4) assumes the ball comes down to it);
+//! - no earlier crossing (the first-crossing rule over the whole horizon, ERRATA 9): a smoothed
+//!   min over the segments before the release of how far each is from counting as a crossing
+//!   by (27), with a 1 mm safety margin ([`Eval::crossing_gap_m`](super::ocp::Eval)). Without
+//!   it the iterates ended exactly on that edge (e.g. the ball's x turning back just short of
+//!   x_r, rising, in the backswing) where every step releases earlier and the line search
+//!   fails; without the margin they found throws the grid calls clear but a finer integration
+//!   of the same torques releases early (Table 2 row 6: 27.1 m by Heun, −0.2 m by RK4 at Δt/8).
 
 use crate::pitch::ocp::{EvalError, Gradient, Mode, Ocp, StructJac};
 
@@ -21,22 +39,106 @@ pub(super) struct Point {
     pub(super) release: (usize, f64, f64),
 }
 
-pub(super) fn lin_slacks(
-    x: &[f64],
-    lo: &[f64],
-    hi: &[f64],
-    tau0: f64,
-    rate: f64,
-) -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {
-    let n = x.len() - 1;
-    let slo = x.iter().zip(lo).map(|(a, b)| a - b).collect();
-    let shi = x.iter().zip(hi).map(|(a, b)| b - a).collect();
-    let d: Vec<f64> = (0..n)
-        .map(|k| x[k] - if k > 0 { x[k - 1] } else { tau0 })
-        .collect();
-    let srlo = d.iter().map(|v| v + rate).collect();
-    let srhi = d.iter().map(|v| rate - v).collect();
-    (slo, shi, srlo, srhi)
+/// The linear constraints (26) and (45) as one family of slacks s(x) = A x − b > 0 with duals
+/// z > 0, stored in one vector in this order (N torques, n1 = N + 1 variables):
+/// - `[0, n1)`: the lower box τ_k + τ̄ (8) and x_r + (l1 + l2) (45);
+/// - `[n1, 2 n1)`: the upper box τ̄ − τ_k and (l1 + l2) − x_r;
+/// - `[2 n1, 2 n1 + N)`: the lower rate bound η_k + Δt C_τ (26), η_k = τ_k − τ_{k−1}
+///   (τ_{−1} = τ0, eq. 25);
+/// - `[2 n1 + N, 2 n1 + 2N)`: the upper rate bound Δt C_τ − η_k.
+///
+/// ∇s is a box plus the bidiagonal difference operator, so the barrier Hessian Aᵀ Σ A is
+/// tridiagonal (see `kkt.rs`), and every operation on the family is one loop.
+#[derive(Clone, Debug)]
+pub(super) struct LinearBounds {
+    pub(super) lo: Vec<f64>,
+    pub(super) hi: Vec<f64>,
+    pub(super) tau0: f64,
+    /// Δt C_τ, the largest torque increment (26).
+    pub(super) rate: f64,
+}
+
+impl LinearBounds {
+    pub(super) fn new(ocp: &Ocp) -> Self {
+        let n = ocp.n;
+        let lim = &ocp.limits;
+        let mut lo = vec![-lim.tau_max_nm; n + 1];
+        let mut hi = vec![lim.tau_max_nm; n + 1];
+        lo[n] = -ocp.x_r_max;
+        hi[n] = ocp.x_r_max;
+        Self {
+            lo,
+            hi,
+            tau0: ocp.tau0,
+            rate: lim.tau_rate_max_nm_per_s * ocp.dt,
+        }
+    }
+
+    /// Number of torques N.
+    fn n(&self) -> usize {
+        self.lo.len() - 1
+    }
+
+    /// Number of linear constraints, 4N + 2.
+    pub(super) fn len(&self) -> usize {
+        4 * self.n() + 2
+    }
+
+    /// The slacks s(x), in the order of the type's docs.
+    pub(super) fn slacks(&self, x: &[f64]) -> Vec<f64> {
+        let n = self.n();
+        let mut s = Vec::with_capacity(4 * n + 2);
+        s.extend(x.iter().zip(&self.lo).map(|(a, b)| a - b));
+        s.extend(x.iter().zip(&self.hi).map(|(a, b)| b - a));
+        let eta = |k: usize| x[k] - if k > 0 { x[k - 1] } else { self.tau0 };
+        s.extend((0..n).map(|k| eta(k) + self.rate));
+        s.extend((0..n).map(|k| self.rate - eta(k)));
+        s
+    }
+
+    /// The change of the slacks along dx: A dx.
+    pub(super) fn apply(&self, dx: &[f64]) -> Vec<f64> {
+        let n = self.n();
+        let mut ds = Vec::with_capacity(4 * n + 2);
+        ds.extend_from_slice(&dx[..=n]);
+        ds.extend(dx[..=n].iter().map(|d| -d));
+        let dd = |k: usize| dx[k] - if k > 0 { dx[k - 1] } else { 0.0 };
+        ds.extend((0..n).map(dd));
+        ds.extend((0..n).map(|k| -dd(k)));
+        ds
+    }
+
+    /// g −= Aᵀ w: a weight per constraint (a dual z, or μ/s for the barrier gradient).
+    pub(super) fn sub_transpose(&self, w: &[f64], g: &mut [f64]) {
+        let n = self.n();
+        let n1 = n + 1;
+        for i in 0..n1 {
+            g[i] -= w[i] - w[n1 + i];
+        }
+        for k in 0..n {
+            let d = w[2 * n1 + k] - w[2 * n1 + n + k];
+            g[k] -= d;
+            if k > 0 {
+                g[k - 1] += d;
+            }
+        }
+    }
+
+    /// The barrier weights Σ = z/s of the family folded onto the variables: the diagonal of the
+    /// box part (n1 values) and the weight of each rate bound (N values), the two pieces of the
+    /// tridiagonal Aᵀ Σ A.
+    pub(super) fn sigma(&self, z: &[f64], s: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        let n = self.n();
+        let n1 = n + 1;
+        let sig_box = (0..n1)
+            .map(|i| z[i] / s[i] + z[n1 + i] / s[n1 + i])
+            .collect();
+        let r = 2 * n1;
+        let sig_rate = (0..n)
+            .map(|k| z[r + k] / s[r + k] + z[r + n + k] / s[r + n + k])
+            .collect();
+        (sig_box, sig_rate)
+    }
 }
 
 pub(super) fn evaluate_point(ocp: &Ocp, x: &[f64], with_grad: bool) -> Result<Point, EvalError> {

@@ -1,7 +1,18 @@
 //! The release segment: pinning the release to one segment of the interpolation (28) where the
 //! iterates zig-zag across a grid point, returning to the free problem, pinning the neighbour,
 //! and the one-sided gradient sample across a kink for the Clarke stationarity test.
+//!
+//! Segment pinning ([`Optimizer::try_pin`]): the free iterates zig-zag across such a kink (row
+//! 1: D from 13.450 to 13.464 m over 300 iterations). When the release index changes back and
+//! forth, the release is pinned to its current segment m: j = m whatever x_r, the interpolation
+//! (28) extended beyond the segment, and 0 ≤ β ≤ 1 two ordinary constraints ([`Ocp::pin_release`](crate::pitch::ocp::Ocp::pin_release)).
+//! That problem is smooth, and a vertex optimum is an active β bound. Once it is solved the
+//! iterate returns to the free problem (snapped onto the grid point if a β bound is active) and
+//! the Clarke test decides; if both one-sided x_r-slopes point the same way, the neighbouring
+//! segment is pinned next ([`Optimizer::pin_neighbour`]). Row 1 went from 537 to 138
+//! iterations; with the no-earlier-crossing constraint (problem.rs), every Table 2 row converges.
 
+use super::SolverEvent;
 use super::ipm::Optimizer;
 use super::lbfgs::Lbfgs;
 use super::problem::{Point, evaluate_point};
@@ -32,7 +43,7 @@ impl Optimizer {
     /// torques J is a smooth function of the release state along the polyline Θ_0, Θ_1, ...,
     /// so its maximum over t_r tends to a vertex. Across the kink the free problem's iterates
     /// zig-zag (row 1: D from 13.450 to 13.464 m over 300 iterations). Pinned to segment m
-    /// ([`Ocp::pin_release`]: j = m, the interpolation extended, 0 ≤ β ≤ 1 as constraints) the
+    /// ([`Ocp::pin_release`](crate::pitch::ocp::Ocp::pin_release): j = m, the interpolation extended, 0 ≤ β ≤ 1 as constraints) the
     /// problem is smooth and a vertex optimum is an active β bound; once it is solved,
     /// [`Optimizer::unpin`] returns to the free problem at the same point (snapped onto the
     /// grid point if a β bound is active) and the Clarke test decides. If it fails with both
@@ -63,7 +74,7 @@ impl Optimizer {
         self.adjoint_passes += 1;
         match evaluate_point(&self.ocp, &self.pt.x, true) {
             Ok(p) if p.c.iter().all(|c| *c < 0.0) => {
-                self.switch_problem(p, &format!("pin segment {m}"));
+                self.switch_problem(p, SolverEvent::Pinned { segment: m });
                 self.other_side = None;
             }
             _ => self.ocp.pin_release = None,
@@ -117,7 +128,13 @@ impl Optimizer {
         self.adjoint_passes += 1;
         match evaluate_point(&self.ocp, &x, true) {
             Ok(p) if p.c.iter().all(|c| *c < 0.0) => {
-                self.switch_problem(p, &format!("pin neighbour segment {target} of {v}"));
+                self.switch_problem(
+                    p,
+                    SolverEvent::PinnedNeighbour {
+                        segment: target,
+                        grid_point: v,
+                    },
+                );
                 self.other_side = None;
                 true
             }
@@ -131,13 +148,8 @@ impl Optimizer {
     /// Continue from `p`, evaluated in the problem just switched to (pinned or free): the two
     /// segment constraints' duals on the central path, a fresh quasi-Newton model (the
     /// Hessian is another one) and stall history.
-    pub(super) fn switch_problem(&mut self, p: Point, what: &str) {
-        if std::env::var_os("PITCH_DEBUG").is_some() {
-            eprintln!(
-                "{what} at it {}: f {} -> {}",
-                self.iteration, self.pt.f, p.f
-            );
-        }
+    pub(super) fn switch_problem(&mut self, p: Point, event: SolverEvent) {
+        self.pending_event = Some(event);
         let nc = p.c.len();
         for i in nc - 2..nc {
             self.z_n[i] = self.mu / -p.c[i];
@@ -180,7 +192,14 @@ impl Optimizer {
         }
         match evaluate_point(&self.ocp, &x, true) {
             Ok(p) if p.c.iter().all(|c| *c < 0.0) && (p.release.0 == m || p.release.0 == m + 1) => {
-                self.switch_problem(p, &format!("unpin segment {m}"));
+                self.switch_problem(
+                    p,
+                    SolverEvent::Unpinned {
+                        segment: m,
+                        stationarity: f64::NAN,
+                        complementarity: f64::NAN,
+                    },
+                );
                 self.other_side = self.kink_sample();
                 true
             }

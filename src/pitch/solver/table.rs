@@ -1,6 +1,6 @@
 //! Table 2 of the paper: its reference values, and every row solved by continuation in Q_max.
 
-use super::policy::{make_ocp, solve_with_starts, standard_starts};
+use super::policy::{make_ocp, numbered_runs, solve_with_starts, standard_starts};
 use super::{Controls, Progress, Solution, SolveError, SolveOptions};
 use crate::pitch::profile::{Limits, PitcherProfile};
 use std::time::Instant;
@@ -27,6 +27,8 @@ pub fn solve_table(
     on_row: &mut dyn FnMut(f64),
     on_progress: &mut dyn FnMut(&Progress),
 ) -> Result<Vec<(f64, Solution, f64)>, SolveError> {
+    let mut numbered = numbered_runs(on_progress);
+    let on_progress = &mut numbered;
     let mut out: Vec<(f64, Solution, f64)> = Vec::new();
     let mut prev_lp: Option<Controls> = None;
     for &q in qmax {
