@@ -180,7 +180,10 @@ impl Optimizer {
             return Some(self.finish(StepStatus::Stopped("cancelled".into())));
         }
         if let Some(lim) = self.opts.wall_clock_limit_s
-            && self.started.elapsed().as_secs_f64() > lim
+            && match self.opts.deadline {
+                Some(end) => Instant::now() >= end,
+                None => self.started.elapsed().as_secs_f64() > lim,
+            }
         {
             return Some(self.finish(StepStatus::Stopped(format!(
                 "wall-clock limit {lim} s reached"

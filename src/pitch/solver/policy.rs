@@ -28,6 +28,7 @@ use super::report::simulate_ocp;
 use super::{Controls, Progress, Solution, SolveError, SolveOptions, StepStatus, validate_limits};
 use crate::pitch::ocp::{Mode, Ocp, tau_from_eta};
 use crate::pitch::profile::{Limits, PitcherProfile};
+use std::time::{Duration, Instant};
 
 // ---------------------------------------------------------------------------------------------
 // Starts, simulation, the multi-start driver.
@@ -119,6 +120,115 @@ pub fn standard_starts(ocp: &Ocp) -> Vec<(String, Controls)> {
     ]
 }
 
+/// One start run to its end: the start's own simulation (exact mode keeps a start that meets
+/// the pointwise limits if the run ends shorter), the run, its label.
+fn run_start(
+    ocp: &Ocp,
+    label: String,
+    st: Controls,
+    opts: &SolveOptions,
+    on_progress: &mut dyn FnMut(&Progress),
+) -> Result<Solution, SolveError> {
+    // exact mode: a start that meets the pointwise limits (the Lᵖ optimum) is itself a
+    // feasible answer; if the run from it ends shorter, the start is kept
+    let start_sol = (ocp.mode == Mode::Exact)
+        .then(|| simulate_ocp(ocp, &st).ok())
+        .flatten()
+        .filter(|s| s.margins.iter().all(|m| m.margin >= -1e-9 * m.limit));
+    let opt = Optimizer::from_start(ocp.clone(), st, opts.clone())?;
+    let (mut sol, _) = run_one(opt, on_progress)?;
+    if let Some(s0) = start_sol
+        && s0.distance_m > sol.distance_m
+    {
+        let reason = format!(
+            "the run from this start ended shorter ({:.3} m, {}); the start is returned",
+            sol.distance_m, sol.stop_reason
+        );
+        sol = Solution {
+            stop_reason: reason,
+            converged: false,
+            iterations: sol.iterations,
+            forward_passes: sol.forward_passes,
+            adjoint_passes: sol.adjoint_passes,
+            ..s0
+        };
+    }
+    sol.start_label = label;
+    Ok(sol)
+}
+
+/// The runs of `starts`, in their order. With `opts.threads` ≥ 2 they run side by side on
+/// scoped threads (the starts do not depend on each other); the first on the caller's thread
+/// reports its progress as it goes, the others' reports are passed on in order once it is
+/// done. The results are the same numbers whatever the thread count.
+fn run_starts(
+    ocp: &Ocp,
+    starts: Vec<(String, Controls)>,
+    opts: &SolveOptions,
+    on_progress: &mut dyn FnMut(&Progress),
+) -> Vec<Result<Solution, SolveError>> {
+    let threads = opts.threads.max(1).min(starts.len().max(1));
+    if threads <= 1 {
+        return starts
+            .into_iter()
+            .map(|(label, st)| run_start(ocp, label, st, opts, on_progress))
+            .collect();
+    }
+    // start i runs on worker i mod threads (worker 0: the caller's thread)
+    let mut lanes: Vec<Vec<(usize, String, Controls)>> = vec![Vec::new(); threads];
+    for (i, (label, st)) in starts.into_iter().enumerate() {
+        lanes[i % threads].push((i, label, st));
+    }
+    let mut mine = lanes.remove(0);
+    type Lane = Vec<(usize, Result<Solution, SolveError>, Vec<Progress>)>;
+    let (first, others): (Lane, Vec<Lane>) = std::thread::scope(|scope| {
+        let handles: Vec<_> = lanes
+            .into_iter()
+            .map(|lane| {
+                scope.spawn(move || {
+                    lane.into_iter()
+                        .map(|(i, label, st)| {
+                            let mut seen = Vec::new();
+                            let r = run_start(ocp, label, st, opts, &mut |p: &Progress| {
+                                seen.push(p.clone())
+                            });
+                            (i, r, seen)
+                        })
+                        .collect::<Lane>()
+                })
+            })
+            .collect();
+        let first: Lane = mine
+            .drain(..)
+            .map(|(i, label, st)| (i, run_start(ocp, label, st, opts, on_progress), Vec::new()))
+            .collect();
+        let others = handles
+            .into_iter()
+            .map(|h| {
+                h.join().unwrap_or_else(|_| {
+                    vec![(
+                        usize::MAX,
+                        Err(SolveError::Numerical("a start's thread panicked".into())),
+                        Vec::new(),
+                    )]
+                })
+            })
+            .collect();
+        (first, others)
+    });
+    let mut all: Lane = first
+        .into_iter()
+        .chain(others.into_iter().flatten())
+        .collect();
+    all.sort_by_key(|r| r.0);
+    all.into_iter()
+        .map(|(_, r, seen)| {
+            seen.iter().for_each(&mut *on_progress);
+            r
+        })
+        .collect()
+}
+
 /// Run the given starts on `ocp`, keep the farthest converged throw that meets the pointwise
 /// limits (else the farthest converged one, else the farthest of all; in exact mode simply the
 /// farthest).
@@ -131,35 +241,12 @@ pub(super) fn best_of(
     let mut best: Option<Solution> = None;
     let mut last_err = None;
     let (mut fp, mut ap, mut it) = (0, 0, 0);
-    for (label, st) in starts {
-        // exact mode: a start that meets the pointwise limits (the Lᵖ optimum) is itself a
-        // feasible answer; if the run from it ends shorter, the start is kept
-        let start_sol = (ocp.mode == Mode::Exact)
-            .then(|| simulate_ocp(ocp, &st).ok())
-            .flatten()
-            .filter(|s| s.margins.iter().all(|m| m.margin >= -1e-9 * m.limit));
-        match Optimizer::from_start(ocp.clone(), st, opts.clone()) {
-            Ok(opt) => {
-                let (mut sol, _) = run_one(opt, on_progress)?;
+    for r in run_starts(ocp, starts, opts, on_progress) {
+        match r {
+            Ok(sol) => {
                 fp += sol.forward_passes;
                 ap += sol.adjoint_passes;
                 it += sol.iterations;
-                if let Some(s0) = start_sol
-                    && s0.distance_m > sol.distance_m
-                {
-                    let reason = format!(
-                        "the run from this start ended shorter ({:.3} m, {}); the start is \
-                         returned",
-                        sol.distance_m, sol.stop_reason
-                    );
-                    sol = Solution {
-                        stop_reason: reason,
-                        converged: false,
-                        iterations: sol.iterations,
-                        ..s0
-                    };
-                }
-                sol.start_label = label;
                 // Lᵖ mode: a converged result meeting the pointwise limits (no repair needed)
                 // beats a converged one that breaks them, which beats an unconverged one; then
                 // the farther throw. Exact mode: every iterate meets the limits (the method is
@@ -174,6 +261,7 @@ pub(super) fn best_of(
                     best = Some(sol);
                 }
             }
+            // a cancelled or failed run ends the solve only if no start gave a result
             Err(e) => last_err = Some(e),
         }
     }
@@ -229,6 +317,7 @@ pub fn solve_with_starts(
     on_progress: &mut dyn FnMut(&Progress),
 ) -> Result<Solution, SolveError> {
     validate_limits(limits, profile.initial.tau0_nm)?;
+    let opts = with_deadline(opts)?;
     let mut ocp = make_ocp(profile, limits, &opts);
     let starts = match starts {
         Some(s) => s,
@@ -244,36 +333,40 @@ pub fn solve_with_starts(
             vec![(format!("Lᵖ optimum ({})", lp.start_label), lp.controls)]
         }
         None if opts.multistart => {
-            let mut st = standard_starts(&ocp);
-            // continuation in Q_max (see the module docs): from the profile's own limit up to
-            // the requested one through the whole numbers in between, each warm-started from the
-            // last; its end point joins the multi-start
+            // continuation in Q_max (see the module docs), the path of `pitch table`: above the
+            // profile's own limit, that limit is solved from the standard starts, then the
+            // whole numbers in between and the requested limit, each warm-started from the
+            // last only (cold starts end in weaker optima there, as in [`solve_table`])
             let q_base = profile.limits.qm_dot_max_rad_s;
             let q_goal = limits.qm_dot_max_rad_s;
             if q_goal > q_base + 1e-9 {
                 let mut lim = limits.clone();
                 lim.qm_dot_max_rad_s = q_base;
-                let inner = SolveOptions {
-                    multistart: false,
-                    ..opts.clone()
-                };
-                let mut cur = solve_with_starts(profile, &lim, None, inner.clone(), on_progress)?;
-                // through the whole numbers between (the Table 2 grid: solve --qmax 7 takes
-                // the path of the table, 3.787 → 4 → 5 → 6 → 7)
-                let mut q = q_base;
-                loop {
-                    let next = (q + 1e-9).ceil();
-                    if next >= q_goal - 1e-9 {
+                let base_ocp = make_ocp(profile, &lim, &opts);
+                let mut cur = solve_with_starts(
+                    profile,
+                    &lim,
+                    Some(standard_starts(&base_ocp)),
+                    opts.clone(),
+                    on_progress,
+                )?;
+                let mut from = q_base;
+                for q in continuation_path(q_base, q_goal) {
+                    if q >= q_goal - 1e-9 {
                         break;
                     }
-                    q = next;
                     lim.qm_dot_max_rad_s = q;
-                    let warm = vec![("continuation".to_string(), cur.controls.clone())];
-                    cur = solve_with_starts(profile, &lim, Some(warm), inner.clone(), on_progress)?;
+                    let warm = vec![(format!("continuation from Q_max = {from}"), cur.controls)];
+                    cur = solve_with_starts(profile, &lim, Some(warm), opts.clone(), on_progress)?;
+                    from = q;
                 }
-                st.push((format!("continuation in Q_max from {q_base}"), cur.controls));
+                vec![(
+                    format!("continuation from Q_max = {from} (path from {q_base})"),
+                    cur.controls,
+                )]
+            } else {
+                standard_starts(&ocp)
             }
-            st
         }
         None => standard_starts(&ocp).into_iter().take(1).collect(),
     };
@@ -328,6 +421,40 @@ pub fn solve_with_starts(
         sol.lp_tighten = ocp.lp_tighten;
     }
     Ok(sol)
+}
+
+/// `opts` with the deadline of the whole call set from its wall-clock budget (if not set by an
+/// enclosing call already); a budget that cannot be met is refused before any work.
+pub(super) fn with_deadline(mut opts: SolveOptions) -> Result<SolveOptions, SolveError> {
+    if let Some(lim) = opts.wall_clock_limit_s {
+        if !(lim >= 0.0 && lim.is_finite()) {
+            return Err(SolveError::InvalidLimits(format!(
+                "wall-clock budget {lim} s: expected a finite budget ≥ 0 s"
+            )));
+        }
+        if opts.deadline.is_none() {
+            opts.deadline = Instant::now().checked_add(Duration::from_secs_f64(lim));
+        }
+    }
+    Ok(opts)
+}
+
+/// The Q_max values a continuation from `q_base` to `q_goal` passes through: the whole numbers
+/// strictly between (the Table 2 grid: `solve --qmax 7` takes the path of the table, 3.787 → 4
+/// → 5 → 6 → 7), then `q_goal`.
+pub(super) fn continuation_path(q_base: f64, q_goal: f64) -> Vec<f64> {
+    let mut path = Vec::new();
+    let mut q = q_base;
+    loop {
+        let next = (q + 1e-9).ceil();
+        if next >= q_goal - 1e-9 {
+            break;
+        }
+        path.push(next);
+        q = next;
+    }
+    path.push(q_goal);
+    path
 }
 
 /// Initial barrier parameter of a pointwise repair's warm start: the μ exact mode uses for its

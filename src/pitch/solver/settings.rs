@@ -3,12 +3,23 @@
 
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+/// Wall-clock budget of `pitch solve` unless `--max-seconds` says otherwise, s (issue 12: no
+/// input makes a command run for minutes). A cold solve of any Table 2 row takes about a
+/// second, an exact one a few, on one core of a 2020s laptop: the budget stops only a run that
+/// has gone wrong, or a machine 10× slower.
+pub const DEFAULT_SOLVE_BUDGET_S: f64 = 60.0;
+/// Wall-clock budget of `pitch table` unless `--max-seconds` says otherwise, s: the exact table
+/// takes about a minute (issue 13: 63 s, 145 s on a busy machine).
+pub const DEFAULT_TABLE_BUDGET_S: f64 = 300.0;
 
 /// Options of one solve.
 #[derive(Clone, Debug)]
 pub struct SolveOptions {
     /// Pointwise constraints (10)-(11) instead of the Lᵖ approximation.
     pub exact: bool,
+    /// Iteration budget of each run (a start, a continuation row, a repair, exact mode's phase).
     pub max_iterations: usize,
     /// Stationarity tolerance: the scaled (Clarke, see `Optimizer::kkt_error`) stationarity error
     /// of the Lagrangian in the η-metric, in metres of throw per Nm of torque increment (and per
@@ -23,8 +34,22 @@ pub struct SolveOptions {
     /// `ftol`·(1 + |J|) over the last `ftol_window` iterations.
     pub ftol: f64,
     pub ftol_window: usize,
+    /// Wall-clock budget in seconds of the whole call ([`solve`](super::solve) with all its
+    /// runs, [`solve_table`](super::solve_table) with all its rows; an [`Optimizer`]
+    /// (super::Optimizer) stepped by hand: its own). A run that reaches it stops with that reason
+    /// and is reported as not converged; the runs after it stop at their first step. `None`: no
+    /// budget (iterations only).
     pub wall_clock_limit_s: Option<f64>,
+    /// When the whole call must end: set by [`solve`](super::solve) and
+    /// [`solve_table`](super::solve_table) from `wall_clock_limit_s` when they start (callers
+    /// leave it `None`), and handed to every run of the call.
+    pub deadline: Option<Instant>,
+    /// Set from another thread to stop the solve at the next iteration.
     pub cancel: Option<Arc<AtomicBool>>,
+    /// Threads for runs that do not depend on each other (the starts of the multi-start, the Lᵖ
+    /// and exact continuations of a table row); 1 = everything on the caller's thread. The
+    /// result does not depend on it.
+    pub threads: usize,
     /// L-BFGS memory.
     pub memory: usize,
     /// With no start given, try the documented family of starts (both directions) and keep the best.
@@ -57,7 +82,9 @@ impl Default for SolveOptions {
             ftol: 1e-6,
             ftol_window: 100,
             wall_clock_limit_s: None,
+            deadline: None,
             cancel: None,
+            threads: 1,
             memory: 12,
             multistart: true,
             initial_mu: None,

@@ -1,7 +1,7 @@
 //! Table 2 of the paper: its reference values, and every row solved by continuation in Q_max.
 
-use super::policy::{make_ocp, numbered_runs, solve_with_starts, standard_starts};
-use super::{Controls, Progress, Solution, SolveError, SolveOptions};
+use super::policy::{make_ocp, numbered_runs, solve_with_starts, standard_starts, with_deadline};
+use super::{Progress, Solution, SolveError, SolveOptions};
 use crate::pitch::profile::{Limits, PitcherProfile};
 use std::time::Instant;
 
@@ -16,9 +16,12 @@ pub const PAPER_TABLE2: [[f64; 7]; 7] = [
     [9.0, 6.421, 96.028, 261.963, 16.163, 44.06, 26.68],
 ];
 
-/// Table 2 by continuation in Q_max: each row starts from the standard starts *and* from the
-/// previous row's solution (feasible for the looser limit), the farthest throw wins. Returns
-/// (Q_max, solution, seconds) per row.
+/// Table 2 by continuation in Q_max. Lᵖ rows: the first from the standard starts, each later
+/// one warm-started from the previous row's solution only (feasible for the looser limit; cold
+/// starts end in weaker optima there, see `policy.rs`). Exact rows: from that row's Lᵖ optimum
+/// and from the previous exact row, the farther throw wins. With `opts.threads` ≥ 2 the exact
+/// table runs the Lᵖ chain on a second thread, one row ahead of the exact rows (the numbers do
+/// not depend on it). Returns (Q_max, solution, seconds) per row.
 pub fn solve_table(
     profile: &PitcherProfile,
     limits: &Limits,
@@ -27,36 +30,126 @@ pub fn solve_table(
     on_row: &mut dyn FnMut(f64),
     on_progress: &mut dyn FnMut(&Progress),
 ) -> Result<Vec<(f64, Solution, f64)>, SolveError> {
+    let opts = with_deadline(opts)?;
     let mut numbered = numbered_runs(on_progress);
     let on_progress = &mut numbered;
+    let lp_opts = SolveOptions {
+        exact: false,
+        ..opts.clone()
+    };
+    if !opts.exact {
+        let mut out: Vec<(f64, Solution, f64)> = Vec::new();
+        for &q in qmax {
+            on_row(q);
+            let t = Instant::now();
+            let prev = out.last().map(|(pq, s, _)| (*pq, s));
+            let sol = lp_row(profile, limits, q, prev, &lp_opts, on_progress)?;
+            out.push((q, sol, t.elapsed().as_secs_f64()));
+        }
+        return Ok(out);
+    }
+    if opts.threads >= 2 {
+        // the Lᵖ chain on a scoped thread, handing each row (with the progress it reported)
+        // to the exact rows on the caller's thread
+        return std::thread::scope(|scope| {
+            let (tx, rx) = std::sync::mpsc::channel();
+            let lp_opts = &lp_opts;
+            scope.spawn(move || {
+                let mut prev: Option<(f64, Solution)> = None;
+                for &q in qmax {
+                    let mut seen = Vec::new();
+                    let r = lp_row(
+                        profile,
+                        limits,
+                        q,
+                        prev.as_ref().map(|(pq, s)| (*pq, s)),
+                        lp_opts,
+                        &mut |p: &Progress| seen.push(p.clone()),
+                    );
+                    let ok = r.is_ok();
+                    if let Ok(s) = &r {
+                        prev = Some((q, s.clone()));
+                    }
+                    if tx.send((r, seen)).is_err() || !ok {
+                        break;
+                    }
+                }
+            });
+            exact_rows(
+                profile,
+                limits,
+                qmax,
+                &opts,
+                on_row,
+                on_progress,
+                &mut |_, on_progress| {
+                    let (r, seen): (Result<Solution, SolveError>, Vec<Progress>) =
+                        rx.recv().map_err(|_| {
+                            SolveError::Numerical("the Lᵖ rows' thread ended early".into())
+                        })?;
+                    seen.iter().for_each(on_progress);
+                    r
+                },
+            )
+        });
+    }
+    let mut prev_lp: Option<(f64, Solution)> = None;
+    exact_rows(
+        profile,
+        limits,
+        qmax,
+        &opts,
+        on_row,
+        &mut *on_progress,
+        &mut |q, on_progress| {
+            let prev = prev_lp.as_ref().map(|(pq, s)| (*pq, s));
+            let s = lp_row(profile, limits, q, prev, &lp_opts, on_progress)?;
+            prev_lp = Some((q, s.clone()));
+            Ok(s)
+        },
+    )
+}
+
+/// One Lᵖ row of the table: from the standard starts (the first row) or from the previous
+/// row's solution only.
+fn lp_row(
+    profile: &PitcherProfile,
+    limits: &Limits,
+    q: f64,
+    prev: Option<(f64, &Solution)>,
+    opts: &SolveOptions,
+    on_progress: &mut dyn FnMut(&Progress),
+) -> Result<Solution, SolveError> {
+    let mut lim = limits.clone();
+    lim.qm_dot_max_rad_s = q;
+    let starts = match prev {
+        None => standard_starts(&make_ocp(profile, &lim, opts)),
+        Some((pq, s)) => vec![(
+            format!("continuation from Q_max = {pq}"),
+            s.controls.clone(),
+        )],
+    };
+    solve_with_starts(profile, &lim, Some(starts), opts.clone(), on_progress)
+}
+
+/// The exact rows: each from its Lᵖ optimum (`lp_row(q, progress)`) and the previous exact row.
+fn exact_rows(
+    profile: &PitcherProfile,
+    limits: &Limits,
+    qmax: &[f64],
+    opts: &SolveOptions,
+    on_row: &mut dyn FnMut(f64),
+    on_progress: &mut dyn FnMut(&Progress),
+    lp_row: &mut dyn FnMut(f64, &mut dyn FnMut(&Progress)) -> Result<Solution, SolveError>,
+) -> Result<Vec<(f64, Solution, f64)>, SolveError> {
     let mut out: Vec<(f64, Solution, f64)> = Vec::new();
-    let mut prev_lp: Option<Controls> = None;
     for &q in qmax {
         on_row(q);
         let t = Instant::now();
         let mut lim = limits.clone();
         lim.qm_dot_max_rad_s = q;
-        let ocp = make_ocp(profile, &lim, &opts);
-        let mut starts = if opts.exact {
-            let lp_opts = SolveOptions {
-                exact: false,
-                ..opts.clone()
-            };
-            let mut st = standard_starts(&ocp);
-            if let Some(prev) = &prev_lp {
-                st.push(("continuation".into(), prev.clone()));
-            }
-            let lp = solve_with_starts(profile, &lim, Some(st), lp_opts, on_progress)?;
-            let c = lp.controls.clone();
-            prev_lp = Some(c.clone());
-            vec![(format!("Lᵖ optimum ({})", lp.start_label), c)]
-        } else if out.is_empty() {
-            standard_starts(&ocp)
-        } else {
-            // later rows: continuation only (cold starts end in weaker optima there, see the
-            // module docs)
-            Vec::new()
-        };
+        let lp = lp_row(q, &mut *on_progress)?;
+        let mut starts = vec![(format!("Lᵖ optimum ({})", lp.start_label), lp.controls)];
         if let Some((_, prev, _)) = out.last() {
             starts.push((
                 format!("continuation from Q_max = {}", prev_q(&out)),
