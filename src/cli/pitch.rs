@@ -1,8 +1,16 @@
 //! `swinglab pitch ...` (pitcher-core issue): solve one optimal control problem or the paper's
-//! Table 2, headless. Progress goes to stderr; results to stdout (human or `--json`).
+//! Table 2, headless. Progress goes to stderr; results to stdout (human or `--json`). Limits
+//! outside their physical range (the profile key's, see `pitch::profile::ranges`) and budgets
+//! that cannot be met are refused before any work (exit 1); a result that is not one (not
+//! converged) is printed and exits 2.
 use crate::cli::outln;
-use crate::pitch::solver::{PAPER_TABLE2, SolveOptions, TABLE2_QMAX, solve_table};
+use crate::pitch::profile::ranges;
+use crate::pitch::solver::{
+    DEFAULT_SOLVE_BUDGET_S, DEFAULT_TABLE_BUDGET_S, PAPER_TABLE2, SolveOptions, TABLE2_QMAX,
+    solve_table,
+};
 use crate::pitch::{Limits, PitcherProfile, Progress, Solution, solve};
+use crate::profile::Range;
 use clap::{Args, Subcommand};
 use serde_json::json;
 use std::io::Write;
@@ -21,32 +29,88 @@ pub enum PitchCommand {
 pub struct SolveArgs {
     /// Pitcher profile: a path, or a name under profiles/pitchers/ (e.g. dlr-pitcher).
     pub profile: String,
-    /// Motor speed limit Q_max in rad/s (default: the profile's).
-    #[arg(long)]
+    /// Motor speed limit Q_max of (10) in rad/s (default: the profile's; 1 to 20). Above the
+    /// profile's value the solve continues from the profile's optimum through the whole
+    /// numbers in between, the path of `pitch table`.
+    #[arg(long, allow_hyphen_values = true)]
     pub qmax: Option<f64>,
-    /// Power limit P_max in W (default: the profile's).
+    /// Power limit P_max of (11) in W (default: the profile's; 1 to 10 000).
     #[arg(long, allow_hyphen_values = true)]
     pub pmax: Option<f64>,
-    /// Pointwise constraints (10)-(11) at every step instead of the Lᵖ approximation.
+    /// Pointwise constraints (10)-(11) at every step instead of the Lᵖ approximation (16);
+    /// starts from the Lᵖ optimum.
     #[arg(long)]
     pub exact: bool,
     /// Drop the spring-range constraint |qm − q1| ≤ 0.25 rad (for comparison).
     #[arg(long)]
     pub no_spring_range: bool,
-    /// Machine-readable output.
+    /// Machine-readable output (JSON on stdout).
     #[arg(long)]
     pub json: bool,
+    /// Wall-clock budget of the whole solve in seconds; a solve that reaches it stops and
+    /// reports its best iterate as not converged (exit 2).
+    #[arg(long, default_value_t = DEFAULT_SOLVE_BUDGET_S, allow_hyphen_values = true)]
+    pub max_seconds: f64,
+    /// Threads for independent runs (the starts of the multi-start side by side); the result
+    /// does not depend on it.
+    #[arg(long, default_value_t = default_threads())]
+    pub threads: usize,
 }
 
 #[derive(Args, Debug)]
 pub struct TableArgs {
+    /// Pitcher profile: a path, or a name under profiles/pitchers/ (e.g. dlr-pitcher).
     pub profile: String,
+    /// Pointwise constraints (10)-(11) at every step instead of the Lᵖ approximation (16);
+    /// each row starts from its Lᵖ optimum and from the previous exact row.
     #[arg(long)]
     pub exact: bool,
+    /// Drop the spring-range constraint |qm − q1| ≤ 0.25 rad (for comparison).
     #[arg(long)]
     pub no_spring_range: bool,
+    /// Machine-readable output (JSON on stdout, every column).
     #[arg(long)]
     pub json: bool,
+    /// Every column of Table 2, ours / paper (about 180 characters wide); the default fits 80.
+    #[arg(long)]
+    pub wide: bool,
+    /// Wall-clock budget of the whole table in seconds; rows still running when it is reached
+    /// stop and are reported as not converged (exit 2).
+    #[arg(long, default_value_t = DEFAULT_TABLE_BUDGET_S, allow_hyphen_values = true)]
+    pub max_seconds: f64,
+    /// Threads for independent runs (the first row's starts; with --exact the Lᵖ rows one
+    /// row ahead of the exact ones); the result does not depend on it.
+    #[arg(long, default_value_t = default_threads())]
+    pub threads: usize,
+}
+
+/// Two threads where the machine has them: the solver's independent runs come in pairs (two
+/// starts; the Lᵖ and the exact chain), more do not help.
+fn default_threads() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get().min(2))
+}
+
+/// Exit code of a command whose result is not a result (a row not converged): the output is
+/// printed, and the shell sees the failure.
+const NOT_CONVERGED: u8 = 2;
+
+/// Refuse `--NAME VALUE` outside the profile key's physical range, before any work.
+fn check_range(flag: &str, v: f64, r: &Range) -> anyhow::Result<()> {
+    if !r.contains(v) {
+        anyhow::bail!("--{flag} {v}: expected {}", r.describe(flag));
+    }
+    Ok(())
+}
+
+/// Refuse a wall-clock budget that cannot be met, and a thread count of 0.
+fn check_budget(max_seconds: f64, threads: usize) -> anyhow::Result<()> {
+    if !(max_seconds.is_finite() && max_seconds > 0.0) {
+        anyhow::bail!("--max-seconds {max_seconds}: expected a wall-clock budget > 0 s");
+    }
+    if threads == 0 {
+        anyhow::bail!("--threads 0: expected at least 1 thread");
+    }
+    Ok(())
 }
 
 pub fn run(c: PitchCommand) -> anyhow::Result<ExitCode> {
@@ -110,16 +174,21 @@ fn run_solve(a: SolveArgs) -> anyhow::Result<ExitCode> {
     let profile = load(&a.profile)?;
     let mut limits: Limits = profile.limits.clone();
     if let Some(q) = a.qmax {
+        check_range("qmax", q, &ranges::QM_DOT_MAX_RAD_S)?;
         limits.qm_dot_max_rad_s = q;
     }
     if let Some(p) = a.pmax {
+        check_range("pmax", p, &ranges::POWER_MAX_W)?;
         limits.power_max_w = p;
     }
     if a.no_spring_range {
         limits.spring_range_rad = None;
     }
+    check_budget(a.max_seconds, a.threads)?;
     let opts = SolveOptions {
         exact: a.exact,
+        wall_clock_limit_s: Some(a.max_seconds),
+        threads: a.threads,
         ..SolveOptions::default()
     };
     let t0 = Instant::now();
@@ -132,7 +201,7 @@ fn run_solve(a: SolveArgs) -> anyhow::Result<ExitCode> {
             "{}",
             serde_json::to_string_pretty(&solution_json(&sol, dt))?
         );
-        return Ok(ExitCode::SUCCESS);
+        return Ok(verdict_solve(&sol));
     }
     outln!(
         "{} — Q_max {} rad/s, P_max {} W, {} constraints{}",
@@ -183,10 +252,21 @@ fn run_solve(a: SolveArgs) -> anyhow::Result<ExitCode> {
         sol.converged,
         sol.start_label
     );
+    outln!("  {}", sol.stop_reason);
     for w in &sol.warnings {
         outln!("  warning: {w}");
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(verdict_solve(&sol))
+}
+
+/// Success, or [`NOT_CONVERGED`] with the reason on stderr.
+fn verdict_solve(sol: &Solution) -> ExitCode {
+    if sol.converged && sol.distance_m.is_finite() {
+        ExitCode::SUCCESS
+    } else {
+        eprintln!("swinglab pitch solve: not converged: {}", sol.stop_reason);
+        ExitCode::from(NOT_CONVERGED)
+    }
 }
 
 fn run_table(a: TableArgs) -> anyhow::Result<ExitCode> {
@@ -195,8 +275,11 @@ fn run_table(a: TableArgs) -> anyhow::Result<ExitCode> {
     if a.no_spring_range {
         limits.spring_range_rad = None;
     }
+    check_budget(a.max_seconds, a.threads)?;
     let opts = SolveOptions {
         exact: a.exact,
+        wall_clock_limit_s: Some(a.max_seconds),
+        threads: a.threads,
         ..SolveOptions::default()
     };
     let t0 = Instant::now();
@@ -239,11 +322,73 @@ fn run_table(a: TableArgs) -> anyhow::Result<ExitCode> {
             "{}",
             serde_json::to_string_pretty(&json!({"rows": v, "total_time_s": total}))?
         );
-        return Ok(ExitCode::SUCCESS);
+    } else if a.wide {
+        print_table_wide(a.exact, &rows, total)?;
+    } else {
+        print_table(a.exact, &rows, total)?;
     }
+    let failed: Vec<_> = rows
+        .iter()
+        .filter(|(_, s, _)| !(s.converged && s.distance_m.is_finite()))
+        .collect();
+    for (q, s, _) in &failed {
+        eprintln!(
+            "swinglab pitch table: Q_max {q}: not converged: {}",
+            s.stop_reason
+        );
+    }
+    Ok(if failed.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(NOT_CONVERGED)
+    })
+}
+
+/// Table 2 in 80 columns: the distance against the paper's, the peaks of the limits that bind,
+/// the release angle, and how the row went (`--wide`: every column and the winning start).
+fn print_table(exact: bool, rows: &[(f64, Solution, f64)], total: f64) -> anyhow::Result<()> {
+    outln!(
+        "Table 2, {} constraints: ours vs the paper (--wide: every column)",
+        if exact { "pointwise" } else { "Lᵖ" }
+    );
+    outln!(
+        "{:>6} {:>7} {:>6} {:>6} {:>8} {:>7} {:>6} {:>6} {:>5} {:>6} {:>4}",
+        "Q_max",
+        "D m",
+        "paper",
+        "diff",
+        "q̇m rad/s",
+        "power W",
+        "angle°",
+        "paper",
+        "iter",
+        "time s",
+        "conv"
+    );
+    for ((q, s, dt), p) in rows.iter().zip(PAPER_TABLE2.iter()) {
+        outln!(
+            "{:>6} {:7.2} {:6.2} {:+6.2} {:8.3} {:7.2} {:6.2} {:6.2} {:>5} {:6.2} {:>4}",
+            q,
+            s.distance_m,
+            p[6],
+            s.distance_m - p[6],
+            s.max_qm_dot,
+            s.max_power,
+            s.release_angle_deg,
+            p[5],
+            s.iterations,
+            dt,
+            if s.converged { "yes" } else { "NO" }
+        );
+    }
+    outln!("total {total:.2} s");
+    Ok(())
+}
+
+fn print_table_wide(exact: bool, rows: &[(f64, Solution, f64)], total: f64) -> anyhow::Result<()> {
     outln!(
         "Table 2 ({} constraints) — ours / paper (difference)",
-        if a.exact { "pointwise" } else { "Lᵖ" }
+        if exact { "pointwise" } else { "Lᵖ" }
     );
     outln!(
         "{:>6} | {:>15} | {:>17} | {:>17} | {:>15} | {:>15} | {:>22} | {:>5} {:>6} | winning start",
@@ -280,5 +425,5 @@ fn run_table(a: TableArgs) -> anyhow::Result<ExitCode> {
         );
     }
     outln!("total {:.2} s", total);
-    Ok(ExitCode::SUCCESS)
+    Ok(())
 }

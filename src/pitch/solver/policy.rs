@@ -319,6 +319,8 @@ pub fn solve_with_starts(
     validate_limits(limits, profile.initial.tau0_nm)?;
     let opts = with_deadline(opts)?;
     let mut ocp = make_ocp(profile, limits, &opts);
+    // the work of the runs that made the start (exact mode's Lᵖ solve, the continuation)
+    let mut prior = Work::default();
     let starts = match starts {
         Some(s) => s,
         // exact mode starts from the Lᵖ optimum: it meets the pointwise limits (checked and
@@ -330,6 +332,7 @@ pub fn solve_with_starts(
                 ..opts.clone()
             };
             let lp = solve_with_starts(profile, limits, None, lp_opts, on_progress)?;
+            prior.add(&lp);
             vec![(format!("Lᵖ optimum ({})", lp.start_label), lp.controls)]
         }
         None if opts.multistart => {
@@ -350,6 +353,7 @@ pub fn solve_with_starts(
                     opts.clone(),
                     on_progress,
                 )?;
+                prior.add(&cur);
                 let mut from = q_base;
                 for q in continuation_path(q_base, q_goal) {
                     if q >= q_goal - 1e-9 {
@@ -357,7 +361,14 @@ pub fn solve_with_starts(
                     }
                     lim.qm_dot_max_rad_s = q;
                     let warm = vec![(format!("continuation from Q_max = {from}"), cur.controls)];
-                    cur = solve_with_starts(profile, &lim, Some(warm), opts.clone(), on_progress)?;
+                    cur = solve_with_starts(
+                        profile,
+                        &lim,
+                        Some(warm),
+                        warm_opts(&opts),
+                        on_progress,
+                    )?;
+                    prior.add(&cur);
                     from = q;
                 }
                 vec![(
@@ -420,7 +431,38 @@ pub fn solve_with_starts(
         }
         sol.lp_tighten = ocp.lp_tighten;
     }
+    sol.iterations += prior.iterations;
+    sol.forward_passes += prior.forward_passes;
+    sol.adjoint_passes += prior.adjoint_passes;
     Ok(sol)
+}
+
+/// Iterations and passes of runs whose result only served as a start.
+#[derive(Default)]
+struct Work {
+    iterations: usize,
+    forward_passes: usize,
+    adjoint_passes: usize,
+}
+
+impl Work {
+    fn add(&mut self, s: &Solution) {
+        self.iterations += s.iterations;
+        self.forward_passes += s.forward_passes;
+        self.adjoint_passes += s.adjoint_passes;
+    }
+}
+
+/// The options of a continuation row (warm-started from the previous row's solution).
+pub(super) fn warm_opts(opts: &SolveOptions) -> SolveOptions {
+    let mut o = opts.clone();
+    if let Some(mu) = std::env::var("EXPERIMENT_WARM_MU")
+        .ok()
+        .and_then(|v| v.parse().ok())
+    {
+        o.initial_mu = Some(mu);
+    }
+    o
 }
 
 /// `opts` with the deadline of the whole call set from its wall-clock budget (if not set by an
@@ -460,3 +502,21 @@ pub(super) fn continuation_path(q_base: f64, q_goal: f64) -> Vec<f64> {
 /// Initial barrier parameter of a pointwise repair's warm start: the μ exact mode uses for its
 /// warm start from the Lᵖ optimum (see [`SolveOptions::initial_mu`]).
 pub(super) const REPAIR_MU: f64 = 1e-4;
+
+#[cfg(test)]
+mod tests {
+    use super::continuation_path;
+
+    #[test]
+    fn continuation_passes_through_the_table_rows() {
+        // `solve --qmax 9` from the DLR profile's 3.787 rad/s takes the rows of Table 2
+        assert_eq!(
+            continuation_path(3.787, 9.0),
+            vec![4.0, 5.0, 6.0, 7.0, 8.0, 9.0]
+        );
+        assert_eq!(continuation_path(3.787, 4.0), vec![4.0]);
+        assert_eq!(continuation_path(3.787, 5.5), vec![4.0, 5.0, 5.5]);
+        // a whole-number base is not repeated
+        assert_eq!(continuation_path(4.0, 6.0), vec![5.0, 6.0]);
+    }
+}
