@@ -361,13 +361,7 @@ pub fn solve_with_starts(
                     }
                     lim.qm_dot_max_rad_s = q;
                     let warm = vec![(format!("continuation from Q_max = {from}"), cur.controls)];
-                    cur = solve_with_starts(
-                        profile,
-                        &lim,
-                        Some(warm),
-                        warm_opts(&opts),
-                        on_progress,
-                    )?;
+                    cur = solve_with_starts(profile, &lim, Some(warm), opts.clone(), on_progress)?;
                     prior.add(&cur);
                     from = q;
                 }
@@ -451,18 +445,6 @@ impl Work {
         self.forward_passes += s.forward_passes;
         self.adjoint_passes += s.adjoint_passes;
     }
-}
-
-/// The options of a continuation row (warm-started from the previous row's solution).
-pub(super) fn warm_opts(opts: &SolveOptions) -> SolveOptions {
-    let mut o = opts.clone();
-    if let Some(mu) = std::env::var("EXPERIMENT_WARM_MU")
-        .ok()
-        .and_then(|v| v.parse().ok())
-    {
-        o.initial_mu = Some(mu);
-    }
-    o
 }
 
 /// `opts` with the deadline of the whole call set from its wall-clock budget (if not set by an

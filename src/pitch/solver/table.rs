@@ -1,8 +1,6 @@
 //! Table 2 of the paper: its reference values, and every row solved by continuation in Q_max.
 
-use super::policy::{
-    make_ocp, numbered_runs, solve_with_starts, standard_starts, warm_opts, with_deadline,
-};
+use super::policy::{make_ocp, numbered_runs, solve_with_starts, standard_starts, with_deadline};
 use super::{Progress, Solution, SolveError, SolveOptions};
 use crate::pitch::profile::{Limits, PitcherProfile};
 use std::time::Instant;
@@ -124,20 +122,16 @@ fn lp_row(
 ) -> Result<Solution, SolveError> {
     let mut lim = limits.clone();
     lim.qm_dot_max_rad_s = q;
-    let (starts, opts) = match prev {
-        None => (
-            standard_starts(&make_ocp(profile, &lim, opts)),
-            opts.clone(),
-        ),
-        Some((pq, s)) => (
-            vec![(
-                format!("continuation from Q_max = {pq}"),
-                s.controls.clone(),
-            )],
-            warm_opts(opts),
-        ),
+    // a continuation row keeps μ0 = 0.1: a small μ0 (1e-3, 1e-4) for the warm start was
+    // measured to end rows 7–8 in weaker optima (27.8 m, 29.6 m not converged)
+    let starts = match prev {
+        None => standard_starts(&make_ocp(profile, &lim, opts)),
+        Some((pq, s)) => vec![(
+            format!("continuation from Q_max = {pq}"),
+            s.controls.clone(),
+        )],
     };
-    solve_with_starts(profile, &lim, Some(starts), opts, on_progress)
+    solve_with_starts(profile, &lim, Some(starts), opts.clone(), on_progress)
 }
 
 /// The exact rows: each from its Lᵖ optimum (`lp_row(q, progress)`) and the previous exact row.
