@@ -67,8 +67,9 @@ pub struct Cli {
     /// looked up as `--help` says).
     #[arg(long, global = false)]
     pub profile: Option<String>,
-    /// Console only: plot marker for terminals without Braille fonts.
-    #[arg(long, value_parser = ["braille", "halfblock", "dot"])]
+    /// Console only: plot marker for terminals without Braille fonts; `ascii` also draws the
+    /// whole console in ASCII (the default follows TERM: linux, vt100, dumb).
+    #[arg(long, value_parser = ["braille", "halfblock", "dot", "ascii"])]
     pub marker: Option<String>,
     /// Console only: record to this file instead of `logs/<UTC time>-<profile>.mcap`.
     #[arg(long, conflicts_with = "no_record")]
