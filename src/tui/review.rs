@@ -64,6 +64,7 @@ pub fn progress_from_json(v: &Value) -> Progress {
         adjoint_passes: u("adjoint_passes"),
         mu: f(v, "mu"),
         kkt_error: f(v, "kkt_error"),
+        ..Default::default()
     }
 }
 

@@ -154,6 +154,7 @@ pub fn sample_app(theme: Theme) -> App {
             adjoint_passes: i,
             mu: 0.1 / i as f64,
             kkt_error: 1.0 / i as f64,
+            ..Default::default()
         })
         .collect();
     p.push_progress(&progress);

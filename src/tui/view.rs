@@ -558,6 +558,7 @@ mod tests {
             adjoint_passes: 0,
             mu: 0.1,
             kkt_error: 1.0,
+            ..Default::default()
         }
     }
 

@@ -11,7 +11,7 @@ pub struct Controls {
 
 /// One iteration as a caller watches it (clarabel's callback payload). Plain numbers, no heap:
 /// reporting every iteration costs a copy of this struct.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Progress {
     /// Iteration of the current run (each start, continuation row, repair and exact-mode phase
     /// is a run of its own and counts from 1).
