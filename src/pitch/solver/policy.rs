@@ -1,0 +1,504 @@
+//! The start and continuation policy: the start (46) and its mirror, the multi-start, the
+//! continuation in Q_max, exact mode's start from the Lᵖ optimum, and the pointwise repairs.
+//!
+//! Local optima and how the paper's family is reached (measured, see the report and
+//! `examples/pitch_local_optima.rs`):
+//! - the start (46) with its best release line throws 1.4 m (released at the apex of a slow
+//!   forward swing); the method leaves it and for Q_max = 3.787 ends in the paper's
+//!   backswing-then-throw family (13.45 m, x_r 0.52 m, t_r 0.86 s);
+//! - from the same start Q_max = 4 ends in a weaker backswing optimum (12.2 m, x_r 0.36 m, 32°),
+//!   Q_max = 5…8 in a "backswing + over-the-top" family (q1 up to 2.0–2.4 rad, released near
+//!   x_r ≈ 0.07–0.17 m at 30°, 16.9–20.1 m) and Q_max = 9 in a short backswing (18.5 m);
+//! - the mirrored start (η = −1/6, "no a priori preference on the starting direction") spins the
+//!   arm backwards: with the ground constraint it has no admissible release at all; without it
+//!   it finds an "underhand" family releasing below the ground line (y_r ≈ −0.63 m, x_r ≈ −0.54
+//!   m, D ≈ 43–45 m for Q_max ≥ 7; `pitch_local_optima --no-ground`);
+//! - continuation in Q_max reaches the paper's family (one backswing, then the throw; x_r
+//!   0.52–0.56 m, t_r 0.86–1.03 s) for every row without being told the answer: a solution for
+//!   Q_max is feasible for any larger Q_max, so each row is warm-started from the previous one
+//!   (and the distances are monotone in Q_max, unlike the paper's row 9, which is therefore a
+//!   local optimum). [`solve`] does this by itself when the requested Q_max exceeds the
+//!   profile's (through the whole numbers in between); [`solve_table`] chains the rows. The
+//!   best of all starts is returned, with its label.
+
+#![allow(clippy::needless_range_loop)] // index loops mirror the equations
+
+use super::ipm::Optimizer;
+use super::report::simulate_ocp;
+use super::{Controls, Progress, Solution, SolveError, SolveOptions, StepStatus, validate_limits};
+use crate::pitch::ocp::{Mode, Ocp, tau_from_eta};
+use crate::pitch::profile::{Limits, PitcherProfile};
+use std::time::{Duration, Instant};
+
+// ---------------------------------------------------------------------------------------------
+// Starts, simulation, the multi-start driver.
+
+/// The start (46): η_k = sign/6 Nm for k = 10..80 (1-based), else 0, and the release line that
+/// throws farthest for that torque (a 1-D search over first crossings, ERRATA 5).
+pub fn paper_start(ocp: &Ocp, sign: f64) -> Controls {
+    let mut eta = vec![0.0; ocp.n];
+    for k in 10..=80usize.min(ocp.n) {
+        eta[k - 1] = sign / 6.0; // eq. (46)
+    }
+    let tau = tau_from_eta(ocp.tau0, &eta);
+    let x_r = best_release_line(ocp, &tau).unwrap_or(0.0);
+    Controls { eta, x_r_m: x_r }
+}
+
+/// For a fixed torque, the release line (on a grid over |x_r| ≤ l1 + l2) whose first admissible
+/// crossing throws farthest while meeting the nonlinear constraints; `None` if none does.
+pub fn best_release_line(ocp: &Ocp, tau: &[f64]) -> Option<f64> {
+    let mut best: Option<(f64, f64)> = None;
+    let m = 160;
+    for i in 0..=m {
+        let x_r = ocp.x_r_max * 0.98 * (2.0 * i as f64 / m as f64 - 1.0);
+        if let Ok(ev) = ocp.evaluate(tau, x_r) {
+            let feasible = match ocp.mode {
+                Mode::Lp => ev.g_raw.iter().all(|g| *g < 0.0),
+                Mode::Exact => ocp
+                    .pointwise(&ev, tau, false)
+                    .values
+                    .iter()
+                    .all(|c| *c < 0.0),
+            };
+            if feasible && best.is_none_or(|(d, _)| ev.distance_m() > d) {
+                best = Some((ev.distance_m(), x_r));
+            }
+        }
+    }
+    best.map(|(_, x)| x)
+}
+
+/// The caller's progress callback with [`Progress::run`] numbered: a run starts whenever the
+/// iteration count starts again (each run counts its iterations from 1).
+pub(super) fn numbered_runs(on_progress: &mut dyn FnMut(&Progress)) -> impl FnMut(&Progress) + '_ {
+    let mut run = 0;
+    let mut last_iteration = 0;
+    move |p: &Progress| {
+        if p.iteration <= last_iteration {
+            run += 1;
+        }
+        last_iteration = p.iteration;
+        let mut p = p.clone();
+        p.run = run;
+        on_progress(&p)
+    }
+}
+
+/// Run one optimiser to the end.
+pub(super) fn run_one(
+    mut opt: Optimizer,
+    on_progress: &mut dyn FnMut(&Progress),
+) -> Result<(Solution, StepStatus), SolveError> {
+    loop {
+        let before = opt.iteration;
+        let st = opt.step()?;
+        if opt.iteration != before {
+            on_progress(&opt.progress());
+        }
+        if st != StepStatus::Continue {
+            return Ok((opt.solution(), st));
+        }
+    }
+}
+
+pub(super) fn make_ocp(profile: &PitcherProfile, limits: &Limits, opts: &SolveOptions) -> Ocp {
+    let mode = if opts.exact { Mode::Exact } else { Mode::Lp };
+    let mut ocp = Ocp::new(profile, limits, mode);
+    ocp.release_above_ground = opts.release_above_ground;
+    ocp
+}
+
+/// The multi-start of ERRATA 9 (documented in the module docs and the report): the start (46),
+/// forward ramp η = +1/6 Nm for k = 10..80, and its mirror image η = −1/6 Nm ("no a priori
+/// preference on the starting direction"), each with the release line that throws farthest for
+/// that torque.
+pub fn standard_starts(ocp: &Ocp) -> Vec<(String, Controls)> {
+    vec![
+        ("forward ramp (46)".into(), paper_start(ocp, 1.0)),
+        ("backward ramp (46 mirrored)".into(), paper_start(ocp, -1.0)),
+    ]
+}
+
+/// One start run to its end: the start's own simulation (exact mode keeps a start that meets
+/// the pointwise limits if the run ends shorter), the run, its label.
+fn run_start(
+    ocp: &Ocp,
+    label: String,
+    st: Controls,
+    opts: &SolveOptions,
+    on_progress: &mut dyn FnMut(&Progress),
+) -> Result<Solution, SolveError> {
+    // exact mode: a start that meets the pointwise limits (the Lᵖ optimum) is itself a
+    // feasible answer; if the run from it ends shorter, the start is kept
+    let start_sol = (ocp.mode == Mode::Exact)
+        .then(|| simulate_ocp(ocp, &st).ok())
+        .flatten()
+        .filter(|s| s.margins.iter().all(|m| m.margin >= -1e-9 * m.limit));
+    let opt = Optimizer::from_start(ocp.clone(), st, opts.clone())?;
+    let (mut sol, _) = run_one(opt, on_progress)?;
+    if let Some(s0) = start_sol
+        && s0.distance_m > sol.distance_m
+    {
+        let reason = format!(
+            "the run from this start ended shorter ({:.3} m, {}); the start is returned",
+            sol.distance_m, sol.stop_reason
+        );
+        sol = Solution {
+            stop_reason: reason,
+            converged: false,
+            iterations: sol.iterations,
+            forward_passes: sol.forward_passes,
+            adjoint_passes: sol.adjoint_passes,
+            ..s0
+        };
+    }
+    sol.start_label = label;
+    Ok(sol)
+}
+
+/// The runs of `starts`, in their order. With `opts.threads` ≥ 2 they run side by side on
+/// scoped threads (the starts do not depend on each other); the first on the caller's thread
+/// reports its progress as it goes, the others' reports are passed on in order once it is
+/// done. The results are the same numbers whatever the thread count.
+fn run_starts(
+    ocp: &Ocp,
+    starts: Vec<(String, Controls)>,
+    opts: &SolveOptions,
+    on_progress: &mut dyn FnMut(&Progress),
+) -> Vec<Result<Solution, SolveError>> {
+    let threads = opts.threads.max(1).min(starts.len().max(1));
+    if threads <= 1 {
+        return starts
+            .into_iter()
+            .map(|(label, st)| run_start(ocp, label, st, opts, on_progress))
+            .collect();
+    }
+    // start i runs on worker i mod threads (worker 0: the caller's thread)
+    let mut lanes: Vec<Vec<(usize, String, Controls)>> = vec![Vec::new(); threads];
+    for (i, (label, st)) in starts.into_iter().enumerate() {
+        lanes[i % threads].push((i, label, st));
+    }
+    let mut mine = lanes.remove(0);
+    type Lane = Vec<(usize, Result<Solution, SolveError>, Vec<Progress>)>;
+    let (first, others): (Lane, Vec<Lane>) = std::thread::scope(|scope| {
+        let handles: Vec<_> = lanes
+            .into_iter()
+            .map(|lane| {
+                scope.spawn(move || {
+                    lane.into_iter()
+                        .map(|(i, label, st)| {
+                            let mut seen = Vec::new();
+                            let r = run_start(ocp, label, st, opts, &mut |p: &Progress| {
+                                seen.push(p.clone())
+                            });
+                            (i, r, seen)
+                        })
+                        .collect::<Lane>()
+                })
+            })
+            .collect();
+        let first: Lane = mine
+            .drain(..)
+            .map(|(i, label, st)| (i, run_start(ocp, label, st, opts, on_progress), Vec::new()))
+            .collect();
+        let others = handles
+            .into_iter()
+            .map(|h| {
+                h.join().unwrap_or_else(|_| {
+                    vec![(
+                        usize::MAX,
+                        Err(SolveError::Numerical("a start's thread panicked".into())),
+                        Vec::new(),
+                    )]
+                })
+            })
+            .collect();
+        (first, others)
+    });
+    let mut all: Lane = first
+        .into_iter()
+        .chain(others.into_iter().flatten())
+        .collect();
+    all.sort_by_key(|r| r.0);
+    all.into_iter()
+        .map(|(_, r, seen)| {
+            seen.iter().for_each(&mut *on_progress);
+            r
+        })
+        .collect()
+}
+
+/// Run the given starts on `ocp`, keep the farthest converged throw that meets the pointwise
+/// limits (else the farthest converged one, else the farthest of all; in exact mode simply the
+/// farthest).
+pub(super) fn best_of(
+    ocp: &Ocp,
+    starts: Vec<(String, Controls)>,
+    opts: &SolveOptions,
+    on_progress: &mut dyn FnMut(&Progress),
+) -> Result<Solution, SolveError> {
+    let mut best: Option<Solution> = None;
+    let mut last_err = None;
+    let (mut fp, mut ap, mut it) = (0, 0, 0);
+    for r in run_starts(ocp, starts, opts, on_progress) {
+        match r {
+            Ok(sol) => {
+                fp += sol.forward_passes;
+                ap += sol.adjoint_passes;
+                it += sol.iterations;
+                // Lᵖ mode: a converged result meeting the pointwise limits (no repair needed)
+                // beats a converged one that breaks them, which beats an unconverged one; then
+                // the farther throw. Exact mode: every iterate meets the limits (the method is
+                // feasible), the farther throw wins (converged or not, as reported)
+                let key = |s: &Solution| {
+                    let ok = violation_ratios(s).iter().all(|v| *v <= 1.0);
+                    let conv = s.converged || ocp.mode == Mode::Exact;
+                    (conv && ok, conv, s.distance_m)
+                };
+                let better = |b: &Solution| key(&sol) > key(b);
+                if best.as_ref().is_none_or(better) {
+                    best = Some(sol);
+                }
+            }
+            // a cancelled or failed run ends the solve only if no start gave a result
+            Err(e) => last_err = Some(e),
+        }
+    }
+    match best {
+        Some(mut b) => {
+            b.forward_passes = fp;
+            b.adjoint_passes = ap;
+            b.iterations = it;
+            Ok(b)
+        }
+        None => Err(last_err.unwrap_or_else(|| SolveError::Infeasible("no start".into()))),
+    }
+}
+
+/// Pointwise violation ratios (peak/limit) of q̇m and power.
+pub(super) fn violation_ratios(s: &Solution) -> [f64; 2] {
+    let r = |name: &str| {
+        s.margins
+            .iter()
+            .find(|m| m.name == name)
+            .map(|m| m.peak / m.limit)
+            .unwrap_or(0.0)
+    };
+    [r("qm_dot"), r("power")]
+}
+
+/// Solve (33). With a `start`, one run from there. Without, the multi-start of
+/// [`standard_starts`]; the best converged result wins. In Lᵖ mode a solution breaking a
+/// pointwise limit triggers a re-solve with the Lᵖ bound tightened by the violation ratio.
+pub fn solve(
+    profile: &PitcherProfile,
+    limits: &Limits,
+    start: Option<&Controls>,
+    opts: SolveOptions,
+    on_progress: &mut dyn FnMut(&Progress),
+) -> Result<Solution, SolveError> {
+    let mut numbered = numbered_runs(on_progress);
+    solve_with_starts(
+        profile,
+        limits,
+        start.map(|s| vec![("given start".to_string(), s.clone())]),
+        opts,
+        &mut numbered,
+    )
+}
+
+/// [`solve`] with an explicit list of labelled starts (`None` = [`standard_starts`]).
+pub fn solve_with_starts(
+    profile: &PitcherProfile,
+    limits: &Limits,
+    starts: Option<Vec<(String, Controls)>>,
+    opts: SolveOptions,
+    on_progress: &mut dyn FnMut(&Progress),
+) -> Result<Solution, SolveError> {
+    validate_limits(limits, profile.initial.tau0_nm)?;
+    let opts = with_deadline(opts)?;
+    let mut ocp = make_ocp(profile, limits, &opts);
+    // the work of the runs that made the start (exact mode's Lᵖ solve, the continuation)
+    let mut prior = Work::default();
+    let starts = match starts {
+        Some(s) => s,
+        // exact mode starts from the Lᵖ optimum: it meets the pointwise limits (checked and
+        // repaired there), so it is a feasible start, and exact mode shows what the
+        // approximation (15)-(16) gives away
+        None if opts.exact => {
+            let lp_opts = SolveOptions {
+                exact: false,
+                ..opts.clone()
+            };
+            let lp = solve_with_starts(profile, limits, None, lp_opts, on_progress)?;
+            prior.add(&lp);
+            vec![(format!("Lᵖ optimum ({})", lp.start_label), lp.controls)]
+        }
+        None if opts.multistart => {
+            // continuation in Q_max (see the module docs), the path of `pitch table`: above the
+            // profile's own limit, that limit is solved from the standard starts, then the
+            // whole numbers in between and the requested limit, each warm-started from the
+            // last only (cold starts end in weaker optima there, as in [`solve_table`])
+            let q_base = profile.limits.qm_dot_max_rad_s;
+            let q_goal = limits.qm_dot_max_rad_s;
+            if q_goal > q_base + 1e-9 {
+                let mut lim = limits.clone();
+                lim.qm_dot_max_rad_s = q_base;
+                let base_ocp = make_ocp(profile, &lim, &opts);
+                let mut cur = solve_with_starts(
+                    profile,
+                    &lim,
+                    Some(standard_starts(&base_ocp)),
+                    opts.clone(),
+                    on_progress,
+                )?;
+                prior.add(&cur);
+                let mut from = q_base;
+                for q in continuation_path(q_base, q_goal) {
+                    if q >= q_goal - 1e-9 {
+                        break;
+                    }
+                    lim.qm_dot_max_rad_s = q;
+                    let warm = vec![(format!("continuation from Q_max = {from}"), cur.controls)];
+                    cur = solve_with_starts(profile, &lim, Some(warm), opts.clone(), on_progress)?;
+                    prior.add(&cur);
+                    from = q;
+                }
+                vec![(
+                    format!("continuation from Q_max = {from} (path from {q_base})"),
+                    cur.controls,
+                )]
+            } else {
+                standard_starts(&ocp)
+            }
+        }
+        None => standard_starts(&ocp).into_iter().take(1).collect(),
+    };
+    for s in &starts {
+        if s.1.eta.len() != ocp.n {
+            return Err(SolveError::Evaluation(format!(
+                "start has {} torque increments, the profile's grid has N = {}",
+                s.1.eta.len(),
+                ocp.n
+            )));
+        }
+    }
+    let mut opts = opts;
+    if ocp.mode == Mode::Exact && opts.initial_mu.is_none() {
+        opts.initial_mu = Some(1e-4);
+    }
+    let mut sol = best_of(&ocp, starts.clone(), &opts, on_progress)?;
+    if ocp.mode == Mode::Lp {
+        for _ in 0..opts.pointwise_repairs {
+            let r = violation_ratios(&sol);
+            if r.iter().all(|v| *v <= 1.0) {
+                break;
+            }
+            for i in 0..2 {
+                if r[i] > 1.0 {
+                    ocp.lp_tighten[i] /= r[i] * 1.002;
+                }
+            }
+            // re-solve from the solution that broke the limit (slowed down just enough to meet
+            // the tightened bound, see `from_start`)
+            let st = vec![(
+                format!("repair of {}", sol.start_label),
+                sol.controls.clone(),
+            )];
+            // warm start from a converged solution: a small initial barrier parameter (as for
+            // exact mode) keeps the barrier from pushing the nearly optimal iterate back into the
+            // interior. An unconverged one keeps μ0: the larger barrier lets it leave its bad
+            // neighbourhood (measured before segment pinning: with 1e-4, row 9 ended at 18 m).
+            let repair_opts = SolveOptions {
+                initial_mu: match (opts.initial_mu, sol.converged) {
+                    (None, true) => Some(REPAIR_MU),
+                    (mu, _) => mu,
+                },
+                ..opts.clone()
+            };
+            let mut s2 = best_of(&ocp, st, &repair_opts, on_progress)?;
+            s2.iterations += sol.iterations;
+            s2.forward_passes += sol.forward_passes;
+            s2.adjoint_passes += sol.adjoint_passes;
+            sol = s2;
+        }
+        sol.lp_tighten = ocp.lp_tighten;
+    }
+    sol.iterations += prior.iterations;
+    sol.forward_passes += prior.forward_passes;
+    sol.adjoint_passes += prior.adjoint_passes;
+    Ok(sol)
+}
+
+/// Iterations and passes of runs whose result only served as a start.
+#[derive(Default)]
+struct Work {
+    iterations: usize,
+    forward_passes: usize,
+    adjoint_passes: usize,
+}
+
+impl Work {
+    fn add(&mut self, s: &Solution) {
+        self.iterations += s.iterations;
+        self.forward_passes += s.forward_passes;
+        self.adjoint_passes += s.adjoint_passes;
+    }
+}
+
+/// `opts` with the deadline of the whole call set from its wall-clock budget (if not set by an
+/// enclosing call already); a budget that cannot be met is refused before any work.
+pub(super) fn with_deadline(mut opts: SolveOptions) -> Result<SolveOptions, SolveError> {
+    if let Some(lim) = opts.wall_clock_limit_s {
+        if !(lim >= 0.0 && lim.is_finite()) {
+            return Err(SolveError::InvalidLimits(format!(
+                "wall-clock budget {lim} s: expected a finite budget ≥ 0 s"
+            )));
+        }
+        if opts.deadline.is_none() {
+            opts.deadline = Instant::now().checked_add(Duration::from_secs_f64(lim));
+        }
+    }
+    Ok(opts)
+}
+
+/// The Q_max values a continuation from `q_base` to `q_goal` passes through: the whole numbers
+/// strictly between (the Table 2 grid: `solve --qmax 7` takes the path of the table, 3.787 → 4
+/// → 5 → 6 → 7), then `q_goal`.
+pub(super) fn continuation_path(q_base: f64, q_goal: f64) -> Vec<f64> {
+    let mut path = Vec::new();
+    let mut q = q_base;
+    loop {
+        let next = (q + 1e-9).ceil();
+        if next >= q_goal - 1e-9 {
+            break;
+        }
+        path.push(next);
+        q = next;
+    }
+    path.push(q_goal);
+    path
+}
+
+/// Initial barrier parameter of a pointwise repair's warm start: the μ exact mode uses for its
+/// warm start from the Lᵖ optimum (see [`SolveOptions::initial_mu`]).
+pub(super) const REPAIR_MU: f64 = 1e-4;
+
+#[cfg(test)]
+mod tests {
+    use super::continuation_path;
+
+    #[test]
+    fn continuation_passes_through_the_table_rows() {
+        // `solve --qmax 9` from the DLR profile's 3.787 rad/s takes the rows of Table 2
+        assert_eq!(
+            continuation_path(3.787, 9.0),
+            vec![4.0, 5.0, 6.0, 7.0, 8.0, 9.0]
+        );
+        assert_eq!(continuation_path(3.787, 4.0), vec![4.0]);
+        assert_eq!(continuation_path(3.787, 5.5), vec![4.0, 5.0, 5.5]);
+        // a whole-number base is not repeated
+        assert_eq!(continuation_path(4.0, 6.0), vec![5.0, 6.0]);
+    }
+}

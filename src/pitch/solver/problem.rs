@@ -1,0 +1,266 @@
+//! The problem (33) as the interior-point method sees it: x = (τ_1..τ_N, x_r), the objective
+//! J of (32), the nonlinear constraints c(x) ≤ 0 normalised to O(1) (Lᵖ mode: G of (31); exact
+//! mode: (10)-(11) at every grid point; both: the rising condition of (27), the release above
+//! the ground, no earlier crossing, and the segment bounds of a pinned release), their
+//! gradients by the discrete adjoint (34)-(41), and the slacks of the linear constraints (26),
+//! (45).
+//!
+//! The release index j is an integer hidden in the smooth problem (ERRATA 9). With the
+//! interpolation (28) J and the Lᵖ norms (29) are continuous when j moves by one (the partial
+//! step becomes a full one), only their derivatives kink. Two edges of the domain are made
+//! explicit constraints so the method sees them instead of stepping off a cliff:
+//! - the rising condition of (27), interpolated to the release,
+//!   ρ = (1 − β)(y_{j+1} − y_j) + β(y_{j+2} − y_{j+1}) ≥ 0 (continuous in j; without it the
+//!   release slides to the apex of the swing and the next admissible crossing is a revolution
+//!   later);
+//! - the release above the ground, y_b(t_r) ≥ 0 (`release_above_ground`, on by default; Fig. 3
+//!   puts the ground at y = 0 and (4) assumes the ball comes down to it);
+//! - no earlier crossing (the first-crossing rule over the whole horizon, ERRATA 9): a smoothed
+//!   min over the segments before the release of how far each is from counting as a crossing
+//!   by (27), with a 1 mm safety margin ([`Eval::crossing_gap_m`](super::ocp::Eval)). Without
+//!   it the iterates ended exactly on that edge (e.g. the ball's x turning back just short of
+//!   x_r, rising, in the backswing) where every step releases earlier and the line search
+//!   fails; without the margin they found throws the grid calls clear but a finer integration
+//!   of the same torques releases early (Table 2 row 6: 27.1 m by Heun, −0.2 m by RK4 at Δt/8).
+
+use crate::pitch::ocp::{EvalError, Gradient, Mode, Ocp, StructJac};
+
+// ---------------------------------------------------------------------------------------------
+
+/// One evaluated iterate.
+#[derive(Clone)]
+pub(super) struct Point {
+    pub(super) x: Vec<f64>,
+    pub(super) f: f64,
+    /// Normalised nonlinear constraints, c ≤ 0 feasible.
+    pub(super) c: Vec<f64>,
+    pub(super) grad_f: Vec<f64>,
+    pub(super) jac: StructJac,
+    pub(super) release: (usize, f64, f64),
+}
+
+/// The linear constraints (26) and (45) as one family of slacks s(x) = A x − b > 0 with duals
+/// z > 0, stored in one vector in this order (N torques, n1 = N + 1 variables):
+/// - `[0, n1)`: the lower box τ_k + τ̄ (8) and x_r + (l1 + l2) (45);
+/// - `[n1, 2 n1)`: the upper box τ̄ − τ_k and (l1 + l2) − x_r;
+/// - `[2 n1, 2 n1 + N)`: the lower rate bound η_k + Δt C_τ (26), η_k = τ_k − τ_{k−1}
+///   (τ_{−1} = τ0, eq. 25);
+/// - `[2 n1 + N, 2 n1 + 2N)`: the upper rate bound Δt C_τ − η_k.
+///
+/// ∇s is a box plus the bidiagonal difference operator, so the barrier Hessian Aᵀ Σ A is
+/// tridiagonal (see `kkt.rs`), and every operation on the family is one loop.
+#[derive(Clone, Debug)]
+pub(super) struct LinearBounds {
+    pub(super) lo: Vec<f64>,
+    pub(super) hi: Vec<f64>,
+    pub(super) tau0: f64,
+    /// Δt C_τ, the largest torque increment (26).
+    pub(super) rate: f64,
+}
+
+impl LinearBounds {
+    pub(super) fn new(ocp: &Ocp) -> Self {
+        let n = ocp.n;
+        let lim = &ocp.limits;
+        let mut lo = vec![-lim.tau_max_nm; n + 1];
+        let mut hi = vec![lim.tau_max_nm; n + 1];
+        lo[n] = -ocp.x_r_max;
+        hi[n] = ocp.x_r_max;
+        Self {
+            lo,
+            hi,
+            tau0: ocp.tau0,
+            rate: lim.tau_rate_max_nm_per_s * ocp.dt,
+        }
+    }
+
+    /// Number of torques N.
+    fn n(&self) -> usize {
+        self.lo.len() - 1
+    }
+
+    /// Number of linear constraints, 4N + 2.
+    pub(super) fn len(&self) -> usize {
+        4 * self.n() + 2
+    }
+
+    /// The slacks s(x), in the order of the type's docs.
+    pub(super) fn slacks(&self, x: &[f64]) -> Vec<f64> {
+        let n = self.n();
+        let mut s = Vec::with_capacity(4 * n + 2);
+        s.extend(x.iter().zip(&self.lo).map(|(a, b)| a - b));
+        s.extend(x.iter().zip(&self.hi).map(|(a, b)| b - a));
+        let eta = |k: usize| x[k] - if k > 0 { x[k - 1] } else { self.tau0 };
+        s.extend((0..n).map(|k| eta(k) + self.rate));
+        s.extend((0..n).map(|k| self.rate - eta(k)));
+        s
+    }
+
+    /// The change of the slacks along dx: A dx.
+    pub(super) fn apply(&self, dx: &[f64]) -> Vec<f64> {
+        let n = self.n();
+        let mut ds = Vec::with_capacity(4 * n + 2);
+        ds.extend_from_slice(&dx[..=n]);
+        ds.extend(dx[..=n].iter().map(|d| -d));
+        let dd = |k: usize| dx[k] - if k > 0 { dx[k - 1] } else { 0.0 };
+        ds.extend((0..n).map(dd));
+        ds.extend((0..n).map(|k| -dd(k)));
+        ds
+    }
+
+    /// g −= Aᵀ w: a weight per constraint (a dual z, or μ/s for the barrier gradient).
+    pub(super) fn sub_transpose(&self, w: &[f64], g: &mut [f64]) {
+        let n = self.n();
+        let n1 = n + 1;
+        for i in 0..n1 {
+            g[i] -= w[i] - w[n1 + i];
+        }
+        for k in 0..n {
+            let d = w[2 * n1 + k] - w[2 * n1 + n + k];
+            g[k] -= d;
+            if k > 0 {
+                g[k - 1] += d;
+            }
+        }
+    }
+
+    /// The barrier weights Σ = z/s of the family folded onto the variables: the diagonal of the
+    /// box part (n1 values) and the weight of each rate bound (N values), the two pieces of the
+    /// tridiagonal Aᵀ Σ A.
+    pub(super) fn sigma(&self, z: &[f64], s: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        let n = self.n();
+        let n1 = n + 1;
+        let sig_box = (0..n1)
+            .map(|i| z[i] / s[i] + z[n1 + i] / s[n1 + i])
+            .collect();
+        let r = 2 * n1;
+        let sig_rate = (0..n)
+            .map(|k| z[r + k] / s[r + k] + z[r + n + k] / s[r + n + k])
+            .collect();
+        (sig_box, sig_rate)
+    }
+}
+
+pub(super) fn evaluate_point(ocp: &Ocp, x: &[f64], with_grad: bool) -> Result<Point, EvalError> {
+    let ground = ocp.release_above_ground;
+    let n = ocp.n;
+    let tau = &x[..n];
+    let x_r = x[n];
+    let ev = ocp.evaluate(tau, x_r)?;
+    let (c, jac, grad_f) = match ocp.mode {
+        Mode::Lp => {
+            let scales = ocp.lp_scales();
+            let mut c: Vec<f64> = ev.g_raw.iter().zip(&scales).map(|(g, s)| g / s).collect();
+            c.push(-ev.rise_m_per_s / RISE_SCALE_M_PER_S);
+            if ground {
+                c.push(-ev.release_height_m / HEIGHT_SCALE_M);
+            }
+            c.push(-ev.crossing_gap_m / GAP_SCALE_M);
+            c.extend(segment_constraints(ocp, ev.beta));
+            if with_grad {
+                let grads = ocp.gradients(&ev, tau);
+                let ng = scales.len();
+                // grads: [J, G.., rise, height, crossing gap, β]
+                let mut sc: Vec<(usize, f64)> = scales
+                    .iter()
+                    .enumerate()
+                    .map(|(i, s)| (1 + i, 1.0 / s))
+                    .collect();
+                sc.push((ng + 1, -1.0 / RISE_SCALE_M_PER_S));
+                if ground {
+                    sc.push((ng + 2, -1.0 / HEIGHT_SCALE_M));
+                }
+                sc.push((ng + 3, -1.0 / GAP_SCALE_M));
+                // β ≥ 0 and β ≤ 1 of a pinned segment (zero rows when free)
+                let on = if ocp.pin_release.is_some() { 1.0 } else { 0.0 };
+                sc.push((ng + 4, -on));
+                sc.push((ng + 4, on));
+                let rows: Vec<Vec<f64>> = sc
+                    .iter()
+                    .map(|&(i, s)| flat(&grads[i]).iter().map(|v| v * s).collect())
+                    .collect();
+                let entries = (0..rows.len()).map(|i| (i, 1.0, 0, 0.0)).collect();
+                (c, StructJac { rows, entries }, flat(&grads[0]))
+            } else {
+                (c, StructJac::default(), Vec::new())
+            }
+        }
+        Mode::Exact => {
+            let mut pw = ocp.pointwise(&ev, tau, with_grad);
+            let nrow0 = pw.jac.rows.len();
+            pw.values.push(-ev.rise_m_per_s / RISE_SCALE_M_PER_S);
+            pw.jac.entries.push((nrow0, 1.0, 0, 0.0));
+            if ground {
+                pw.values.push(-ev.release_height_m / HEIGHT_SCALE_M);
+                pw.jac.entries.push((nrow0 + 1, 1.0, 0, 0.0));
+            }
+            let nrow_p = nrow0 + 1 + usize::from(ground);
+            pw.values.push(-ev.crossing_gap_m / GAP_SCALE_M);
+            pw.jac.entries.push((nrow_p, 1.0, 0, 0.0));
+            let nrow_b = nrow_p + 1;
+            let sb = segment_constraints(ocp, ev.beta);
+            pw.values.extend(sb);
+            let on = if ocp.pin_release.is_some() { 1.0 } else { 0.0 };
+            pw.jac.entries.push((nrow_b, -on, 0, 0.0));
+            pw.jac.entries.push((nrow_b, on, 0, 0.0));
+            let gf = if with_grad {
+                let grads = ocp.gradients(&ev, tau);
+                let nf = grads.len();
+                // grads: [J, G.., rise, height, crossing gap, β]
+                let i_rise = nf - 4;
+                let rise = flat(&grads[i_rise]);
+                pw.jac
+                    .rows
+                    .push(rise.iter().map(|v| -v / RISE_SCALE_M_PER_S).collect());
+                if ground {
+                    let h = flat(&grads[i_rise + 1]);
+                    pw.jac
+                        .rows
+                        .push(h.iter().map(|v| -v / HEIGHT_SCALE_M).collect());
+                }
+                let gap = flat(&grads[i_rise + 2]);
+                pw.jac
+                    .rows
+                    .push(gap.iter().map(|v| -v / GAP_SCALE_M).collect());
+                pw.jac.rows.push(flat(&grads[nf - 1]));
+                flat(&grads[0])
+            } else {
+                Vec::new()
+            };
+            (pw.values, pw.jac, gf)
+        }
+    };
+    Ok(Point {
+        x: x.to_vec(),
+        f: ev.objective,
+        c,
+        grad_f,
+        jac,
+        release: (ev.j, ev.beta, ev.t_r),
+    })
+}
+
+/// The segment constraints −β ≤ 0, β − 1 ≤ 0 of a release pinned to one segment of (28)
+/// ([`Ocp::pin_release`]); inactive constants (−1) when the release is free.
+pub(super) fn segment_constraints(ocp: &Ocp, beta: f64) -> [f64; 2] {
+    if ocp.pin_release.is_some() {
+        [-beta, beta - 1.0]
+    } else {
+        [-1.0, -1.0]
+    }
+}
+
+/// Normalisation of the rising condition (27): 1 m/s of vertical ball speed.
+pub(super) const RISE_SCALE_M_PER_S: f64 = 1.0;
+/// Normalisation of the release-height constraint: 1 m.
+pub(super) const HEIGHT_SCALE_M: f64 = 1.0;
+/// Normalisation of the no-earlier-crossing constraint: 1 m, as for the release height. (A
+/// normalisation on the scale of the margins themselves, 1 mm or 1 cm, made the Newton system
+/// badly scaled: Table 2 rows 7 and 9 stalled at the iteration cap.)
+pub(super) const GAP_SCALE_M: f64 = 1.0;
+
+pub(super) fn flat(g: &Gradient) -> Vec<f64> {
+    let mut v = g.tau.clone();
+    v.push(g.x_r);
+    v
+}
