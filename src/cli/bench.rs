@@ -16,6 +16,8 @@ pub enum Group {
     Tui,
     /// Session engine: per-swing cost and the seeded convergence study per bat.
     Session,
+    /// Rig protocol: loopback round trip of a swing, decoding a 10 s 5 kHz result.
+    Rig,
 }
 
 #[derive(Args, Debug, Default)]
@@ -33,6 +35,7 @@ const GROUPS: &[(Group, BenchFn)] = &[
     (Group::Record, crate::record::bench),
     (Group::Tui, crate::tui::bench),
     (Group::Session, crate::session::bench),
+    (Group::Rig, crate::rig::bench),
 ];
 
 pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {

@@ -5,6 +5,7 @@ pub mod bat;
 pub mod bench;
 pub mod pitch;
 pub mod record;
+pub mod rig;
 pub mod run;
 
 use clap::{Parser, Subcommand};
@@ -33,6 +34,12 @@ pub struct Cli {
     /// Console only: do not record this session.
     #[arg(long)]
     pub no_record: bool,
+    /// Console only: drive a network rig (docs/rig-protocol.md) instead of the simulated one.
+    #[arg(long, value_name = "tcp://HOST:PORT")]
+    pub rig: Option<String>,
+    /// Console only: the shared secret the rig requires, sent in the hello.
+    #[arg(long, value_name = "FILE")]
+    pub token_file: Option<std::path::PathBuf>,
 }
 
 #[derive(Subcommand, Debug)]
@@ -53,6 +60,9 @@ pub enum Command {
     Export(record::ExportArgs),
     /// Measure the speed of the numerics (release build recommended).
     Bench(bench::BenchArgs),
+    /// Rigs: serve a profile's simulated rig over the network (`rig serve PROFILE`).
+    #[command(subcommand)]
+    Rig(rig::RigCommand),
 }
 
 /// Entry point used by `main`.
@@ -66,11 +76,14 @@ pub fn main() -> ExitCode {
         Some(Command::Review(a)) => record::review(a),
         Some(Command::Export(a)) => record::export(a),
         Some(Command::Bench(a)) => bench::run(a),
+        Some(Command::Rig(c)) => rig::run(c),
         None => crate::tui::run(crate::tui::TuiOptions {
             marker: cli.marker,
             profile: cli.profile,
             record: cli.record,
             no_record: cli.no_record,
+            rig: cli.rig,
+            token_file: cli.token_file,
         }),
     };
     match result {

@@ -1,20 +1,24 @@
-//! `swinglab run SCRIPT [--record FILE | --no-record] [--json]` (session-engine issue): the
-//! headless shell over the session engine.
+//! `swinglab run SCRIPT [--record FILE | --no-record] [--json] [--rig tcp://HOST:PORT
+//! [--token-file FILE]]` (session-engine issue): the headless shell over the session engine.
 //!
 //! - `SCRIPT` is a file or `-` for stdin; the script language is in `docs/script.md`.
 //! - Events go to stdout, one per line: human text, or one JSON object each with `--json`.
 //!   Progress (the file being recorded, expectation results) goes to stderr.
 //! - Recording: `logs/<UTC time>-<profile>.mcap` by default, `--record FILE`, or none.
 //!   The file is finished on normal exit, on Ctrl-C/SIGTERM and on a panic.
-//! - Exit status: 0 all good, 1 a command failed (or the script does not parse), 2 an
-//!   `expect` failed.
+//! - Rig: the simulated one, or with `--rig` a network rig: `rig connect ADDR` is the first
+//!   command (recorded like any other); a rig that cannot be reached fails the run before the
+//!   script starts, and a rig lost mid-script fails the command that was running (every hit
+//!   completed before is recorded).
+//! - Exit status: 0 all good, 1 a command failed (or the script does not parse, or the rig was
+//!   lost), 2 an `expect` failed.
 
 use crate::session::files::fs_loader;
 use crate::session::recording::{
     SessionRecorder, Target, default_logs_dir, install_panic_hook, install_signal_handlers,
     utc_stamp,
 };
-use crate::session::{Engine, Event, script};
+use crate::session::{Command, Engine, Event, RigCommand, script};
 use clap::Args;
 use std::io::{Read, Write};
 use std::path::PathBuf;
@@ -34,6 +38,13 @@ pub struct RunArgs {
     /// Print one JSON object per event on stdout instead of human-readable lines.
     #[arg(long)]
     pub json: bool,
+    /// Drive a network rig (docs/rig-protocol.md): `rig connect ADDR` runs (and is recorded)
+    /// before the script's first line.
+    #[arg(long, value_name = "tcp://HOST:PORT")]
+    pub rig: Option<String>,
+    /// The shared secret the rig requires, sent in the hello.
+    #[arg(long, value_name = "FILE")]
+    pub token_file: Option<PathBuf>,
 }
 
 pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
@@ -62,7 +73,18 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         }
     };
 
+    let token = match &a.token_file {
+        Some(p) => match crate::rig::client::read_token(p) {
+            Ok(t) => Some(t),
+            Err(e) => {
+                eprintln!("swinglab: error: {e}");
+                return Ok(ExitCode::from(1));
+            }
+        },
+        None => None,
+    };
     let mut engine = Engine::new(fs_loader());
+    engine.set_connector(crate::rig::client::connector(token));
     if replay {
         engine.set_source("replay");
     }
@@ -103,18 +125,34 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         let _ = out.flush();
     }));
 
-    let outcome = script::run_with(
-        &mut engine,
-        &parsed,
-        &mut |r| eprintln!("{}:{}: {r}", name, r.line),
-        replay,
-    );
+    let connected = match &a.rig {
+        Some(addr) => {
+            let cmd = Command::Rig(RigCommand::Connect(addr.clone()));
+            engine
+                .handle(&cmd)
+                .and_then(|()| engine.wait())
+                .map_err(|e| format!("--rig {addr}: {e}"))
+        }
+        None => Ok(()),
+    };
+    let outcome = match &connected {
+        Ok(()) => script::run_with(
+            &mut engine,
+            &parsed,
+            &mut |r| eprintln!("{}:{}: {r}", name, r.line),
+            replay,
+        ),
+        Err(_) => script::Outcome::default(),
+    };
     engine.shutdown();
     for e in &outcome.skipped {
         eprintln!("swinglab: warning: replayed command failed (as in the recording?): {e}");
     }
 
     if let Some(e) = &outcome.error {
+        eprintln!("swinglab: error: {e}");
+    }
+    if let Err(e) = &connected {
         eprintln!("swinglab: error: {e}");
     }
     if let Some(h) = &handle {
@@ -139,6 +177,9 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
             "{failed} of {} expectation(s) failed",
             outcome.expects.len()
         );
+    }
+    if connected.is_err() {
+        return Ok(ExitCode::from(1));
     }
     Ok(ExitCode::from(outcome.exit_code()))
 }

@@ -45,6 +45,15 @@ pub const MAX_SAMPLES: usize = 1_000_000;
 /// A peer silent for this many heartbeat periods is lost.
 pub const HEARTBEAT_TIMEOUT_PERIODS: f64 = 4.0;
 
+/// Shortest heartbeat period a rig may declare, s: 100 heartbeats a second is more than any
+/// liveness check needs (a faster one only costs bandwidth and wake-ups).
+pub const MIN_HEARTBEAT_PERIOD_S: f64 = 0.01;
+
+/// Longest heartbeat period a rig may declare, s: with [`HEARTBEAT_TIMEOUT_PERIODS`] the console
+/// notices a silent rig within 20 s at worst; a longer period would let a dead link look alive
+/// for longer than an operator waits.
+pub const MAX_HEARTBEAT_PERIOD_S: f64 = 5.0;
+
 /// Largest noise seed: seeds stay below 2⁵³ so every JSON reader (JavaScript included) keeps
 /// them exact.
 pub const MAX_NOISE_SEED: u64 = (1 << 53) - 1;
@@ -77,6 +86,9 @@ pub enum ToRig {
     Throw(ThrowCommand),
     Stop(StopCommand),
     Heartbeat(Heartbeat),
+    /// The console refused a line from the rig (the same object as the rig's `error`); the rig
+    /// logs it and never answers it.
+    Error(ErrorFrame),
 }
 
 /// Rig → console. (Messages are moved a few times per motion: the size of the largest variant
@@ -361,6 +373,42 @@ pub enum ErrorCode {
     Internal,
 }
 
+impl ErrorCode {
+    /// The code as it is written on the wire (`bad_json`, `unauthorized`, …).
+    pub fn name(self) -> &'static str {
+        match self {
+            ErrorCode::BadJson => "bad_json",
+            ErrorCode::UnknownType => "unknown_type",
+            ErrorCode::BadMessage => "bad_message",
+            ErrorCode::TooLong => "too_long",
+            ErrorCode::Version => "version",
+            ErrorCode::Unauthorized => "unauthorized",
+            ErrorCode::NotReady => "not_ready",
+            ErrorCode::NotArmed => "not_armed",
+            ErrorCode::Busy => "busy",
+            ErrorCode::OutOfLimits => "out_of_limits",
+            ErrorCode::Fault => "fault",
+            ErrorCode::Internal => "internal",
+        }
+    }
+
+    /// Every code, in the order of the docs.
+    pub const ALL: [ErrorCode; 12] = [
+        ErrorCode::BadJson,
+        ErrorCode::UnknownType,
+        ErrorCode::BadMessage,
+        ErrorCode::TooLong,
+        ErrorCode::Version,
+        ErrorCode::Unauthorized,
+        ErrorCode::NotReady,
+        ErrorCode::NotArmed,
+        ErrorCode::Busy,
+        ErrorCode::OutOfLimits,
+        ErrorCode::Fault,
+        ErrorCode::Internal,
+    ];
+}
+
 /// `stopped`: the motion `id` (if any was running) halted at `time_s`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -371,6 +419,17 @@ pub struct Stopped {
 }
 
 impl ToRig {
+    /// The motion a message is about, if any (`swing`, `throw`, `stop` with an id).
+    pub fn motion_id(&self) -> Option<u64> {
+        match self {
+            ToRig::Swing(s) => Some(s.id),
+            ToRig::Throw(t) => Some(t.id),
+            ToRig::Stop(s) => s.id,
+            ToRig::Error(e) => e.id,
+            _ => None,
+        }
+    }
+
     /// The `type` of the message.
     pub fn type_name(&self) -> &'static str {
         match self {
@@ -381,6 +440,7 @@ impl ToRig {
             ToRig::Throw(_) => "throw",
             ToRig::Stop(_) => "stop",
             ToRig::Heartbeat(_) => "heartbeat",
+            ToRig::Error(_) => "error",
         }
     }
 
@@ -402,7 +462,11 @@ impl ToRig {
                 seed(t.noise_seed)
             }
             ToRig::Heartbeat(h) => h.time_s.map_or(Ok(()), |t| finite("time_s", t)),
-            ToRig::Hello(_) | ToRig::Arm(_) | ToRig::Disarm(_) | ToRig::Stop(_) => Ok(()),
+            ToRig::Hello(_)
+            | ToRig::Arm(_)
+            | ToRig::Disarm(_)
+            | ToRig::Stop(_)
+            | ToRig::Error(_) => Ok(()),
         }
     }
 }
@@ -419,6 +483,21 @@ impl FromRig {
             FromRig::Error(_) => "error",
             FromRig::Stopped(_) => "stopped",
             FromRig::Heartbeat(_) => "heartbeat",
+        }
+    }
+
+    /// The motion a message is about, if any.
+    pub fn motion_id(&self) -> Option<u64> {
+        match self {
+            FromRig::Accepted(a) => Some(a.id),
+            FromRig::Samples(c) => Some(c.id),
+            FromRig::Result(r) => Some(r.id),
+            FromRig::Error(e) => e.id,
+            FromRig::Stopped(s) => s.id,
+            FromRig::Hello(_)
+            | FromRig::Armed(_)
+            | FromRig::Disarmed(_)
+            | FromRig::Heartbeat(_) => None,
         }
     }
 
@@ -511,6 +590,13 @@ impl FromRig {
 fn check_hello(h: &RigHello) -> Result<(), String> {
     positive("sensor_rate_hz", h.sensor_rate_hz)?;
     positive("heartbeat_period_s", h.heartbeat_period_s)?;
+    if !(MIN_HEARTBEAT_PERIOD_S..=MAX_HEARTBEAT_PERIOD_S).contains(&h.heartbeat_period_s) {
+        return Err(format!(
+            "heartbeat_period_s: expected {MIN_HEARTBEAT_PERIOD_S} to {MAX_HEARTBEAT_PERIOD_S} s, \
+             found {}",
+            h.heartbeat_period_s
+        ));
+    }
     let l = &h.limits;
     let need = |name: &str, v: Option<f64>| -> Result<(), String> {
         match v {
@@ -733,6 +819,8 @@ pub struct DecodeError {
     pub text: String,
     /// The `id` of the offending message, when it had one.
     pub id: Option<u64>,
+    /// Its `type`, when it had one.
+    pub message_type: Option<String>,
 }
 
 impl DecodeError {
@@ -753,8 +841,18 @@ impl std::fmt::Display for DecodeError {
 
 /// Parse one line (without its `\n`) into a message of type `T` ([`ToRig`] or [`FromRig`]),
 /// telling bad JSON, unknown types and bad fields apart, and running the message's own checks.
+///
+/// A well-formed line is parsed once, straight into `T`; only a line that fails is parsed again
+/// (into a `serde_json::Value`) to say what is wrong with it. `NaN`, `Infinity` and `-Infinity`
+/// (what Python's `json.dumps` writes for non-finite floats unless `allow_nan=False`) are not
+/// JSON: such a line is answered `bad_message` naming the message, its `id` and the token.
 pub fn decode_line<T: Message>(line: &str) -> Result<T, DecodeError> {
-    let bad = |code, text: String, id| DecodeError { code, text, id };
+    let bad = |code, text: String, id, ty: Option<&str>| DecodeError {
+        code,
+        text,
+        id,
+        message_type: ty.map(str::to_string),
+    };
     if line.len() > MAX_LINE_BYTES {
         return Err(bad(
             ErrorCode::TooLong,
@@ -763,10 +861,31 @@ pub fn decode_line<T: Message>(line: &str) -> Result<T, DecodeError> {
                 line.len()
             ),
             None,
+            None,
         ));
     }
-    let value: serde_json::Value = serde_json::from_str(line.trim_end_matches('\r'))
-        .map_err(|e| bad(ErrorCode::BadJson, format!("not JSON: {e}"), None))?;
+    let line = line.trim_end_matches('\r');
+    if let Ok(msg) = serde_json::from_str::<T>(line) {
+        return match msg.check_message() {
+            Ok(()) => Ok(msg),
+            Err(e) => {
+                let id = serde_json::from_str::<serde_json::Value>(line)
+                    .ok()
+                    .and_then(|v| v.get("id").and_then(serde_json::Value::as_u64));
+                let ty = msg.type_name();
+                Err(bad(
+                    ErrorCode::BadMessage,
+                    format!("`{ty}`: {e}"),
+                    id,
+                    Some(ty),
+                ))
+            }
+        };
+    }
+    let value: serde_json::Value = match serde_json::from_str(line) {
+        Ok(v) => v,
+        Err(e) => return Err(diagnose_not_json(line, &e)),
+    };
     let id = value.get("id").and_then(serde_json::Value::as_u64);
     let Some(ty) = value
         .get("type")
@@ -777,6 +896,7 @@ pub fn decode_line<T: Message>(line: &str) -> Result<T, DecodeError> {
             ErrorCode::BadJson,
             "expected a JSON object with a string `type`".into(),
             id,
+            None,
         ));
     };
     let ty = ty.as_str();
@@ -789,13 +909,202 @@ pub fn decode_line<T: Message>(line: &str) -> Result<T, DecodeError> {
                 T::TYPES.join(", ")
             ),
             id,
+            Some(ty),
         ));
     }
     let msg: T = serde_json::from_value(value)
-        .map_err(|e| bad(ErrorCode::BadMessage, format!("`{ty}`: {e}"), id))?;
+        .map_err(|e| bad(ErrorCode::BadMessage, format!("`{ty}`: {e}"), id, Some(ty)))?;
     msg.check_message()
-        .map_err(|e| bad(ErrorCode::BadMessage, format!("`{ty}`: {e}"), id))?;
+        .map_err(|e| bad(ErrorCode::BadMessage, format!("`{ty}`: {e}"), id, Some(ty)))?;
     Ok(msg)
+}
+
+/// Why a line is not JSON: a non-finite token (`NaN`, `Infinity`, `-Infinity`) in an otherwise
+/// valid message is named with the message's type and id; anything else is `bad_json`.
+fn diagnose_not_json(line: &str, e: &serde_json::Error) -> DecodeError {
+    if let Some((at, token)) = non_finite_token(line) {
+        let nulled = null_non_finite(line);
+        let v = serde_json::from_str::<serde_json::Value>(&nulled).ok();
+        let id = v
+            .as_ref()
+            .and_then(|v| v.get("id"))
+            .and_then(serde_json::Value::as_u64);
+        let ty = v
+            .as_ref()
+            .and_then(|v| v.get("type"))
+            .and_then(serde_json::Value::as_str)
+            .map(|t| abbreviate(t, 40));
+        let message_type = ty.clone();
+        let what = match (ty, id) {
+            (Some(t), Some(i)) => format!("`{t}` (id {i}): "),
+            (Some(t), None) => format!("`{t}`: "),
+            _ => String::new(),
+        };
+        return DecodeError {
+            code: if v.is_some() {
+                ErrorCode::BadMessage
+            } else {
+                ErrorCode::BadJson
+            },
+            text: format!(
+                "{what}`{token}` at byte {at} is not a JSON number: every number must be finite \
+                 (Python: json.dumps(msg, allow_nan=False) refuses NaN and infinities before \
+                 they are sent)"
+            ),
+            id,
+            message_type,
+        };
+    }
+    DecodeError {
+        code: ErrorCode::BadJson,
+        text: format!("not JSON: {e}"),
+        id: None,
+        message_type: None,
+    }
+}
+
+/// The first `NaN`, `Infinity` or `-Infinity` outside a string: (byte offset, token).
+fn non_finite_token(line: &str) -> Option<(usize, &'static str)> {
+    let b = line.as_bytes();
+    let mut in_string = false;
+    let mut i = 0;
+    while i < b.len() {
+        let c = b[i];
+        if in_string {
+            match c {
+                b'\\' => i += 1,
+                b'"' => in_string = false,
+                _ => {}
+            }
+        } else {
+            match c {
+                b'"' => in_string = true,
+                b'N' if b[i..].starts_with(b"NaN") => return Some((i, "NaN")),
+                b'I' if b[i..].starts_with(b"Infinity") => return Some((i, "Infinity")),
+                b'-' if b[i..].starts_with(b"-Infinity") => return Some((i, "-Infinity")),
+                _ => {}
+            }
+        }
+        i += 1;
+    }
+    None
+}
+
+/// The line with every non-finite token outside strings replaced by `null` (to read the type and
+/// id of a message that is JSON but for them).
+fn null_non_finite(line: &str) -> String {
+    let mut out = String::with_capacity(line.len());
+    let mut rest = line;
+    while let Some((at, token)) = non_finite_token(rest) {
+        out.push_str(&rest[..at]);
+        out.push_str("null");
+        rest = &rest[at + token.len()..];
+    }
+    out.push_str(rest);
+    out
+}
+
+/// One line read by [`LineReader`].
+#[derive(Clone, Debug, PartialEq)]
+pub enum Line {
+    /// A complete line, without its `\n` (and `\r`).
+    Text(String),
+    /// A line longer than the cap, discarded; its length in bytes.
+    TooLong(usize),
+    /// A line that is not UTF-8, discarded.
+    NotUtf8,
+}
+
+/// Line framing on a byte stream with a length cap: a line longer than `max` bytes is skipped to
+/// its `\n` without being held in memory, and reported as [`Line::TooLong`]. Both sides of the
+/// protocol read with it.
+pub struct LineReader<R> {
+    inner: std::io::BufReader<R>,
+    max: usize,
+    line: Vec<u8>,
+}
+
+impl<R: std::io::Read> LineReader<R> {
+    /// A reader capped at [`MAX_LINE_BYTES`].
+    pub fn new(inner: R) -> Self {
+        Self::with_max(inner, MAX_LINE_BYTES)
+    }
+
+    pub fn with_max(inner: R, max: usize) -> Self {
+        Self {
+            inner: std::io::BufReader::with_capacity(64 * 1024, inner),
+            max,
+            line: Vec::new(),
+        }
+    }
+
+    /// The next line; `Ok(None)` at the end of the stream. A last line without `\n` counts.
+    pub fn next_line(&mut self) -> std::io::Result<Option<Line>> {
+        use std::io::{BufRead, Read};
+        self.line.clear();
+        let limit = self.max as u64 + 1;
+        let n = (&mut self.inner)
+            .take(limit)
+            .read_until(b'\n', &mut self.line)?;
+        if n == 0 {
+            return Ok(None);
+        }
+        if self.line.last() == Some(&b'\n') {
+            self.line.pop();
+            if self.line.last() == Some(&b'\r') {
+                self.line.pop();
+            }
+        } else if self.line.len() > self.max {
+            // skip to the end of the line, never holding more than one buffer of it
+            let mut total = self.line.len();
+            self.line = Vec::new();
+            loop {
+                let buf = self.inner.fill_buf()?;
+                if buf.is_empty() {
+                    break;
+                }
+                match buf.iter().position(|&c| c == b'\n') {
+                    Some(i) => {
+                        total += i;
+                        self.inner.consume(i + 1);
+                        break;
+                    }
+                    None => {
+                        let l = buf.len();
+                        total += l;
+                        self.inner.consume(l);
+                    }
+                }
+            }
+            return Ok(Some(Line::TooLong(total)));
+        }
+        let bytes = std::mem::take(&mut self.line);
+        Ok(Some(match String::from_utf8(bytes) {
+            Ok(s) => Line::Text(s),
+            Err(_) => Line::NotUtf8,
+        }))
+    }
+}
+
+impl DecodeError {
+    /// The error for a [`Line::TooLong`] / [`Line::NotUtf8`].
+    pub fn of_line(line: &Line) -> Option<DecodeError> {
+        match line {
+            Line::Text(_) => None,
+            Line::TooLong(n) => Some(DecodeError {
+                code: ErrorCode::TooLong,
+                text: format!("line of {n} bytes, at most {MAX_LINE_BYTES} accepted"),
+                id: None,
+                message_type: None,
+            }),
+            Line::NotUtf8 => Some(DecodeError {
+                code: ErrorCode::BadJson,
+                text: "line is not UTF-8".into(),
+                id: None,
+                message_type: None,
+            }),
+        }
+    }
 }
 
 /// What [`decode_line`] needs of a direction's message type.
@@ -803,6 +1112,7 @@ pub trait Message: serde::de::DeserializeOwned + Serialize {
     /// Every `type` of this direction.
     const TYPES: &'static [&'static str];
     fn check_message(&self) -> Result<(), String>;
+    fn type_name(&self) -> &'static str;
 }
 
 impl Message for ToRig {
@@ -814,9 +1124,13 @@ impl Message for ToRig {
         "throw",
         "stop",
         "heartbeat",
+        "error",
     ];
     fn check_message(&self) -> Result<(), String> {
         self.check()
+    }
+    fn type_name(&self) -> &'static str {
+        Self::type_name(self)
     }
 }
 
@@ -834,6 +1148,9 @@ impl Message for FromRig {
     ];
     fn check_message(&self) -> Result<(), String> {
         self.check()
+    }
+    fn type_name(&self) -> &'static str {
+        Self::type_name(self)
     }
 }
 
@@ -876,6 +1193,9 @@ mod tests {
             assert_eq!(back, m);
         }
         assert_eq!(encode_line(&ToRig::Arm(Empty {})), "{\"type\":\"arm\"}\n");
+        for c in ErrorCode::ALL {
+            assert_eq!(serde_json::to_value(c).unwrap(), c.name());
+        }
     }
 
     #[test]
@@ -892,9 +1212,24 @@ mod tests {
             code(r#"{"type":"swing","id":1,"impact_p_m":0.6,"joint_velocity_rad_s":1,"x":2}"#),
             ErrorCode::BadMessage
         );
-        // NaN is not JSON; 1e400 overflows f64
+        // NaN is not JSON (Python's json.dumps writes it): named with the message and its id
+        let e = decode_line::<ToRig>(
+            r#"{"type":"swing","id":5,"impact_p_m":NaN,"joint_velocity_rad_s":1}"#,
+        )
+        .unwrap_err();
+        assert_eq!((e.code, e.id), (ErrorCode::BadMessage, Some(5)));
+        assert!(
+            e.text.contains("`swing` (id 5)") && e.text.contains("`NaN` at byte 36"),
+            "{}",
+            e.text
+        );
+        let e = decode_line::<FromRig>(r#"{"type":"heartbeat","time_s":-Infinity}"#).unwrap_err();
+        assert!(e.text.contains("`-Infinity`"), "{}", e.text);
+        // inside a string it is only text
+        assert_eq!(code(r#"{"type":"NaN Infinity"}"#), ErrorCode::UnknownType);
+        // 1e400 overflows f64
         assert_eq!(
-            code(r#"{"type":"swing","id":1,"impact_p_m":NaN,"joint_velocity_rad_s":1}"#),
+            code(r#"{"type":"swing","id":1,"impact_p_m":1e400,"joint_velocity_rad_s":1}"#),
             ErrorCode::BadJson
         );
         let e = decode_line::<ToRig>(
@@ -902,6 +1237,37 @@ mod tests {
         )
         .unwrap_err();
         assert_eq!((e.code, e.id), (ErrorCode::BadMessage, Some(3)));
+    }
+
+    #[test]
+    fn lines_are_capped_and_framed() {
+        let input: &[u8] = b"{\"type\":\"arm\"}\r\n0123456789abcdef\nshort\n\xff\xfe\nlast";
+        let mut r = LineReader::with_max(input, 8);
+        assert_eq!(
+            r.next_line().unwrap(),
+            Some(Line::TooLong(15)),
+            "the 15-byte line is over the cap of 8"
+        );
+        assert_eq!(r.next_line().unwrap(), Some(Line::TooLong(16)));
+        assert_eq!(r.next_line().unwrap(), Some(Line::Text("short".into())));
+        assert_eq!(r.next_line().unwrap(), Some(Line::NotUtf8));
+        assert_eq!(r.next_line().unwrap(), Some(Line::Text("last".into())));
+        assert_eq!(r.next_line().unwrap(), None);
+        let mut r = LineReader::new(&b"{\"type\":\"arm\"}\r\n"[..]);
+        assert_eq!(
+            r.next_line().unwrap(),
+            Some(Line::Text("{\"type\":\"arm\"}".into()))
+        );
+    }
+
+    #[test]
+    fn a_well_formed_message_that_fails_its_checks_keeps_its_id() {
+        let e = decode_line::<FromRig>(
+            r#"{"type":"samples","id":4,"t0_s":0,"rate_hz":0,"channels":{}}"#,
+        )
+        .unwrap_err();
+        assert_eq!((e.code, e.id), (ErrorCode::BadMessage, Some(4)));
+        assert!(e.text.contains("rate_hz"), "{}", e.text);
     }
 
     #[test]

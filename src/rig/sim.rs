@@ -293,7 +293,8 @@ impl SimRig {
                 id: s.id,
                 time_s: self.clock_s,
             })),
-            ToRig::Heartbeat(_) => {}
+            // a console's heartbeat or its report of a line it refused: nothing to answer
+            ToRig::Heartbeat(_) | ToRig::Error(_) => {}
             ToRig::Swing(_) | ToRig::Throw(_) if !self.armed => {
                 out(error(
                     motion_id(msg),

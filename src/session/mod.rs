@@ -832,7 +832,10 @@ impl Engine {
     }
 
     fn dispatch(&mut self, cmd: &Command) -> Result<(), EngineError> {
-        if self.busy()
+        // a rig still connecting refuses only motions (rig_ready says why), so a profile can be
+        // chosen meanwhile (the console sends `rig connect` before its first `profile`)
+        let working = self.job.is_some() || self.pitcher.as_ref().is_some_and(|p| p.solving);
+        if working
             && !matches!(
                 cmd,
                 Command::Cancel
@@ -1407,7 +1410,27 @@ impl Engine {
 
     fn on_rig(&mut self, ev: RigEvent) {
         match ev {
+            RigEvent::Refused { id, text } => {
+                let text = format!("rig `{}`: {text}", self.rig.name());
+                match self.pending.as_ref() {
+                    Some(p) if id == Some(p.id) => {
+                        let (what, id) = (p.what.name(), p.id);
+                        self.pending = None;
+                        self.emit(EventKind::MotionHalted {
+                            what,
+                            id,
+                            reason: text.clone(),
+                        });
+                        self.end_job(Err(text));
+                    }
+                    _ => self.notice("warning", text),
+                }
+            }
             RigEvent::Lost(why) => {
+                // a connection that never got ready fails its `rig connect` (scripts stop there)
+                if matches!(self.rig.status, RigStatus::Connecting | RigStatus::Arming) {
+                    self.outcome = Some(EngineError(format!("rig lost: {why}")));
+                }
                 self.link = None;
                 self.rig.hello = None;
                 self.origin = None;

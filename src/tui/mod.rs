@@ -39,6 +39,10 @@ pub struct TuiOptions {
     pub record: Option<std::path::PathBuf>,
     /// Do not record this session.
     pub no_record: bool,
+    /// `--rig tcp://HOST:PORT`: a network rig, connected (`rig connect`) before the profile.
+    pub rig: Option<String>,
+    /// `--token-file FILE`: the shared secret the rig requires.
+    pub token_file: Option<std::path::PathBuf>,
 }
 
 /// `swinglab` with no arguments: the console on the default profile.
@@ -59,10 +63,15 @@ pub fn run(opts: TuiOptions) -> anyhow::Result<ExitCode> {
         SessionRecorder, Target, default_logs_dir, install_panic_hook, utc_stamp,
     };
     let theme = make_theme(&opts)?;
+    let token = match &opts.token_file {
+        Some(p) => Some(crate::rig::client::read_token(p).map_err(anyhow::Error::msg)?),
+        None => None,
+    };
     // Fails with a clear error (no panic, no file created) when there is no terminal.
     let guard = term::TerminalGuard::enter()?;
     let (tx, rx) = std::sync::mpsc::channel();
     let mut engine = Engine::new(fs_loader());
+    engine.set_connector(crate::rig::client::connector(token));
     let record_env = match (&opts.record, opts.no_record) {
         (_, true) => Ok("off".to_string()),
         (Some(p), false) => Ok(p.display().to_string()),
@@ -121,6 +130,9 @@ pub fn run(opts: TuiOptions) -> anyhow::Result<ExitCode> {
                     .map_or(default.to_string(), |e| e.name.clone())
             }
         });
+    if let Some(addr) = &opts.rig {
+        live.run_line(&format!("rig connect {addr}"), &mut app);
+    }
     live.run_line(&format!("profile {first}"), &mut app);
     run_shell(guard, &mut app, &mut live, tx, rx)
 }

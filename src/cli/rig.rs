@@ -1,0 +1,119 @@
+//! `swinglab rig serve PROFILE [--listen ADDR] [--token-file F] [--speed X] [--fault SPEC]...`:
+//! the simulated rig of a profile as a network rig ([`crate::rig::server`], protocol in
+//! `docs/rig-protocol.md`).
+//!
+//! The first line on stdout is `listening tcp://HOST:PORT` (with the chosen port for
+//! `--listen 127.0.0.1:0`), for scripts and tests; connections and motions are logged on stderr.
+//! It runs until killed (Ctrl-C). Exit status 1 when it cannot start (bad profile, address,
+//! token file, option).
+
+use crate::rig::fault::Fault;
+use crate::rig::server::{ServeOptions, Server};
+use crate::rig::sim::{DEFAULT_SWING_DURATION_S, SimRig, SimTiming};
+use crate::session::LoadedProfile;
+use clap::{Args, Subcommand};
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+
+#[derive(Subcommand, Debug)]
+pub enum RigCommand {
+    /// Serve a profile's simulated rig over TCP (the reference rig for labs and tests).
+    Serve(ServeArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct ServeArgs {
+    /// The profile whose rig to simulate: `bats/NAME`, `pitchers/NAME` or a path.
+    pub profile: String,
+    /// Address to listen on. Loopback by default; any other address requires --token-file.
+    #[arg(long, value_name = "HOST:PORT", default_value = "127.0.0.1:7070")]
+    pub listen: String,
+    /// File holding the shared secret the console must send in its hello
+    /// (`swinglab --rig … --token-file FILE`).
+    #[arg(long, value_name = "FILE")]
+    pub token_file: Option<PathBuf>,
+    /// Run modelled time this many times faster than real time (tests: 1000).
+    #[arg(long, value_name = "X", default_value_t = 1.0)]
+    pub speed: f64,
+    /// Duration of one swing cycle (approach, swing through the ball, return), s.
+    #[arg(long, value_name = "S", default_value_t = DEFAULT_SWING_DURATION_S)]
+    pub swing_duration: f64,
+    /// Inject a fault (repeatable): drop-after=N, drop-mid=N, kill-mid=N, delay=SECONDS,
+    /// nan-samples, nan-result=N, garbage, oversized.
+    #[arg(long, value_name = "SPEC")]
+    pub fault: Vec<String>,
+}
+
+pub fn run(c: RigCommand) -> anyhow::Result<ExitCode> {
+    match c {
+        RigCommand::Serve(a) => serve(a),
+    }
+}
+
+fn serve(a: ServeArgs) -> anyhow::Result<ExitCode> {
+    let faults = a
+        .fault
+        .iter()
+        .map(|s| s.parse::<Fault>())
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(anyhow::Error::msg)?;
+    if !(a.swing_duration.is_finite() && a.swing_duration >= 0.0) {
+        anyhow::bail!(
+            "--swing-duration {}: expected a finite number of seconds >= 0",
+            a.swing_duration
+        );
+    }
+    let token = match &a.token_file {
+        Some(p) => Some(crate::rig::client::read_token(p).map_err(anyhow::Error::msg)?),
+        None => None,
+    };
+    let rig = match crate::session::files::load_profile(&a.profile).map_err(anyhow::Error::msg)? {
+        LoadedProfile::Bat(p) => SimRig::hitter(
+            &p,
+            SimTiming {
+                swing_duration_s: a.swing_duration,
+            },
+        )
+        .map_err(anyhow::Error::msg)?,
+        LoadedProfile::Pitcher(p) => SimRig::pitcher(p),
+    };
+    let hello = rig.hello();
+    let server = Server::bind(
+        rig,
+        ServeOptions {
+            listen: a.listen.clone(),
+            token,
+            speed: a.speed,
+            faults: faults.clone(),
+            log: Arc::new(|l: &str| eprintln!("rig serve: {l}")),
+        },
+    )
+    .map_err(anyhow::Error::msg)?;
+    {
+        let mut out = std::io::stdout().lock();
+        writeln!(out, "listening tcp://{}", server.local_addr())?;
+        out.flush()?;
+    }
+    eprintln!(
+        "rig serve: `{}` ({}, {} Hz, heartbeat {} s), speed ×{}{}{}",
+        hello.name,
+        hello.kind.name(),
+        hello.sensor_rate_hz,
+        hello.heartbeat_period_s,
+        a.speed,
+        if a.token_file.is_some() {
+            ", token required"
+        } else {
+            ""
+        },
+        if faults.is_empty() {
+            String::new()
+        } else {
+            format!(", faults: {}", a.fault.join(" "))
+        }
+    );
+    server.run().map_err(anyhow::Error::msg)?;
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,533 @@
+//! The built binaries as a lab uses them: `swinglab rig serve` as a separate process on an
+//! ephemeral loopback port, `swinglab run SCRIPT --rig tcp://…` through it.
+//!
+//! - the same hits (bit for bit, and on the same session times) as the in-process simulated rig
+//!   with the same seed; the same pitcher throw (solve once, throw on both rigs);
+//! - faults: a rig killed mid-swing (the run exits non-zero, reports the loss, and the MCAP holds
+//!   every completed hit); garbage, oversized and NaN frames (clear warnings, no panic on either
+//!   side, the same hits); a NaN result (that swing fails with the reason); a delay past the
+//!   hello timeout;
+//! - `stop` during a real-time swing: stopped within 100 ms of the request (measured through
+//!   the network client; the issue's own bound, asserted generously as a bound, not a speed);
+//! - security: a wrong or missing token is refused; a non-loopback address needs a token;
+//! - the Python example rig driven by the headless console.
+
+use serde_json::Value;
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::mpsc::channel;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+fn bin() -> &'static str {
+    env!("CARGO_BIN_EXE_swinglab")
+}
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A rig process (`swinglab rig serve …` or the Python toy rig), killed when dropped.
+struct Rig {
+    child: Child,
+    addr: String,
+    stderr: PathBuf,
+    _dir: tempfile::TempDir,
+}
+
+impl Rig {
+    fn start(program: &str, args: &[&str]) -> Rig {
+        let dir = tempfile::tempdir().unwrap();
+        let stderr = dir.path().join("rig.stderr");
+        let mut child = Command::new(program)
+            .current_dir(root())
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(std::fs::File::create(&stderr).unwrap())
+            .spawn()
+            .unwrap();
+        let mut first = String::new();
+        BufReader::new(child.stdout.take().unwrap())
+            .read_line(&mut first)
+            .unwrap();
+        let addr = first
+            .strip_prefix("listening ")
+            .unwrap_or_else(|| {
+                panic!(
+                    "{program} {args:?}: first line `{first}`; stderr: {}",
+                    std::fs::read_to_string(&stderr).unwrap_or_default()
+                )
+            })
+            .trim()
+            .to_string();
+        assert!(addr.starts_with("tcp://127.0.0.1:"), "{addr}");
+        Rig {
+            child,
+            addr,
+            stderr,
+            _dir: dir,
+        }
+    }
+
+    fn serve(profile: &str, extra: &[&str]) -> Rig {
+        let mut args = vec!["rig", "serve", profile, "--listen", "127.0.0.1:0"];
+        args.extend_from_slice(extra);
+        Rig::start(bin(), &args)
+    }
+
+    fn log(&self) -> String {
+        std::fs::read_to_string(&self.stderr).unwrap_or_default()
+    }
+
+    /// The exit status, if the process ended (within `secs`).
+    fn ended(&mut self, secs: f64) -> Option<std::process::ExitStatus> {
+        let end = Instant::now() + Duration::from_secs_f64(secs);
+        while Instant::now() < end {
+            if let Ok(Some(s)) = self.child.try_wait() {
+                return Some(s);
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        None
+    }
+}
+
+impl Drop for Rig {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn run(script: &str, args: &[&str]) -> Output {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("s.swl");
+    std::fs::write(&path, script).unwrap();
+    Command::new(bin())
+        .current_dir(root())
+        .arg("run")
+        .arg(&path)
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "status {:?}\n--- stdout\n{}\n--- stderr\n{}",
+        o.status,
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+/// Every message of `topic` with its log time, read with the project's reader.
+fn messages(path: &Path, topic: &str) -> Vec<(u64, Value)> {
+    let rec = swinglab::record::open(path).unwrap();
+    rec.iter(Some(topic))
+        .map(|m| {
+            let (_, t, v) = m.unwrap();
+            (t, v)
+        })
+        .collect()
+}
+
+fn py_mcap(args: &[&str]) -> Value {
+    let out = Command::new("python3")
+        .arg(root().join("tests/py/session_mcap.py"))
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn mcap_doctor(path: &Path) {
+    let tool = root().join("../shared/tools/mcap");
+    if !tool.exists() {
+        return; // the official CLI is optional (tests/session_recording.rs says the same)
+    }
+    let out = Command::new(tool).arg("doctor").arg(path).output().unwrap();
+    assert!(
+        out.status.success(),
+        "mcap doctor {}: {}",
+        path.display(),
+        text(&out)
+    );
+}
+
+const HITTER: &str = "profile bats/wood-rod\nseed 7\nswing 3\nauto max=12 tol=0.005\n";
+
+#[test]
+fn the_served_rig_gives_the_same_hits_as_the_in_process_rig() {
+    let rig = Rig::serve("bats/wood-rod", &["--speed", "1000"]);
+    let dir = tempfile::tempdir().unwrap();
+    let net = dir.path().join("net.mcap");
+    let sim = dir.path().join("sim.mcap");
+    let o = run(
+        HITTER,
+        &["--rig", &rig.addr, "--record", net.to_str().unwrap()],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let o = run(HITTER, &["--record", sim.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let (a, b) = (messages(&net, "/hitter/hit"), messages(&sim, "/hitter/hit"));
+    assert!(a.len() >= 4, "{} hits", a.len());
+    // bit for bit (serde_json round-trips f64), on the same session times
+    assert_eq!(a, b);
+    assert_eq!(
+        messages(&net, "/hitter/signal"),
+        messages(&sim, "/hitter/signal")
+    );
+    // the first command is the connection, recorded like any other
+    let cmds = messages(&net, "/command");
+    assert_eq!(
+        cmds[0].1["line"].as_str().unwrap(),
+        format!("rig connect {}", rig.addr)
+    );
+    let sessions = py_mcap(&["summary", net.to_str().unwrap()]);
+    assert!(
+        sessions["sessions"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|s| s.to_string().contains("sim wood-rod")),
+        "{sessions}"
+    );
+    mcap_doctor(&net);
+}
+
+#[test]
+fn the_served_pitcher_throws_as_the_in_process_one() {
+    let rig = Rig::serve("pitchers/dlr-pitcher", &["--speed", "1000"]);
+    // one solve, then the same throw on the in-process rig and on the served one
+    let script = format!(
+        "profile pitchers/dlr-pitcher\nset qmax 5\nsolve\nthrow\nrig connect {}\nthrow\n",
+        rig.addr
+    );
+    let o = run(&script, &["--no-record", "--json"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let thrown: Vec<Value> = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .filter_map(|l| serde_json::from_str::<Value>(l).ok())
+        .filter(|v| v["event"] == "thrown")
+        .collect();
+    assert_eq!(thrown.len(), 2, "{}", text(&o));
+    let strip = |v: &Value| {
+        let mut v = v.clone();
+        for k in ["throw", "rig", "t_ns", "t_s"] {
+            v.as_object_mut().unwrap().remove(k);
+        }
+        v
+    };
+    assert!(
+        thrown[0]["distance_m"].as_f64().unwrap() > 15.0,
+        "{}",
+        thrown[0]
+    );
+    assert_eq!(strip(&thrown[0]), strip(&thrown[1]));
+    assert_eq!(thrown[1]["rig"], "sim dlr-pitcher");
+}
+
+#[test]
+fn a_rig_killed_mid_swing_fails_the_run_and_keeps_every_completed_hit() {
+    let mut rig = Rig::serve(
+        "bats/wood-rod",
+        &["--speed", "100", "--fault", "kill-mid=3"],
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("killed.mcap");
+    let o = run(
+        "profile bats/wood-rod\nseed 7\nswing 6\n",
+        &["--rig", &rig.addr, "--record", path.to_str().unwrap()],
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let all = text(&o);
+    assert!(
+        all.contains("swing halted: rig lost: rig `sim wood-rod` closed the connection"),
+        "{all}"
+    );
+    assert!(all.contains("2 completed hit(s) kept"), "{all}");
+    // the rig process really died mid-swing
+    let status = rig.ended(10.0).expect("the rig process did not exit");
+    assert_eq!(status.code(), Some(137));
+    assert!(rig.log().contains("fault kill-mid"), "{}", rig.log());
+    // every completed hit is in the recording (read by Python's mcap and by our reader)
+    let hits = py_mcap(&["hits", path.to_str().unwrap()]);
+    let swings: Vec<u64> = hits
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|h| h["swing"].as_u64().unwrap())
+        .collect();
+    assert_eq!(swings, [1, 2]);
+    assert_eq!(messages(&path, "/hitter/hit").len(), 2);
+    mcap_doctor(&path);
+}
+
+#[test]
+fn garbage_oversized_and_nan_frames_are_refused_and_the_session_goes_on() {
+    let rig = Rig::serve(
+        "bats/wood-rod",
+        &[
+            "--speed",
+            "1000",
+            "--fault",
+            "garbage",
+            "--fault",
+            "oversized",
+            "--fault",
+            "nan-samples",
+        ],
+    );
+    let script = "profile bats/wood-rod\nseed 7\nswing 2\n";
+    let dir = tempfile::tempdir().unwrap();
+    let net = dir.path().join("net.mcap");
+    let sim = dir.path().join("sim.mcap");
+    let o = run(
+        script,
+        &["--rig", &rig.addr, "--record", net.to_str().unwrap()],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let out = text(&o);
+    for want in [
+        "warning: rig `sim wood-rod`: refused a line from the rig (bad_json): not JSON",
+        "(unknown_type): unknown message type `dance`",
+        "line is not UTF-8",
+        "(too_long): line of 16777217 bytes, at most 16777216 accepted",
+        "refused a `samples` (id 1) from the rig (bad_message): `samples` (id 1): `NaN` at byte",
+    ] {
+        assert!(out.contains(want), "missing `{want}` in\n{out}");
+    }
+    assert!(!out.contains("panicked"), "{out}");
+    // the rig heard the console's errors and lives on
+    let log = rig.log();
+    assert!(log.contains("refused a line of ours: too_long"), "{log}");
+    assert!(!log.contains("panicked"), "{log}");
+    // the results were intact: the same hits as in process
+    let o = run(script, &["--record", sim.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(messages(&net, "/hitter/hit"), messages(&sim, "/hitter/hit"));
+}
+
+#[test]
+fn a_nan_result_fails_its_swing_with_the_reason() {
+    let rig = Rig::serve(
+        "bats/wood-rod",
+        &["--speed", "1000", "--fault", "nan-result=2"],
+    );
+    let o = run(
+        "profile bats/wood-rod\nseed 7\nswing 3\n",
+        &["--rig", &rig.addr, "--no-record"],
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let out = text(&o);
+    assert!(
+        out.contains("swing halted: rig `sim wood-rod`: refused a `result` (id 2) from the rig")
+            && out.contains("`NaN` at byte"),
+        "{out}"
+    );
+    assert_eq!(out.matches("\nswing  ").count(), 1, "{out}");
+}
+
+#[test]
+fn a_rig_slower_than_the_hello_timeout_is_lost_with_the_reason() {
+    let rig = Rig::serve("bats/wood-rod", &["--fault", "delay=6"]);
+    let o = run(
+        "profile bats/wood-rod\nswing 1\n",
+        &["--rig", &rig.addr, "--no-record"],
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let out = text(&o);
+    assert!(
+        out.contains(&format!(
+            "swinglab: error: --rig {}: rig lost: no `hello` from {} within 5 s",
+            rig.addr, rig.addr
+        )),
+        "{out}"
+    );
+    // a small delay only slows it down
+    let rig = Rig::serve(
+        "bats/wood-rod",
+        &["--speed", "1000", "--fault", "delay=0.2"],
+    );
+    let o = run(
+        "profile bats/wood-rod\nswing 1\n",
+        &["--rig", &rig.addr, "--no-record"],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+}
+
+#[test]
+fn tokens_are_checked_and_only_loopback_goes_without() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = dir.path().join("good.token");
+    let bad = dir.path().join("bad.token");
+    std::fs::write(&good, "correct horse battery staple\n").unwrap();
+    std::fs::write(&bad, "incorrect\n").unwrap();
+    let rig = Rig::serve(
+        "bats/wood-rod",
+        &["--speed", "1000", "--token-file", good.to_str().unwrap()],
+    );
+    let script = "profile bats/wood-rod\nswing 1\n";
+    let o = run(
+        script,
+        &[
+            "--rig",
+            &rig.addr,
+            "--no-record",
+            "--token-file",
+            bad.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(
+        text(&o).contains("refused the connection: unauthorized: rig `sim wood-rod` requires the shared token: the token is wrong"),
+        "{}",
+        text(&o)
+    );
+    let o = run(script, &["--rig", &rig.addr, "--no-record"]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("none was sent"), "{}", text(&o));
+    let o = run(
+        script,
+        &[
+            "--rig",
+            &rig.addr,
+            "--no-record",
+            "--token-file",
+            good.to_str().unwrap(),
+        ],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(rig.log().contains("unauthorized"), "{}", rig.log());
+    // beyond loopback a token is required
+    let o = Command::new(bin())
+        .current_dir(root())
+        .args(["rig", "serve", "bats/wood-rod", "--listen", "0.0.0.0:0"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(
+        text(&o).contains("--listen 0.0.0.0:0: not a loopback address: a rig reachable from the network requires --token-file FILE"),
+        "{}",
+        text(&o)
+    );
+    // a missing token file is named
+    let o = run(
+        script,
+        &[
+            "--rig",
+            &rig.addr,
+            "--no-record",
+            "--token-file",
+            "/nonexistent/x.token",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        text(&o).contains("cannot read the token file /nonexistent/x.token"),
+        "{}",
+        text(&o)
+    );
+}
+
+#[test]
+fn a_stop_during_a_swing_halts_it_within_100_ms() {
+    use swinglab::rig::client::NetLink;
+    use swinglab::rig::protocol::{Empty, FromRig, StopCommand, SwingCommand, ToRig};
+    use swinglab::rig::{RigEvent, RigLink, RigSink};
+    // real time: a 3 s swing
+    let rig = Rig::serve("bats/wood-rod", &[]);
+    let (tx, rx) = channel::<(Instant, RigEvent)>();
+    let tx = Mutex::new(tx);
+    let sink: RigSink = Arc::new(move |e| {
+        let _ = tx.lock().unwrap().send((Instant::now(), e));
+    });
+    let mut link = NetLink::connect(&rig.addr, None, sink).unwrap();
+    let next = |pred: &dyn Fn(&FromRig) -> bool| -> (Instant, FromRig) {
+        loop {
+            match rx.recv_timeout(Duration::from_secs(10)).unwrap() {
+                (t, RigEvent::Frame(f)) if pred(&f) => return (t, f),
+                (_, RigEvent::Lost(why)) => panic!("lost: {why}"),
+                _ => {}
+            }
+        }
+    };
+    next(&|f| matches!(f, FromRig::Hello(_)));
+    link.send(ToRig::Arm(Empty {})).unwrap();
+    next(&|f| matches!(f, FromRig::Armed(_)));
+    let mut latencies = Vec::new();
+    for id in 1..=3u64 {
+        link.send(ToRig::Swing(SwingCommand {
+            id,
+            impact_p_m: 0.7,
+            joint_velocity_rad_s: 1.5,
+            noise_seed: None,
+        }))
+        .unwrap();
+        let (_, a) = next(&|f| matches!(f, FromRig::Accepted(a) if a.id == id));
+        let FromRig::Accepted(a) = a else {
+            unreachable!()
+        };
+        // mid-swing: the first streamed chunk (1.5 s in, at the impact)
+        next(&|f| matches!(f, FromRig::Samples(c) if c.id == id));
+        let sent = Instant::now();
+        link.send(ToRig::Stop(StopCommand { id: Some(id) }))
+            .unwrap();
+        let (got, s) = next(&|f| matches!(f, FromRig::Stopped(_) | FromRig::Result(_)));
+        let FromRig::Stopped(s) = s else {
+            panic!("the swing ended with {s:?}, not stopped")
+        };
+        assert_eq!(s.id, Some(id));
+        // it halted early on the rig's clock too
+        assert!(s.time_s < a.time_s + a.duration_s - 1.0, "{s:?} {a:?}");
+        latencies.push((got - sent).as_secs_f64());
+    }
+    eprintln!(
+        "stop → stopped latencies over loopback, real-time rig: {:?} ms",
+        latencies
+            .iter()
+            .map(|l| (l * 1e4).round() / 10.0)
+            .collect::<Vec<_>>()
+    );
+    for l in &latencies {
+        assert!(*l < 0.1, "stopped {:.1} ms after the stop", l * 1e3);
+    }
+}
+
+#[test]
+fn the_python_example_rig_runs_a_headless_session() {
+    let rig = Rig::start(
+        "python3",
+        &["examples/toy_rig.py", "--port", "0", "--cycle", "0.4"],
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("toy.mcap");
+    let o = run(
+        "profile bats/wood-rod\nseed 3\nswing 3\nauto max=8 tol=0.005\n",
+        &["--rig", &rig.addr, "--record", path.to_str().unwrap()],
+    );
+    assert!(
+        o.status.success(),
+        "{}\n--- toy rig\n{}",
+        text(&o),
+        rig.log()
+    );
+    let hits = messages(&path, "/hitter/hit");
+    assert!(hits.len() >= 4, "{} hits\n{}", hits.len(), text(&o));
+    // the toy's sweet spot is at 0.70 m; the search ends near it
+    let p = hits.last().unwrap().1["p_min_m"].as_f64().unwrap();
+    assert!((p - 0.70).abs() < 0.02, "estimate {p} m");
+    assert!(
+        text(&o).contains("connected to `toy-hitter`"),
+        "{}",
+        text(&o)
+    );
+    mcap_doctor(&path);
+}
