@@ -160,6 +160,9 @@ struct Conn {
     writer: Mutex<TcpStream>,
     open: AtomicBool,
     greeted: AtomicBool,
+    /// Our `hello` went out: from then on we beat, and the console's silence counts (it cannot
+    /// beat before it knows our period, and our `hello` may be delayed by `--fault delay`).
+    ready: AtomicBool,
     epoch: Instant,
     last_rx_ns: AtomicU64,
     sh: Arc<Shared>,
@@ -388,6 +391,7 @@ impl Server {
             writer: Mutex::new(writer),
             open: AtomicBool::new(true),
             greeted: AtomicBool::new(false),
+            ready: AtomicBool::new(false),
             epoch: Instant::now(),
             last_rx_ns: AtomicU64::new(0),
             sh: sh.clone(),
@@ -430,6 +434,9 @@ fn run_heartbeat(conn: Arc<Conn>, sh: Arc<Shared>) {
                 );
                 conn.close("no hello");
             }
+            continue;
+        }
+        if !conn.ready.load(Ordering::SeqCst) {
             continue;
         }
         if conn.silent_for() > silence {
@@ -642,6 +649,11 @@ fn run_rig(mut rig: SimRig, rx: Receiver<Job>, sh: Arc<Shared>, faults: Faults, 
             if let Some(c) = &conn {
                 for l in &lines {
                     c.send_bytes(l);
+                }
+                if matches!(f, FromRig::Hello(_)) {
+                    // the console's silence counts from now
+                    c.touch();
+                    c.ready.store(true, Ordering::SeqCst);
                 }
                 if let Some(Action::Drop) = then {
                     c.close("fault: drop after the result");
