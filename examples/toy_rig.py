@@ -166,6 +166,10 @@ class Connection:
         self.greeted = False
         self.armed = False
         self.motion = None  # the thread of the running motion
+        # a motion runs: cleared *before* its last frame goes out, so the console's next swing,
+        # sent the moment it reads the result, never finds the rig busy
+        self.in_motion = False
+        self.halted = False  # the last motion ended with its own `stopped`
         self.stop = threading.Event()
         self.last_rx = time.monotonic()
         self.connected_at = time.monotonic()
@@ -256,6 +260,8 @@ class Connection:
             j = min(i + per_chunk, len(torque))
             until = t0 + j / self.rig.rate_hz if i < len(torque) else start + duration
             if self.stop.wait(max(0.0, until - self.clock())) or not self.open:
+                self.in_motion = False
+                self.halted = True
                 self.send({"type": "stopped", "id": cmd["id"], "time_s": self.clock()})
                 return
             if i >= len(torque):
@@ -264,12 +270,13 @@ class Connection:
                        "rate_hz": self.rig.rate_hz,
                        "channels": {"torque_nm": torque[i:j], "angle_rad": angle[i:j]}})
             i = j
+        self.in_motion = False
         self.send({"type": "result", "id": cmd["id"], "time_s": self.clock(),
                    "swing": {"t0_s": t0, "rate_hz": self.rig.rate_hz, "impact_time_s": impact,
                              "torque_nm": torque, "angle_rad": angle}})
 
     def moving(self):
-        return self.motion is not None and self.motion.is_alive()
+        return self.in_motion
 
     def handle(self, msg):
         kind = msg["type"]
@@ -297,14 +304,18 @@ class Connection:
         if kind == "heartbeat":
             return
         if kind == "stop":
+            was_moving = self.moving()
             self.stop.set()
-            if self.moving():
-                self.motion.join()  # it answers `stopped` with its id
+            if self.motion is not None:
+                self.motion.join()  # a running motion answers `stopped` with its id
             self.stop.clear()
+            if was_moving and self.halted:
+                return None
+            # idle (or the motion ended with its result just before): confirm all the same
             return self.send({"type": "stopped", "time_s": self.clock(), **(
                 {"id": msg["id"]} if "id" in msg else {})})
         if kind in ("arm", "disarm"):
-            if kind == "disarm" and self.moving():
+            if kind == "disarm" and self.motion is not None:
                 self.stop.set()
                 self.motion.join()
                 self.stop.clear()
@@ -321,6 +332,10 @@ class Connection:
             raise Refused("busy", "a motion is running: wait for its result, or `stop` it",
                           msg["id"])
         self.rig.check(msg)
+        if self.motion is not None:
+            self.motion.join()  # its last frame is out; the thread is ending
+        self.in_motion = True
+        self.halted = False
         self.motion = threading.Thread(target=self.swing, args=(msg,), daemon=True)
         self.motion.start()
 
@@ -343,7 +358,7 @@ class Connection:
                     continue  # never answer an error with an error
                 self.error(r.code, r.text, r.id)
         self.close("the console closed the connection")
-        if self.moving():
+        if self.motion is not None:
             self.motion.join()
 
 

@@ -617,6 +617,9 @@ fn run_reader(conn: Arc<Conn>, sh: Arc<Shared>) {
 
 fn run_rig(mut rig: SimRig, rx: Receiver<Job>, sh: Arc<Shared>, faults: Faults, speed: f64) {
     let faults = std::cell::RefCell::new(faults);
+    // the last motion ended with its own `stopped`: the `stop` that halted it is answered by
+    // that frame (a motion ends with exactly one of result/stopped/error), not by a second one
+    let halted = std::cell::Cell::new(false);
     while let Ok(job) = rx.recv() {
         if let Some(d) = faults.borrow().delay_s()
             && job.conn.is_some()
@@ -627,6 +630,9 @@ fn run_rig(mut rig: SimRig, rx: Receiver<Job>, sh: Arc<Shared>, faults: Faults, 
         if matches!(job.msg, ToRig::Stop(_) | ToRig::Disarm(_)) {
             sh.stop.clear();
         }
+        if halted.replace(false) && matches!(job.msg, ToRig::Stop(_)) {
+            continue;
+        }
         let conn = job.conn.clone();
         // progress of the running motion in rig time, for the mid-motion faults
         let duration_s = std::cell::Cell::new(f64::INFINITY);
@@ -635,6 +641,9 @@ fn run_rig(mut rig: SimRig, rx: Receiver<Job>, sh: Arc<Shared>, faults: Faults, 
             if let FromRig::Accepted(a) = &f {
                 duration_s.set(a.duration_s);
                 elapsed_s.set(0.0);
+            }
+            if is_motion && matches!(f, FromRig::Stopped(_)) {
+                halted.set(true);
             }
             // the motion's last frame: the rig is free before the console can hear of it
             if is_motion
