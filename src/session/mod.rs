@@ -385,12 +385,13 @@ impl Event {
             EventKind::Session {
                 experiment,
                 name,
+                path,
                 seed,
                 summary,
                 rig,
                 ..
             } => format!(
-                "profile {name} ({}), seed {seed}, rig {}: {}",
+                "profile {name} ({}, {path}), seed {seed}, rig {}: {}",
                 experiment.kind_name(),
                 match rig {
                     Some(h) if h.simulated => format!("{} (simulated)", h.name),
