@@ -18,6 +18,8 @@
 //!   they set the contact spring and dashpot, see `impact.rs`);
 //! - `[sensor]`: `rate_hz`, `torque_noise_nm`, `angle_noise_rad`, `anti_aliasing`;
 //! - `[swing]`, `[controller]` (optional, defaults in [`SwingSettings`], [`ControllerSettings`]);
+//! - `[rig]` (optional): the simulated rig's `swing_duration_s`, the modelled time of one swing
+//!   cycle ([`RigSettings`]; the session's time axis and `swinglab rig serve`'s pace);
 //! - `[features]` (optional), how the model and the features are computed:
 //!   | key | values (default) | meaning |
 //!   |---|---|---|
@@ -54,6 +56,8 @@ struct RawProfile {
     swing: RawSwing,
     #[serde(default)]
     controller: RawController,
+    #[serde(default)]
+    rig: RawRigSettings,
     #[serde(default)]
     features: RawFeatures,
 }
@@ -145,6 +149,12 @@ struct RawController {
 
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
+struct RawRigSettings {
+    swing_duration_s: Option<f64>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
 struct RawFeatures {
     amplitude: Option<String>,
     source: Option<String>,
@@ -176,6 +186,7 @@ pub struct BatProfile {
     pub sensor: SensorSettings,
     pub swing: SwingSettings,
     pub controller: ControllerSettings,
+    pub rig: RigSettings,
     pub bat: BatGeometry,
     pub joint: JointSettings,
     pub ball: BallSettings,
@@ -217,6 +228,22 @@ pub struct ControllerSettings {
     pub tolerance_m: f64,
     /// Swing budget.
     pub max_swings: usize,
+}
+
+/// `[rig]`: the simulated rig (in process and behind `swinglab rig serve`). Optional.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RigSettings {
+    /// Modelled duration of one swing cycle (approach, swing through the ball, return), s; the
+    /// impact at its middle. A cycle shorter than twice the sampled record is stretched to it.
+    pub swing_duration_s: f64,
+}
+
+impl Default for RigSettings {
+    fn default() -> Self {
+        Self {
+            swing_duration_s: crate::rig::sim::DEFAULT_SWING_DURATION_S,
+        }
+    }
 }
 
 /// `[joint]`.
@@ -601,6 +628,13 @@ pub mod ranges {
         "",
         "the controller needs 3 initial swings (Sec. IV-C); at most the per-command cap",
     );
+    pub const SWING_DURATION_S: Range = Range::new(
+        0.1,
+        600.0,
+        "s",
+        "one swing cycle of the simulated rig: 0.1 s, about its sampled record (a shorter cycle is \
+         stretched to it), to 10 min (a reset by hand); a lab's swing-and-reset takes seconds",
+    );
     pub const CUTOFF_HZ: Range = Range::new(
         0.1,
         50_000.0,
@@ -663,6 +697,7 @@ pub mod ranges {
         ("controller.alpha", &ALPHA),
         ("controller.tolerance_m", &TOLERANCE_M),
         ("controller.max_swings", &MAX_SWINGS),
+        ("rig.swing_duration_s", &SWING_DURATION_S),
         ("features.cutoff_hz", &CUTOFF_HZ),
         ("features.modes", &MODES),
         ("features.elements", &ELEMENTS),
@@ -884,6 +919,16 @@ impl BatProfile {
             },
         };
 
+        // [rig]
+        let rig = RigSettings {
+            swing_duration_s: c.range_or(
+                "rig.swing_duration_s",
+                raw.rig.swing_duration_s,
+                RigSettings::default().swing_duration_s,
+                &r::SWING_DURATION_S,
+            )?,
+        };
+
         // [features]
         let f = &raw.features;
         let amplitude = match f.amplitude.as_deref() {
@@ -1009,6 +1054,7 @@ impl BatProfile {
             sensor,
             swing,
             controller,
+            rig,
             bat: BatGeometry {
                 length_m,
                 youngs_modulus_pa: youngs,

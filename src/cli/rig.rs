@@ -9,7 +9,7 @@
 
 use crate::rig::fault::Fault;
 use crate::rig::server::{ServeOptions, Server};
-use crate::rig::sim::{DEFAULT_SWING_DURATION_S, SimRig, SimTiming};
+use crate::rig::sim::{SimRig, SimTiming};
 use crate::session::LoadedProfile;
 use clap::{Args, Subcommand};
 use std::io::Write;
@@ -34,12 +34,10 @@ pub struct ServeArgs {
     /// (`swinglab --rig … --token-file FILE`).
     #[arg(long, value_name = "FILE")]
     pub token_file: Option<PathBuf>,
-    /// Run modelled time this many times faster than real time (tests: 1000).
+    /// Run modelled time this many times faster than real time (tests: 1000). The swing cycle
+    /// is the profile's `[rig] swing_duration_s` (default 3 s).
     #[arg(long, value_name = "X", default_value_t = 1.0)]
     pub speed: f64,
-    /// Duration of one swing cycle (approach, swing through the ball, return), s.
-    #[arg(long, value_name = "S", default_value_t = DEFAULT_SWING_DURATION_S)]
-    pub swing_duration: f64,
     /// Inject a fault (repeatable): drop-after=N, drop-mid=N, kill-mid=N, delay=SECONDS,
     /// nan-samples, nan-result=N, garbage, oversized.
     #[arg(long, value_name = "SPEC")]
@@ -59,24 +57,15 @@ fn serve(a: ServeArgs) -> anyhow::Result<ExitCode> {
         .map(|s| s.parse::<Fault>())
         .collect::<Result<Vec<_>, _>>()
         .map_err(anyhow::Error::msg)?;
-    if !(a.swing_duration.is_finite() && a.swing_duration >= 0.0) {
-        anyhow::bail!(
-            "--swing-duration {}: expected a finite number of seconds >= 0",
-            a.swing_duration
-        );
-    }
     let token = match &a.token_file {
         Some(p) => Some(crate::rig::client::read_token(p).map_err(anyhow::Error::msg)?),
         None => None,
     };
     let rig = match crate::session::files::load_profile(&a.profile).map_err(anyhow::Error::msg)? {
-        LoadedProfile::Bat(p) => SimRig::hitter(
-            &p,
-            SimTiming {
-                swing_duration_s: a.swing_duration,
-            },
-        )
-        .map_err(anyhow::Error::msg)?,
+        // the swing cycle is the profile's `[rig] swing_duration_s`
+        LoadedProfile::Bat(p) => {
+            SimRig::hitter(&p, SimTiming::of(&p)).map_err(anyhow::Error::msg)?
+        }
         LoadedProfile::Pitcher(p) => SimRig::pitcher(p),
     };
     let hello = rig.hello();

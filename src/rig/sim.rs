@@ -62,6 +62,15 @@ pub struct SimTiming {
     pub swing_duration_s: f64,
 }
 
+impl SimTiming {
+    /// The profile's `[rig]` settings (range-checked when the profile was read).
+    pub fn of(profile: &BatProfile) -> Self {
+        Self {
+            swing_duration_s: profile.rig.swing_duration_s,
+        }
+    }
+}
+
 impl Default for SimTiming {
     fn default() -> Self {
         Self {
@@ -624,6 +633,47 @@ mod tests {
             rig.handle(&m, &mut |f| got.push(f), &mut |_| Pace::Elapsed);
         }
         got
+    }
+
+    #[test]
+    fn the_swing_cycle_is_the_profiles_rig_key_checked_where_it_is_read() {
+        let path = crate::profile::resolve("wood-rod", "bats");
+        let text = std::fs::read_to_string(&path).unwrap();
+        let profile = BatProfile::load(&path).unwrap();
+        assert_eq!(
+            SimTiming::of(&profile).swing_duration_s,
+            DEFAULT_SWING_DURATION_S
+        );
+        let with = |v: &str| {
+            BatProfile::from_toml(&format!("{text}\n[rig]\nswing_duration_s = {v}\n"), &path)
+        };
+        let p = with("7.5").unwrap();
+        let mut rig = SimRig::hitter(&p, SimTiming::of(&p)).unwrap();
+        greet(&mut rig);
+        let mut got = Vec::new();
+        rig.handle(
+            &ToRig::Swing(SwingCommand {
+                id: 1,
+                impact_p_m: 0.6,
+                joint_velocity_rad_s: 1.5,
+                noise_seed: Some(9),
+            }),
+            &mut |f| got.push(f),
+            &mut |_| Pace::Elapsed,
+        );
+        assert!(matches!(&got[0], FromRig::Accepted(a) if a.duration_s == 7.5));
+        assert!(matches!(got.last(), Some(FromRig::Result(r)) if r.time_s == 7.5));
+        // out of range: file, line, key, value and the range with its unit
+        let line = text.lines().count() + 3;
+        for bad in ["0.01", "1e4", "nan"] {
+            let e = with(bad).unwrap_err().to_string();
+            assert!(
+                e.contains(&format!("wood-rod.toml:{line}:"))
+                    && e.contains("rig.swing_duration_s")
+                    && e.contains("600 s"),
+                "{e}"
+            );
+        }
     }
 
     #[test]

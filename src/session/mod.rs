@@ -1068,7 +1068,7 @@ impl Engine {
                 Some(h) => crate::rig::sim::SimRig::hitter_from(
                     h.rig().clone(),
                     &h.profile,
-                    crate::rig::sim::SimTiming::default(),
+                    crate::rig::sim::SimTiming::of(&h.profile),
                 ),
                 None => return Ok(()),
             },

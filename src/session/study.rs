@@ -139,7 +139,7 @@ pub fn study(profile: Arc<BatProfile>, opts: StudyOptions) -> Result<StudyRow, S
     let mut sim = crate::rig::sim::SimRig::hitter_from(
         rig.clone(),
         &profile,
-        crate::rig::sim::SimTiming::default(),
+        crate::rig::sim::SimTiming::of(&profile),
     );
     sim.greet();
     let mut state = HitterState::with_rig(profile.clone(), rig, 0);
