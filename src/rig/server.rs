@@ -259,7 +259,7 @@ impl Server {
     /// Binds `opts.listen` and starts the rig's thread. A non-loopback address without a token
     /// is refused.
     pub fn bind(mut rig: SimRig, opts: ServeOptions) -> Result<Self, String> {
-        if !(opts.speed > 0.0) {
+        if opts.speed.is_nan() || opts.speed <= 0.0 {
             return Err(format!(
                 "--speed {}: expected a number > 0 (1: real time; 100: a 3 s swing in 30 ms)",
                 opts.speed
