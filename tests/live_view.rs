@@ -123,3 +123,42 @@ fn a_mixed_session_with_a_throw_live_is_its_recording_and_a_late_viewer_gets_the
         ]
     );
 }
+
+/// `swinglab rig serve --live`: the robot's side watched without the console. The served rig's
+/// `/rig/samples` and `/rig/result`, received by the independent client, are the frames the
+/// console (`swinglab run --rig`) recorded on the same topics, on the rig's clock.
+#[test]
+fn a_served_rig_live_publishes_the_frames_the_console_records() {
+    let dir = tempfile::tempdir().unwrap();
+    let script = dir.path().join("s.swl");
+    std::fs::write(&script, "profile bats/wood-rod\nseed 7\nswing 3\n").unwrap();
+    let out = py_support::python3()
+        .current_dir(root())
+        .arg(root().join("tests/py/live_client.py"))
+        .arg("rig")
+        .arg(env!("CARGO_BIN_EXE_swinglab"))
+        .arg(&script)
+        .arg(dir.path().join("s.mcap"))
+        .arg("--rig-profile")
+        .arg("bats/wood-rod")
+        .output()
+        .expect("run python3");
+    let r: Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+        panic!(
+            "live_client.py printed no report ({e}):\n{}\n{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        )
+    });
+    assert!(out.status.success(), "{r:#}");
+    assert_eq!(r["results"], 3, "{r:#}");
+    assert_eq!(r["live_rig_frames"], r["mcap_rig_frames"]);
+    assert!(r["first_difference"].is_null(), "{r:#}");
+    let events: Vec<&str> = r["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e.as_str().unwrap())
+        .collect();
+    assert!(events.iter().any(|e| e.contains("armed")), "{events:?}");
+}

@@ -2,8 +2,10 @@
 //! and main screen) and leaves a finished, readable MCAP recording.
 //!
 //! The built binary runs in a pseudo-terminal (tests/support/pty_panic.py, Python's `pty`
-//! plumbing and its `mcap` reader, which `.ci/run` installs). `SWINGLAB_TUI_TEST_PANIC=!` (or
+//! plumbing and its `mcap` reader, installed by tests/py_support). `SWINGLAB_TUI_TEST_PANIC=!` (or
 //! `!:thread`) makes the `!` key panic; the harness swings three times first.
+
+mod py_support;
 
 use serde_json::Value;
 use std::process::Command;
@@ -12,14 +14,14 @@ fn run(mode: &str) -> (Value, std::path::PathBuf, tempfile::TempDir) {
     let dir = tempfile::tempdir().expect("tempdir");
     let rec = dir.path().join("panic.mcap");
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/support/pty_panic.py");
-    let out = Command::new("python3")
+    let out = py_support::python3()
         .arg(script)
         .arg(env!("CARGO_BIN_EXE_swinglab"))
         .arg(&rec)
         .arg(mode)
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
-        .expect("python3 is needed for the pty test (CI installs it with the mcap package)");
+        .expect("python3 is needed for the pty test (tests/py_support installs its packages)");
     assert!(
         out.status.success(),
         "harness failed: {}",

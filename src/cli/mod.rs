@@ -12,6 +12,7 @@ pub mod bat;
 pub mod bench;
 pub mod pitch;
 pub mod record;
+pub mod rig;
 pub mod run;
 
 use clap::{Parser, Subcommand};
@@ -83,6 +84,12 @@ pub struct Cli {
     pub no_record: bool,
     #[command(flatten)]
     pub live: crate::live::LiveArgs,
+    /// Console only: drive a network rig (docs/rig-protocol.md) instead of the simulated one.
+    #[arg(long, value_name = "tcp://HOST:PORT")]
+    pub rig: Option<String>,
+    /// Console only: the shared secret the rig requires, sent in the hello.
+    #[arg(long, value_name = "FILE")]
+    pub token_file: Option<std::path::PathBuf>,
 }
 
 #[derive(Subcommand, Debug)]
@@ -103,6 +110,9 @@ pub enum Command {
     Export(record::ExportArgs),
     /// Measure the speed of the numerics (release build recommended).
     Bench(bench::BenchArgs),
+    /// Rigs: serve a profile's simulated rig over the network (`rig serve PROFILE`).
+    #[command(subcommand)]
+    Rig(rig::RigCommand),
 }
 
 /// Entry point used by `main`.
@@ -116,6 +126,7 @@ pub fn main() -> ExitCode {
         Some(Command::Review(a)) => record::review(a),
         Some(Command::Export(a)) => record::export(a),
         Some(Command::Bench(a)) => bench::run(a),
+        Some(Command::Rig(c)) => rig::run(c),
         None => crate::tui::run(crate::tui::TuiOptions {
             marker: cli.marker,
             profile: cli.profile,
@@ -123,6 +134,8 @@ pub fn main() -> ExitCode {
             overwrite: cli.overwrite,
             no_record: cli.no_record,
             live: cli.live,
+            rig: cli.rig,
+            token_file: cli.token_file,
         }),
     };
     match result {

@@ -1,5 +1,5 @@
-//! `swinglab run SCRIPT [--record FILE | --no-record] [--json]` (session-engine issue): the
-//! headless shell over the session engine.
+//! `swinglab run SCRIPT [--record FILE | --no-record] [--json] [--rig tcp://HOST:PORT
+//! [--token-file FILE]]` (session-engine issue): the headless shell over the session engine.
 //!
 //! - `SCRIPT` is a file or `-` for stdin; the script language is in `docs/script.md`.
 //! - Events go to stdout, one per line: human text, or one JSON object each with `--json`.
@@ -9,8 +9,12 @@
 //!   file is created at the first swing, throw or solve (a script without any leaves none); if
 //!   it cannot be created, that first work is refused with the path and the cause. The file is
 //!   finished on normal exit, on Ctrl-C/SIGTERM and on a panic; every event printed is in it.
-//! - Exit status: 0 all good, 1 a command failed (or the script does not parse, or the
-//!   recording failed), 2 an `expect` failed, 3 a replayed recording was truncated or damaged
+//! - Rig: the simulated one, or with `--rig` a network rig: `rig connect ADDR` is the first
+//!   command (recorded like any other); a rig that cannot be reached fails the run before the
+//!   script starts, and a rig lost mid-script fails the command that was running (every hit
+//!   completed before is recorded).
+//! - Exit status: 0 all good, 1 a command failed (or the script does not parse, the recording
+//!   failed, or the rig was lost), 2 an `expect` failed, 3 a replayed recording was truncated or damaged
 //!   (the commands it still held were replayed, with a warning).
 
 use crate::session::files::fs_loader;
@@ -18,7 +22,7 @@ use crate::session::recording::{
     SessionRecorder, Target, default_logs_dir, install_panic_hook, install_signal_handlers,
     rfc3339_utc,
 };
-use crate::session::{Engine, Event, script};
+use crate::session::{Command, Engine, Event, RigCommand, script};
 use clap::Args;
 use std::io::Write;
 use std::path::PathBuf;
@@ -47,6 +51,13 @@ pub struct RunArgs {
     /// With --live: hold the script until N viewers are subscribed to every topic.
     #[arg(long, value_name = "N", requires = "live")]
     pub live_wait: Option<usize>,
+    /// Drive a network rig (docs/rig-protocol.md): `rig connect ADDR` runs (and is recorded)
+    /// before the script's first line.
+    #[arg(long, value_name = "tcp://HOST:PORT")]
+    pub rig: Option<String>,
+    /// The shared secret the rig requires, sent in the hello.
+    #[arg(long, value_name = "FILE")]
+    pub token_file: Option<PathBuf>,
 }
 
 pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
@@ -93,7 +104,18 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         }
     };
 
+    let token = match &a.token_file {
+        Some(p) => match crate::rig::client::read_token(p) {
+            Ok(t) => Some(t),
+            Err(e) => {
+                eprintln!("swinglab: error: {e}");
+                return Ok(ExitCode::from(1));
+            }
+        },
+        None => None,
+    };
     let mut engine = Engine::new(fs_loader());
+    engine.set_connector(crate::rig::client::connector(token));
     if replay {
         engine.set_source("replay");
     }
@@ -150,17 +172,30 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         }
     }));
 
-    if let (Some(l), Some(n)) = (&live, a.live_wait) {
+    let connected = match &a.rig {
+        Some(addr) => {
+            let cmd = Command::Rig(RigCommand::Connect(addr.clone()));
+            engine
+                .handle(&cmd)
+                .and_then(|()| engine.wait())
+                .map_err(|e| format!("--rig {addr}: {e}"))
+        }
+        None => Ok(()),
+    };
+    if let (Some(l), Some(n), Ok(())) = (&live, a.live_wait, &connected) {
         eprintln!("live: waiting for {n} viewer(s) subscribed to every topic");
         l.wait_for_viewers(n);
         eprintln!("live: {n} viewer(s) subscribed; the session starts");
     }
-    let outcome = script::run_with(
-        &mut engine,
-        &parsed,
-        &mut |r| eprintln!("{}:{}: {r}", name, r.line),
-        replay,
-    );
+    let outcome = match &connected {
+        Ok(()) => script::run_with(
+            &mut engine,
+            &parsed,
+            &mut |r| eprintln!("{}:{}: {r}", name, r.line),
+            replay,
+        ),
+        Err(_) => script::Outcome::default(),
+    };
     engine.shutdown();
     // A failed recording refuses every later work item with the same message: say it once.
     let failure = handle.as_ref().and_then(|h| h.failure());
@@ -174,6 +209,9 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         eprintln!("swinglab: warning: replayed command failed (as in the recording?): {e}");
     }
     if let Some(e) = &outcome.error {
+        eprintln!("swinglab: error: {e}");
+    }
+    if let Err(e) = &connected {
         eprintln!("swinglab: error: {e}");
     }
     let mut recording_failed = false;
@@ -204,6 +242,9 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
             "{failed} of {} expectation(s) failed",
             outcome.expects.len()
         );
+    }
+    if connected.is_err() {
+        return Ok(ExitCode::from(1));
     }
     let code = outcome.exit_code();
     let code = if recording_failed && code == 0 {

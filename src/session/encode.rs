@@ -158,6 +158,87 @@ pub fn encode(event: &Event) -> Vec<Outgoing> {
     out.finish()
 }
 
+/// What a served rig publishes (`rig serve --live`: no session, only the rig): each frame it
+/// sends, at the time on the rig's clock the frame carries. `samples` and `result` go to
+/// `/rig/samples` and `/rig/result` exactly as a console records them; the other frames
+/// (hello, armed, accepted, stopped, error…) are `/event` lines; heartbeats publish nothing.
+/// A frame that carries no time (an `error`) is at `clock_s`, the rig's clock when it was sent.
+pub fn rig_frame(f: &crate::rig::protocol::FromRig, clock_s: f64) -> Vec<Outgoing> {
+    use crate::rig::protocol::FromRig;
+    let ns = |t_s: f64| {
+        let t = (t_s * 1e9).round();
+        if t.is_finite() && t > 0.0 {
+            t.min(u64::MAX as f64) as u64
+        } else {
+            0
+        }
+    };
+    let log = |t_ns: u64, lvl: &str, message: String| Outgoing {
+        topic: "/event",
+        log_time_ns: t_ns,
+        payload: json!({
+            "timestamp": stamp(t_ns),
+            "level": LOG_LEVELS.iter().find(|(n, _)| *n == lvl).map_or(0, |(_, v)| *v),
+            "message": message,
+            "name": "rig",
+        }),
+    };
+    match f {
+        FromRig::Samples(c) => vec![Outgoing {
+            topic: "/rig/samples",
+            log_time_ns: ns(c.t0_s),
+            payload: frame("samples", c),
+        }],
+        FromRig::Result(r) => {
+            let t = ns(r.time_s);
+            vec![
+                Outgoing {
+                    topic: "/rig/result",
+                    log_time_ns: t,
+                    payload: frame("result", r),
+                },
+                log(t, "INFO", format!("motion {}: result", r.id)),
+            ]
+        }
+        FromRig::Hello(h) => vec![log(
+            ns(h.time_s),
+            "INFO",
+            format!(
+                "rig `{}` ({}, {} Hz) greets a console",
+                h.name,
+                h.kind.name(),
+                h.sensor_rate_hz
+            ),
+        )],
+        FromRig::Armed(s) => vec![log(ns(s.time_s), "INFO", "armed".into())],
+        FromRig::Disarmed(s) => vec![log(ns(s.time_s), "INFO", "disarmed".into())],
+        FromRig::Accepted(a) => vec![log(
+            ns(a.time_s),
+            "DEBUG",
+            format!("motion {}: accepted ({} s)", a.id, a.duration_s),
+        )],
+        FromRig::Stopped(s) => vec![log(
+            ns(s.time_s),
+            "WARNING",
+            match s.id {
+                Some(id) => format!("motion {id}: stopped"),
+                None => "stopped".into(),
+            },
+        )],
+        FromRig::Error(e) => vec![log(
+            ns(clock_s),
+            "ERROR",
+            format!(
+                "error {}{}: {}",
+                e.code.name(),
+                e.id.map_or(String::new(), |i| format!(" (motion {i})")),
+                e.text
+            ),
+        )],
+        FromRig::Heartbeat(_) => Vec::new(),
+    }
+}
+
 /// The `foxglove.LogLevel` of an event's `/event` line.
 fn level(event: &Event) -> u64 {
     let named = |n: &str| {

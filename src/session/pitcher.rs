@@ -32,7 +32,7 @@ enum Job {
         profile: Arc<PitcherProfile>,
         limits: Limits,
         start: Option<Controls>,
-        opts: SolveOptions,
+        opts: Box<SolveOptions>,
     },
 }
 
@@ -260,7 +260,7 @@ impl PitcherState {
                         profile: self.profile.clone(),
                         limits: self.limits.clone(),
                         start: self.warm.clone(),
-                        opts: self.options(),
+                        opts: Box::new(self.options()),
                     },
                     warm,
                 )
@@ -315,7 +315,7 @@ impl PitcherState {
                             &profile,
                             &limits,
                             start.as_ref(),
-                            opts,
+                            *opts,
                             &mut on_progress,
                         ) {
                             Ok(sol) => {

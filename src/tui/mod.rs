@@ -52,6 +52,10 @@ pub struct TuiOptions {
     pub no_record: bool,
     /// `--live [ADDR]`: serve the session to Foxglove.
     pub live: crate::live::LiveArgs,
+    /// `--rig tcp://HOST:PORT`: a network rig, connected (`rig connect`) before the profile.
+    pub rig: Option<String>,
+    /// `--token-file FILE`: the shared secret the rig requires.
+    pub token_file: Option<std::path::PathBuf>,
 }
 
 /// `swinglab` with no arguments: the console on the default profile.
@@ -78,12 +82,17 @@ pub fn run(opts: TuiOptions) -> anyhow::Result<ExitCode> {
         Some(o) => Some(crate::live::start(&o).map_err(anyhow::Error::msg)?),
         None => None,
     };
+    let token = match &opts.token_file {
+        Some(p) => Some(crate::rig::client::read_token(p).map_err(anyhow::Error::msg)?),
+        None => None,
+    };
     // Fails with a clear error (no panic, no file created) when there is no terminal.
     let guard = term::TerminalGuard::enter()?;
     let (tx, rx) = std::sync::mpsc::channel();
     let mut engine = Engine::new(fs_loader());
     let started = std::time::SystemTime::now();
     engine.set_wall_start(&rfc3339_utc(started));
+    engine.set_connector(crate::rig::client::connector(token));
     let record_env = match (&opts.record, opts.no_record) {
         (_, true) => Ok("off".to_string()),
         (Some(p), false) => Ok(p.display().to_string()),
@@ -163,6 +172,9 @@ pub fn run(opts: TuiOptions) -> anyhow::Result<ExitCode> {
                     .map_or(default.to_string(), |e| e.name.clone())
             }
         });
+    if let Some(addr) = &opts.rig {
+        live.run_line(&format!("rig connect {addr}"), &mut app);
+    }
     live.run_line(&format!("profile {first}"), &mut app);
     if let Some(line) = foxglove.and_then(|h| h.banner().into_iter().nth(1)) {
         app.say(app::Level::Warn, line); // the warning of a public --live address

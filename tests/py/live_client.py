@@ -17,6 +17,13 @@ Usage:
       appear on the run's stdout), the recording's hit count and exit status, then the median
       hits per second and CPU seconds (the run's, all threads) of each mode. Exit 1 if a run
       failed or recorded fewer hits than printed.
+  live_client.py rig BIN SCRIPT OUT.mcap --rig-profile PROFILE
+      Starts `BIN rig serve PROFILE --listen 127.0.0.1:0 --speed 1000 --live 127.0.0.1:0`,
+      connects as a viewer and subscribes to every channel, then runs `BIN run SCRIPT --rig
+      tcp://... --record OUT.mcap`. The rig's live `/rig/samples` and `/rig/result` must be the
+      frames the console recorded on those topics (same order, same values), on the rig's clock
+      (non-decreasing log times, each a frame's own time). Prints a JSON report; exit 1 on any
+      difference.
 
 The run's stderr line `live: serving ws://HOST:PORT ...` gives the port; `recorded FILE (...)`
 says the recording is finished.
@@ -277,6 +284,70 @@ async def check_run(a, run):
     return 0 if ok else 1
 
 
+def same_frame(x, y, rel=1e-12):
+    """Equal JSON values, floats to `rel` (a frame is parsed and written again on the way)."""
+    if isinstance(x, dict) and isinstance(y, dict):
+        return x.keys() == y.keys() and all(same_frame(x[k], y[k], rel) for k in x)
+    if isinstance(x, list) and isinstance(y, list):
+        return len(x) == len(y) and all(same_frame(p, q, rel) for p, q in zip(x, y))
+    if isinstance(x, (int, float)) and isinstance(y, (int, float)) \
+            and not isinstance(x, bool) and not isinstance(y, bool):
+        return x == y or abs(x - y) <= rel * max(abs(x), abs(y))
+    return x == y
+
+
+async def rig_check(a):
+    serve = Run([a.bin, "rig", "serve", a.rig_profile, "--listen", "127.0.0.1:0",
+                 "--speed", "1000", "--live", "127.0.0.1:0"])
+    run = None
+    try:
+        url = serve.wait_err(r"live: serving (ws://\S+)").group(1)
+        deadline = time.monotonic() + TIMEOUT_S
+        with serve.cond:
+            while not serve.out:
+                serve.cond.wait(max(0.0, deadline - time.monotonic()))
+        rig = serve.out[0][1].split()[-1]
+        v = await Viewer.open(url)
+        await v.subscribe_all()
+        run = Run([a.bin, "run", a.script, "--rig", rig, "--record", a.out])
+        code = run.finish()
+        mcap_msgs, _ = read_mcap(a.out)
+        raw = [(t, json.loads(d)) for t, _, d in mcap_msgs if t in ("/rig/samples", "/rig/result")]
+        deadline = time.monotonic() + TIMEOUT_S
+        live = lambda: [(t, lt, json.loads(d)) for t, lt, d in v.messages
+                        if t in ("/rig/samples", "/rig/result")]
+        while len(live()) < len(raw) and time.monotonic() < deadline:
+            try:
+                v.handle(await asyncio.wait_for(v.ws.recv(), 0.2))
+            except asyncio.TimeoutError:
+                pass
+        got = live()
+        first_diff = None
+        for i, ((t, m), (lt_topic, lt, g)) in enumerate(zip(raw, got)):
+            if t != lt_topic or not same_frame(m, g):
+                first_diff = {"index": i, "mcap": [t, str(m)[:200]], "live": [lt_topic, str(g)[:200]]}
+                break
+        times = [lt for _, lt, _ in got]
+        own_time = all(lt == round(1e9 * (g["t0_s"] if t == "/rig/samples" else g["time_s"]))
+                       for t, lt, g in got)
+        events = [json.loads(d)["message"] for t, _, d in v.messages if t == "/event"]
+        await v.ws.close()
+        report = {"run_exit": code, "mcap_rig_frames": len(raw), "live_rig_frames": len(got),
+                  "results": sum(1 for t, _ in raw if t == "/rig/result"),
+                  "first_difference": first_diff,
+                  "log_times_non_decreasing": all(x <= y for x, y in zip(times, times[1:])),
+                  "log_time_is_frame_time": own_time, "events": events[:20],
+                  "run_stderr": run.stderr_text(), "serve_stderr": serve.stderr_text()}
+        print(json.dumps(report))
+        ok = (code == 0 and first_diff is None and len(got) == len(raw) and raw
+              and report["log_times_non_decreasing"] and own_time)
+        return 0 if ok else 1
+    finally:
+        if run is not None:
+            run.kill()
+        serve.kill()
+
+
 async def bench(a):
     """`--repeat` rounds of the `--viewer` modes, interleaved (so a change of the machine's load
     falls on every mode alike); prints each run, then the median hits/s of each mode."""
@@ -351,16 +422,18 @@ async def bench_run(a, run, mode):
 
 def main():
     p = argparse.ArgumentParser()
-    p.add_argument("mode", choices=["check", "bench"])
+    p.add_argument("mode", choices=["check", "bench", "rig"])
     p.add_argument("bin")
     p.add_argument("script")
     p.add_argument("out")
     p.add_argument("--state-topics", default="")
+    p.add_argument("--rig-profile", default="bats/wood-rod", help="rig: the profile served")
     p.add_argument("--viewer", default="none,idle,stalled,reading",
                    help="bench: comma-separated modes among none, idle, stalled, reading")
     p.add_argument("--repeat", type=int, default=1, help="bench: rounds of the modes")
     a = p.parse_args()
-    sys.exit(asyncio.run(check(a) if a.mode == "check" else bench(a)))
+    job = {"check": check, "bench": bench, "rig": rig_check}[a.mode]
+    sys.exit(asyncio.run(job(a)))
 
 
 if __name__ == "__main__":

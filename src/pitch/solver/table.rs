@@ -134,6 +134,9 @@ fn lp_row(
     solve_with_starts(profile, &lim, Some(starts), opts.clone(), on_progress)
 }
 
+/// Solves the Lᵖ row of a Q_max, reporting its progress.
+type LpRow<'a> = dyn FnMut(f64, &mut dyn FnMut(&Progress)) -> Result<Solution, SolveError> + 'a;
+
 /// The exact rows: each from its Lᵖ optimum (`lp_row(q, progress)`) and the previous exact row.
 fn exact_rows(
     profile: &PitcherProfile,
@@ -142,7 +145,7 @@ fn exact_rows(
     opts: &SolveOptions,
     on_row: &mut dyn FnMut(f64),
     on_progress: &mut dyn FnMut(&Progress),
-    lp_row: &mut dyn FnMut(f64, &mut dyn FnMut(&Progress)) -> Result<Solution, SolveError>,
+    lp_row: &mut LpRow<'_>,
 ) -> Result<Vec<(f64, Solution, f64)>, SolveError> {
     let mut out: Vec<(f64, Solution, f64)> = Vec::new();
     for &q in qmax {
