@@ -14,6 +14,24 @@
 //! Pure library code (everything but `tui`, `cli` and `record`'s file I/O) has no terminal,
 //! file or clock inside.
 
+/// `eprintln!` that never panics: a message for the user on stderr, dropped when stderr is gone
+/// (`2>&1 | head` closed the pipe; `eprintln!` would panic there and exit 101).
+macro_rules! errln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr().lock(), $($arg)*);
+    }};
+}
+/// `eprint!` that never panics (see [`errln!`]).
+macro_rules! errprint {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let mut e = std::io::stderr().lock();
+        let _ = write!(e, $($arg)*);
+        let _ = e.flush();
+    }};
+}
+
 pub mod bat;
 pub mod cli;
 pub mod hitter;

@@ -736,3 +736,25 @@ fn item9_a_closed_stdout_ends_quietly_with_141() {
         assert!(err.is_empty(), "{args:?}: quiet, found {err}");
     }
 }
+
+/// `swinglab run SCRIPT 2>&1 | head -1`: stderr a pipe whose reader is gone. The messages are
+/// dropped, the run neither panics (101) nor stops early: the session is recorded in full.
+#[test]
+fn item9_a_closed_stderr_neither_panics_nor_loses_the_session() {
+    let dir = tempfile::tempdir().unwrap();
+    let script = dir.path().join("s.swl");
+    std::fs::write(&script, "profile bats/wood-rod\nseed 3\nswing 3\n").unwrap();
+    let rec = dir.path().join("s.mcap");
+    let mut child = Process::new(env!("CARGO_BIN_EXE_swinglab"))
+        .args(["run", script.to_str().unwrap(), "--record"])
+        .arg(&rec)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stderr.take());
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(0), "{status:?}");
+    let r = swinglab::record::open(&rec).unwrap();
+    assert_eq!(r.iter(Some("/hitter/hit")).count(), 3);
+}

@@ -103,7 +103,7 @@ pub fn run(c: BatCommand) -> anyhow::Result<ExitCode> {
 fn load(arg: &str) -> anyhow::Result<BatProfile> {
     let found = crate::profile::find(arg, "bats").map_err(|e| anyhow::anyhow!("{e}"))?;
     if let Some(note) = found.note(arg) {
-        eprintln!("swinglab: note: {note}");
+        errln!("swinglab: note: {note}");
     }
     BatProfile::load(&found.path).map_err(|e| anyhow::anyhow!("{e}"))
 }

@@ -40,7 +40,7 @@ const GROUPS: &[(Group, BenchFn)] = &[
 
 pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
     if cfg!(debug_assertions) {
-        eprintln!(
+        errln!(
             "swinglab bench: warning: debug build; timings are not representative (use --release)"
         );
     }

@@ -142,7 +142,7 @@ pub fn main() -> ExitCode {
         Ok(code) => code,
         Err(e) if is_broken_pipe(&e) => ExitCode::from(EXIT_BROKEN_PIPE),
         Err(e) => {
-            eprintln!("swinglab: error: {e:#}");
+            errln!("swinglab: error: {e:#}");
             ExitCode::from(1)
         }
     }

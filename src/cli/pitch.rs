@@ -97,15 +97,27 @@ const NOT_CONVERGED: u8 = 2;
 /// Refuse `--NAME VALUE` outside the profile key's physical range, before any work.
 fn check_range(flag: &str, v: f64, r: &Range) -> anyhow::Result<()> {
     if !r.contains(v) {
-        anyhow::bail!("--{flag} {v}: expected {}", r.describe(flag));
+        anyhow::bail!("--{flag} {}: expected {}", short(v), r.describe(flag));
     }
     Ok(())
+}
+
+/// A value as the user would type it: `1e308`, not its 309 digits.
+fn short(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-4..1e6).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        v.to_string()
+    }
 }
 
 /// Refuse a wall-clock budget that cannot be met, and a thread count of 0.
 fn check_budget(max_seconds: f64, threads: usize) -> anyhow::Result<()> {
     if !(max_seconds.is_finite() && max_seconds > 0.0) {
-        anyhow::bail!("--max-seconds {max_seconds}: expected a wall-clock budget > 0 s");
+        anyhow::bail!(
+            "--max-seconds {}: expected a wall-clock budget > 0 s",
+            short(max_seconds)
+        );
     }
     if threads == 0 {
         anyhow::bail!("--threads 0: expected at least 1 thread");
@@ -123,7 +135,7 @@ pub fn run(c: PitchCommand) -> anyhow::Result<ExitCode> {
 fn load(arg: &str) -> anyhow::Result<PitcherProfile> {
     let found = crate::profile::find(arg, "pitchers")?;
     if let Some(note) = found.note(arg) {
-        eprintln!("swinglab: note: {note}");
+        errln!("swinglab: note: {note}");
     }
     Ok(PitcherProfile::load(&found.path)?)
 }
@@ -133,9 +145,14 @@ fn progress_printer() -> impl FnMut(&Progress) {
     move |p: &Progress| {
         if last.elapsed().as_secs_f64() > 0.2 || p.iteration == 1 {
             last = Instant::now();
-            eprint!(
+            errprint!(
                 "\r  iteration {:4}  D = {:7.3} m  violation {:.1e}  step {:.2e}  μ {:.1e}  KKT {:.1e}   ",
-                p.iteration, p.distance_m, p.constraint_violation, p.step_size, p.mu, p.kkt_error
+                p.iteration,
+                p.distance_m,
+                p.constraint_violation,
+                p.step_size,
+                p.mu,
+                p.kkt_error
             );
             let _ = std::io::stderr().flush();
         }
@@ -195,7 +212,7 @@ fn run_solve(a: SolveArgs) -> anyhow::Result<ExitCode> {
     let mut pr = progress_printer();
     let sol = solve(&profile, &limits, None, opts, &mut pr)?;
     let dt = t0.elapsed().as_secs_f64();
-    eprintln!();
+    errln!();
     if a.json {
         outln!(
             "{}",
@@ -264,7 +281,7 @@ fn verdict_solve(sol: &Solution) -> ExitCode {
     if sol.converged && sol.distance_m.is_finite() {
         ExitCode::SUCCESS
     } else {
-        eprintln!("swinglab pitch solve: not converged: {}", sol.stop_reason);
+        errln!("swinglab pitch solve: not converged: {}", sol.stop_reason);
         ExitCode::from(NOT_CONVERGED)
     }
 }
@@ -290,11 +307,11 @@ fn run_table(a: TableArgs) -> anyhow::Result<ExitCode> {
         &TABLE2_QMAX,
         opts,
         &mut |q| {
-            eprintln!("\nQ_max = {q} rad/s");
+            errln!("\nQ_max = {q} rad/s");
         },
         &mut pr,
     )?;
-    eprintln!();
+    errln!();
     let total = t0.elapsed().as_secs_f64();
     if a.json {
         let v: Vec<_> = rows
@@ -332,7 +349,7 @@ fn run_table(a: TableArgs) -> anyhow::Result<ExitCode> {
         .filter(|(_, s, _)| !(s.converged && s.distance_m.is_finite()))
         .collect();
     for (q, s, _) in &failed {
-        eprintln!(
+        errln!(
             "swinglab pitch table: Q_max {q}: not converged: {}",
             s.stop_reason
         );

@@ -66,7 +66,7 @@ pub struct ExportArgs {
 pub fn recover(a: RecoverArgs) -> anyhow::Result<ExitCode> {
     let rep = record::recover(&a.input, &a.output)?;
     for w in &rep.warnings {
-        eprintln!("swinglab: warning: {w}");
+        errln!("swinglab: warning: {w}");
     }
     let code = rep.exit_code();
     let verdict = match code {
@@ -105,10 +105,10 @@ pub fn review(a: ReviewArgs) -> anyhow::Result<ExitCode> {
 pub fn export(a: ExportArgs) -> anyhow::Result<ExitCode> {
     let rec = record::open(&a.file)?;
     for w in &rec.warnings {
-        eprintln!("swinglab: warning: {w}");
+        errln!("swinglab: warning: {w}");
     }
     if let Some(p) = rec.origin.problem() {
-        eprintln!("swinglab: warning: {}: {p}", a.file.display());
+        errln!("swinglab: warning: {}: {p}", a.file.display());
     }
     let report = if a.csv.as_os_str() == "-" {
         let stdout = std::io::stdout();
@@ -121,7 +121,7 @@ pub fn export(a: ExportArgs) -> anyhow::Result<ExitCode> {
             .with_context(|| format!("cannot create {}", a.csv.display()))?;
         export::export_csv(&rec, &a.topic, &mut f)?
     };
-    eprintln!(
+    errln!(
         "{}: {} rows × {} columns of {} written to {}",
         a.file.display(),
         report.rows,
@@ -134,10 +134,10 @@ pub fn export(a: ExportArgs) -> anyhow::Result<ExitCode> {
     }
     for p in rec.problems() {
         if !rec.warnings.contains(&p) {
-            eprintln!("swinglab: warning: {}: {p}", a.file.display());
+            errln!("swinglab: warning: {}: {p}", a.file.display());
         }
     }
-    eprintln!(
+    errln!(
         "swinglab: warning: {}: the CSV holds what could be read ({}); some data may be missing",
         a.file.display(),
         rec.status_line()

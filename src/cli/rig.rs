@@ -84,7 +84,7 @@ fn serve(a: ServeArgs) -> anyhow::Result<ExitCode> {
     let (observe, live): (Option<crate::rig::server::Observer>, _) = match live {
         Some((publisher, handle)) => {
             for line in handle.banner() {
-                eprintln!("rig serve: {line}");
+                errln!("rig serve: {line}");
             }
             let observe = move |f: &crate::rig::protocol::FromRig, clock_s: f64| {
                 publisher.send(crate::session::encode::rig_frame(f, clock_s));
@@ -100,7 +100,7 @@ fn serve(a: ServeArgs) -> anyhow::Result<ExitCode> {
             token,
             speed: a.speed,
             faults: faults.clone(),
-            log: Arc::new(|l: &str| eprintln!("rig serve: {l}")),
+            log: Arc::new(|l: &str| errln!("rig serve: {l}")),
             observe,
         },
     )
@@ -110,7 +110,7 @@ fn serve(a: ServeArgs) -> anyhow::Result<ExitCode> {
         writeln!(out, "listening tcp://{}", server.local_addr())?;
         out.flush()?;
     }
-    eprintln!(
+    errln!(
         "rig serve: `{}` ({}, {} Hz, heartbeat {} s), speed ×{}{}{}",
         hello.name,
         hello.kind.name(),

@@ -67,16 +67,17 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         match script::read_script(std::io::stdin().lock(), "-") {
             Ok(s) => ("-".to_string(), s),
             Err(e) => {
-                eprintln!("swinglab: error: {e}");
+                errln!("swinglab: error: {e}");
                 return Ok(ExitCode::from(1));
             }
         }
     } else if a.script.ends_with(".mcap") {
         let r = commands_of_recording(&a.script)?;
         if let Some(p) = &r.problem {
-            eprintln!(
+            errln!(
                 "swinglab: warning: {}: {p}; replaying the {} command(s) it still holds",
-                a.script, r.commands
+                a.script,
+                r.commands
             );
         }
         replay_problem = r.problem;
@@ -90,7 +91,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         match script::read_script(f, &a.script) {
             Ok(t) => (a.script.clone(), t),
             Err(e) => {
-                eprintln!("swinglab: error: {e}");
+                errln!("swinglab: error: {e}");
                 return Ok(ExitCode::from(1));
             }
         }
@@ -99,7 +100,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     let parsed = match script::parse(&name, &text) {
         Ok(s) => s,
         Err(e) => {
-            eprintln!("swinglab: error: {e}");
+            errln!("swinglab: error: {e}");
             return Ok(ExitCode::from(1));
         }
     };
@@ -108,7 +109,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         Some(p) => match crate::rig::client::read_token(p) {
             Ok(t) => Some(t),
             Err(e) => {
-                eprintln!("swinglab: error: {e}");
+                errln!("swinglab: error: {e}");
                 return Ok(ExitCode::from(1));
             }
         },
@@ -138,13 +139,13 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         let gate = handle.clone();
         engine.set_gate(Box::new(move |w| gate.gate(w)));
         if let Err(e) = install_signal_handlers(handle.clone()) {
-            eprintln!("swinglab: warning: {e}");
+            errln!("swinglab: warning: {e}");
         }
         install_panic_hook(handle.clone());
         Some(handle)
     };
 
-    let live = a.live.start(&mut engine, &mut |l| eprintln!("{l}"));
+    let live = a.live.start(&mut engine, &mut |l| errln!("{l}"));
     let live = live.map_err(anyhow::Error::msg)?;
     // The printer subscribes after the recorder, and prints under the recording's lock only
     // while it is open: when a hit's line appears on stdout it is already flushed to the file,
@@ -183,15 +184,15 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         None => Ok(()),
     };
     if let (Some(l), Some(n), Ok(())) = (&live, a.live_wait, &connected) {
-        eprintln!("live: waiting for {n} viewer(s) subscribed to every topic");
+        errln!("live: waiting for {n} viewer(s) subscribed to every topic");
         l.wait_for_viewers(n);
-        eprintln!("live: {n} viewer(s) subscribed; the session starts");
+        errln!("live: {n} viewer(s) subscribed; the session starts");
     }
     let outcome = match &connected {
         Ok(()) => script::run_with(
             &mut engine,
             &parsed,
-            &mut |r| eprintln!("{}:{}: {r}", name, r.line),
+            &mut |r| errln!("{}:{}: {r}", name, r.line),
             replay,
         ),
         Err(_) => script::Outcome::default(),
@@ -206,13 +207,13 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         .filter(|e| is_failure(&e.message))
         .count();
     for e in outcome.skipped.iter().filter(|e| !is_failure(&e.message)) {
-        eprintln!("swinglab: warning: replayed command failed (as in the recording?): {e}");
+        errln!("swinglab: warning: replayed command failed (as in the recording?): {e}");
     }
     if let Some(e) = &outcome.error {
-        eprintln!("swinglab: error: {e}");
+        errln!("swinglab: error: {e}");
     }
     if let Err(e) = &connected {
-        eprintln!("swinglab: error: {e}");
+        errln!("swinglab: error: {e}");
     }
     let mut recording_failed = false;
     if let Some(h) = &handle {
@@ -222,15 +223,15 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
             .is_some_and(|e| is_failure(&e.message));
         let (line, failed) = h.finish_line(shown);
         recording_failed = failed;
-        eprintln!("{line}");
+        errln!("{line}");
         if refused > 0 {
-            eprintln!("swinglab: {refused} later replayed command(s) were refused for it");
+            errln!("swinglab: {refused} later replayed command(s) were refused for it");
         }
     }
     if let Some(l) = &live {
         l.finish(crate::live::RUN_LINGER);
         let st = l.status();
-        eprintln!(
+        errln!(
             "live: stopped ({} messages published, {} events dropped)",
             l.published(),
             st.dropped
@@ -238,7 +239,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     }
     let failed = outcome.failed_expects();
     if failed > 0 {
-        eprintln!(
+        errln!(
             "{failed} of {} expectation(s) failed",
             outcome.expects.len()
         );
@@ -253,7 +254,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         code
     };
     if code == 0 && replay_problem.is_some() {
-        eprintln!(
+        errln!(
             "swinglab: warning: {}: the replay is incomplete (the recording is truncated or \
              damaged): exit 3",
             a.script

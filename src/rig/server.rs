@@ -723,8 +723,9 @@ fn run_rig(mut rig: SimRig, rx: Receiver<Job>, sh: Arc<Shared>, faults: Faults, 
         if is_motion {
             sh.moving.store(false, Ordering::SeqCst);
             (sh.log)(&format!(
-                "{what} {} done, rig clock {:.3} s",
+                "{what} {} {}, rig clock {:.3} s",
                 id.unwrap_or(0),
+                if halted.get() { "stopped" } else { "done" },
                 rig.clock_s()
             ));
         }

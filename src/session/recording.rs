@@ -459,10 +459,10 @@ pub fn install_signal_handlers(handle: RecordingHandle) -> Result<(), String> {
         handle.finish_then(|r| {
             match r {
                 Ok(Some(p)) => {
-                    eprintln!("swinglab: interrupted; recording finished: {}", p.display())
+                    errln!("swinglab: interrupted; recording finished: {}", p.display())
                 }
-                Ok(None) => eprintln!("swinglab: interrupted (nothing recorded)"),
-                Err(e) => eprintln!("swinglab: interrupted; finishing the recording failed: {e}"),
+                Ok(None) => errln!("swinglab: interrupted (nothing recorded)"),
+                Err(e) => errln!("swinglab: interrupted; finishing the recording failed: {e}"),
             }
             exit_delay_for_tests();
             std::process::exit(130);
@@ -489,7 +489,7 @@ pub fn install_panic_hook(handle: RecordingHandle) {
     let previous = std::panic::take_hook();
     std::panic::set_hook(Box::new(move |info| {
         if let Some(Ok(Some(p))) = handle.try_finish() {
-            eprintln!("swinglab: panic; recording finished: {}", p.display());
+            errln!("swinglab: panic; recording finished: {}", p.display());
         }
         previous(info);
     }));

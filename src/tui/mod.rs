@@ -123,11 +123,11 @@ pub fn run(opts: TuiOptions) -> anyhow::Result<ExitCode> {
             hs.finish_then(|r| {
                 match r {
                     Ok(Some(p)) => {
-                        eprintln!("swinglab: terminated; recording finished: {}", p.display())
+                        errln!("swinglab: terminated; recording finished: {}", p.display())
                     }
-                    Ok(None) => eprintln!("swinglab: terminated (nothing recorded)"),
+                    Ok(None) => errln!("swinglab: terminated (nothing recorded)"),
                     Err(e) => {
-                        eprintln!("swinglab: terminated; finishing the recording failed: {e}")
+                        errln!("swinglab: terminated; finishing the recording failed: {e}")
                     }
                 }
                 std::process::exit(130);
@@ -230,7 +230,7 @@ pub fn run_shell(
     drop(guard);
     term::set_panic_listener(None);
     if let Some(line) = done {
-        eprintln!("{line}");
+        errln!("{line}");
     }
     result.map(|()| ExitCode::SUCCESS)
 }
