@@ -80,7 +80,7 @@ impl RigKind {
 }
 
 /// Console → rig.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(tag = "type", rename_all = "snake_case")]
 pub enum ToRig {
     Hello(ConsoleHello),
@@ -98,7 +98,7 @@ pub enum ToRig {
 /// Rig → console. (Messages are moved a few times per motion: the size of the largest variant
 /// costs nothing worth boxing for.)
 #[allow(clippy::large_enum_variant)]
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(tag = "type", rename_all = "snake_case")]
 pub enum FromRig {
     Hello(RigHello),
@@ -869,7 +869,7 @@ pub fn decode_line<T: Message>(line: &str) -> Result<T, DecodeError> {
         ));
     }
     let line = line.trim_end_matches('\r');
-    if let Ok(msg) = serde_json::from_str::<T>(line) {
+    if let Ok(TypeFirst(msg)) = serde_json::from_str::<TypeFirst<T>>(line) {
         return match msg.check_message() {
             Ok(()) => Ok(msg),
             Err(e) => {
@@ -916,7 +916,13 @@ pub fn decode_line<T: Message>(line: &str) -> Result<T, DecodeError> {
             Some(ty),
         ));
     }
-    let msg: T = serde_json::from_value(value)
+    // any key order: the message from the rest of the object
+    let serde_json::Value::Object(mut fields) = value else {
+        unreachable!("an object: it has a `type`")
+    };
+    fields.remove("type");
+    let rest = serde::de::value::MapDeserializer::<_, serde_json::Error>::new(fields.into_iter());
+    let msg: T = T::from_tag(ty, rest)
         .map_err(|e| bad(ErrorCode::BadMessage, format!("`{ty}`: {e}"), id, Some(ty)))?;
     msg.check_message()
         .map_err(|e| bad(ErrorCode::BadMessage, format!("`{ty}`: {e}"), id, Some(ty)))?;
@@ -1112,11 +1118,60 @@ impl DecodeError {
 }
 
 /// What [`decode_line`] needs of a direction's message type.
-pub trait Message: serde::de::DeserializeOwned + Serialize {
+pub trait Message: Serialize + Sized {
     /// Every `type` of this direction.
     const TYPES: &'static [&'static str];
     fn check_message(&self) -> Result<(), String>;
     fn type_name(&self) -> &'static str;
+    /// The message of type `tag` from the rest of its object (see [`TypeFirst`]).
+    fn from_tag<'de, A: serde::de::MapAccess<'de>>(tag: &str, map: A) -> Result<Self, A::Error>;
+}
+
+/// The fast path of [`decode_line`]: an object whose first key is `type` (as every encoder here
+/// writes it, and Python's `json.dumps` of a dict built type-first) is read in one pass straight
+/// into its message's struct. serde's derived internally tagged enums first buffer the whole
+/// object to find the tag anywhere in it, which costs a quarter more on a 2 MB result. Any
+/// other key order is read from the parsed object, with the same result.
+struct TypeFirst<T>(T);
+
+impl<'de, T: Message> Deserialize<'de> for TypeFirst<T> {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Visit<T>(std::marker::PhantomData<T>);
+        impl<'de, T: Message> serde::de::Visitor<'de> for Visit<T> {
+            type Value = TypeFirst<T>;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a JSON object whose first key is `type`")
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                mut map: A,
+            ) -> Result<Self::Value, A::Error> {
+                match map.next_key::<std::borrow::Cow<'de, str>>()? {
+                    Some(k) if k == "type" => {}
+                    _ => return Err(serde::de::Error::custom("`type` is not the first key")),
+                }
+                let tag: std::borrow::Cow<'de, str> = map.next_value()?;
+                T::from_tag(&tag, map).map(TypeFirst)
+            }
+        }
+        d.deserialize_map(Visit(std::marker::PhantomData))
+    }
+}
+
+/// `from_tag` of a direction's enum: each `type` to its variant, read from the map.
+macro_rules! from_tag {
+    ($enum:ident { $($tag:literal => $variant:ident),* $(,)? }) => {
+        fn from_tag<'de, A: serde::de::MapAccess<'de>>(
+            tag: &str,
+            map: A,
+        ) -> Result<Self, A::Error> {
+            let rest = serde::de::value::MapAccessDeserializer::new(map);
+            match tag {
+                $($tag => Deserialize::deserialize(rest).map($enum::$variant),)*
+                other => Err(serde::de::Error::unknown_variant(other, Self::TYPES)),
+            }
+        }
+    };
 }
 
 impl Message for ToRig {
@@ -1136,6 +1191,16 @@ impl Message for ToRig {
     fn type_name(&self) -> &'static str {
         Self::type_name(self)
     }
+    from_tag!(ToRig {
+        "hello" => Hello,
+        "arm" => Arm,
+        "disarm" => Disarm,
+        "swing" => Swing,
+        "throw" => Throw,
+        "stop" => Stop,
+        "heartbeat" => Heartbeat,
+        "error" => Error,
+    });
 }
 
 impl Message for FromRig {
@@ -1156,6 +1221,17 @@ impl Message for FromRig {
     fn type_name(&self) -> &'static str {
         Self::type_name(self)
     }
+    from_tag!(FromRig {
+        "hello" => Hello,
+        "armed" => Armed,
+        "disarmed" => Disarmed,
+        "accepted" => Accepted,
+        "samples" => Samples,
+        "result" => Result,
+        "error" => Error,
+        "stopped" => Stopped,
+        "heartbeat" => Heartbeat,
+    });
 }
 
 /// At most `max` characters of `s`, with `…` when cut (for echoing peer input in errors).
@@ -1172,6 +1248,51 @@ pub fn abbreviate(s: &str, max: usize) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The one-pass reader (`type` first) reads every message exactly, and a `type` elsewhere
+    /// in the object reads the same (through the parsed object).
+    #[test]
+    fn type_first_fast_path_agrees_with_the_derived_reader() {
+        let mut channels = BTreeMap::new();
+        channels.insert("torque_nm".to_string(), vec![0.1, -2.5e-7, 3.0]);
+        let from = vec![
+            FromRig::Samples(SamplesChunk {
+                id: 3,
+                t0_s: 1.25,
+                rate_hz: 5000.0,
+                channels,
+            }),
+            FromRig::Armed(Stamp { time_s: 2.0 }),
+            FromRig::Stopped(Stopped {
+                id: Some(4),
+                time_s: 3.5,
+            }),
+            FromRig::Heartbeat(Heartbeat { time_s: None }),
+        ];
+        for m in from {
+            let line = encode_line(&m);
+            let fast = serde_json::from_str::<TypeFirst<FromRig>>(line.trim_end())
+                .unwrap()
+                .0;
+            assert_eq!(fast, m);
+            // the same object with `type` last reads the same (through the object)
+            let mut v = serde_json::to_value(&m).unwrap();
+            let ty = v.as_object_mut().unwrap().remove("type").unwrap();
+            let mut text = serde_json::to_string(&v).unwrap();
+            text.pop();
+            let sep = if text.len() > 1 { "," } else { "" };
+            let late = format!("{text}{sep}\"type\":{ty}}}");
+            assert_eq!(decode_line::<FromRig>(&late).unwrap(), m, "{late}");
+        }
+        let late = r#"{"id":7,"impact_p_m":0.65,"joint_velocity_rad_s":1.5,"type":"swing"}"#;
+        assert!(serde_json::from_str::<TypeFirst<ToRig>>(late).is_err());
+        let m: ToRig = decode_line(late).unwrap();
+        assert!(matches!(m, ToRig::Swing(SwingCommand { id: 7, .. })));
+        // an unknown field is refused on both paths, as before
+        let extra = r#"{"type":"arm","x":1}"#;
+        assert!(serde_json::from_str::<TypeFirst<ToRig>>(extra).is_err());
+        assert!(decode_line::<ToRig>(extra).is_err());
+    }
 
     #[test]
     fn messages_round_trip_as_one_line_each() {
