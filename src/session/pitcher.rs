@@ -733,11 +733,7 @@ fn measured_margins(
     }
     .max(1)
     .min(m.t_s.len());
-    let peak = |vals: &mut dyn Iterator<Item = (f64, f64)>| {
-        vals.fold((0.0f64, 0.0f64), |(p, t), (ti, v)| {
-            if v.abs() > p { (v.abs(), ti) } else { (p, t) }
-        })
-    };
+    let peak = |vals: &mut dyn Iterator<Item = (f64, f64)>| crate::pitch::Margin::peak_abs(vals);
     let ts = &m.t_s[..end];
     let (qpk, qt) = peak(&mut ts.iter().zip(&m.qm_dot).map(|(t, v)| (*t, *v)));
     let (ppk, pt) = peak(&mut ts.iter().zip(&m.power).map(|(t, v)| (*t, *v)));
@@ -757,23 +753,9 @@ fn measured_margins(
             .zip(m.qm.iter().zip(&m.q1))
             .map(|(t, (a, b))| (*t, a - b)),
     );
-    let mk = |name: &str, limit: f64, peak: f64, t: f64| crate::pitch::Margin {
-        name: name.into(),
-        limit,
-        peak,
-        margin: limit - peak,
-        worst_time_s: t,
-    };
-    vec![
-        mk("qm_dot", lim.qm_dot_max_rad_s, qpk, qt),
-        mk("power", lim.power_max_w, ppk, pt),
-        mk("tau", lim.tau_max_nm, tpk, tt),
-        mk("tau_rate", lim.tau_rate_max_nm_per_s, rpk, rt),
-        mk(
-            "spring_range",
-            lim.spring_range_rad.unwrap_or(fitted_range_rad),
-            spk,
-            st,
-        ),
-    ]
+    crate::pitch::Margin::all(
+        lim,
+        fitted_range_rad,
+        [(qpk, qt), (ppk, pt), (tpk, tt), (rpk, rt), (spk, st)],
+    )
 }

@@ -121,6 +121,43 @@ pub struct Margin {
     pub worst_time_s: f64,
 }
 
+impl Margin {
+    /// The largest |value| of a signal of (time s, value) pairs, and its time: (peak, t).
+    pub fn peak_abs(vals: impl Iterator<Item = (f64, f64)>) -> (f64, f64) {
+        vals.fold((0.0f64, 0.0f64), |(p, t), (ti, v)| {
+            if v.abs() > p { (v.abs(), ti) } else { (p, t) }
+        })
+    }
+
+    /// The five margins of a motion, planned or measured, in their fixed order: motor speed
+    /// (eq. 10), power (11), torque (8), torque rate (9), spring range, each from its
+    /// (peak, time) pair; `fitted_range_rad` when the limits leave the spring range unset.
+    pub fn all(
+        lim: &crate::pitch::profile::Limits,
+        fitted_range_rad: f64,
+        [qm_dot, power, tau, tau_rate, spring]: [(f64, f64); 5],
+    ) -> Vec<Margin> {
+        let mk = |name: &str, limit: f64, (peak, t): (f64, f64)| Margin {
+            name: name.into(),
+            limit,
+            peak,
+            margin: limit - peak,
+            worst_time_s: t,
+        };
+        vec![
+            mk("qm_dot", lim.qm_dot_max_rad_s, qm_dot),
+            mk("power", lim.power_max_w, power),
+            mk("tau", lim.tau_max_nm, tau),
+            mk("tau_rate", lim.tau_rate_max_nm_per_s, tau_rate),
+            mk(
+                "spring_range",
+                lim.spring_range_rad.unwrap_or(fitted_range_rad),
+                spring,
+            ),
+        ]
+    }
+}
+
 #[derive(Clone, Debug)]
 pub struct Solution {
     pub controls: Controls,

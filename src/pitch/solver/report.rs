@@ -105,11 +105,7 @@ pub(super) fn simulate_tau(
     // pointwise checks on [0, t_r]: grid points 0..=j and the release state
     let mut pts: Vec<(f64, [f64; NX])> = (0..=j).map(|k| (k as f64 * dt, fwd.states[k])).collect();
     pts.push((t_r_s, th_r));
-    let peak = |vals: &mut dyn Iterator<Item = (f64, f64)>| {
-        vals.fold((0.0f64, 0.0f64), |(p, t), (ti, v)| {
-            if v.abs() > p { (v.abs(), ti) } else { (p, t) }
-        })
-    };
+    let peak = |vals: &mut dyn Iterator<Item = (f64, f64)>| Margin::peak_abs(vals);
     let (qpk, qt) = peak(&mut pts.iter().map(|(t, s)| (*t, s[QM_DOT])));
     // power: both one-sided limits at every grid point (torque jumps there)
     let mut pw = Vec::new();
@@ -127,26 +123,12 @@ pub(super) fn simulate_tau(
         (k as f64 * dt, (tau[k] - prev) / dt)
     }));
     let (spk, st) = peak(&mut pts.iter().map(|(t, s)| (*t, s[0] - s[1])));
-    let mk = |name: &str, limit: f64, peak: f64, t: f64| Margin {
-        name: name.into(),
-        limit,
-        peak,
-        margin: limit - peak,
-        worst_time_s: t,
-    };
     let fitted = m.spring_range_rad;
-    let margins = vec![
-        mk("qm_dot", lim.qm_dot_max_rad_s, qpk, qt),
-        mk("power", lim.power_max_w, ppk, pt),
-        mk("tau", lim.tau_max_nm, tpk, tt),
-        mk("tau_rate", lim.tau_rate_max_nm_per_s, rpk, rt),
-        mk(
-            "spring_range",
-            lim.spring_range_rad.unwrap_or(fitted),
-            spk,
-            st,
-        ),
-    ];
+    let margins = Margin::all(
+        lim,
+        fitted,
+        [(qpk, qt), (ppk, pt), (tpk, tt), (rpk, rt), (spk, st)],
+    );
     let mut warnings = Vec::new();
     if spk > fitted {
         warnings.push(format!(
