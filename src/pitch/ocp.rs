@@ -5,7 +5,7 @@
 //! i.e. the paper's τ_{k+1}) and the release line `x_r`. The paper's controls η are the torque
 //! increments, τ = τ0 + A η (25); [`tau_from_eta`] / [`grad_eta_from_grad_tau`] convert. The
 //! feasible set (26) in these variables is a box on τ plus bounds on consecutive differences, so
-//! it is kept *exactly* by the interior-point method (see `solver.rs`).
+//! it is kept *exactly* by the interior-point method (see `solver/release.rs`).
 //!
 //! Nonlinear constraints:
 //! - Lᵖ mode: G1, G2 of (31) with the trapezoid and partial last step (29), the time-scaled norm
