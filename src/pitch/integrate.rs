@@ -135,6 +135,42 @@ pub fn simulate_heun(
     }
 }
 
+/// The pass `simulate_heun(model, x0, tau, dt, x_r, true)` makes, cut from `full`, the pass
+/// of the same torques over the whole horizon (`simulate_heun(.., f64::NAN, false)`): the
+/// release line only decides where a pass stops (27)-(28), not its states, so the two are the
+/// same numbers. A search over release lines for one torque thus integrates once.
+pub fn cut_at_release(full: &Forward, x_r: f64, dt: f64) -> Forward {
+    let n = full.states.len() - 1;
+    let pos = &full.pos;
+    let release = (0..n).find(|&k| crosses(x_r, pos[k], pos[k + 1])).map(|k| {
+        let dx = pos[k + 1].0 - pos[k].0;
+        let beta = (x_r - pos[k].0) / dx; // eq. (28)
+        let a = &full.states[k];
+        let b = &full.states[k + 1];
+        let mut st = [0.0; NX];
+        for i in 0..NX {
+            st[i] = (1.0 - beta) * a[i] + beta * b[i]; // ERRATA 7
+        }
+        Release {
+            j: k,
+            beta,
+            t_r_s: (k as f64 + beta) * dt,
+            state: st,
+            dx_m: dx,
+        }
+    });
+    // steps taken: up to Θ_{j+2} after a release, else the whole horizon
+    let steps = release.as_ref().map_or(n, |r| (r.j + 2).min(n));
+    Forward {
+        states: full.states[..=steps].to_vec(),
+        tilde: full.tilde[..steps].to_vec(),
+        pos: full.pos[..=steps].to_vec(),
+        trig: full.trig[..steps].to_vec(),
+        trig_tilde: full.trig_tilde[..steps].to_vec(),
+        release,
+    }
+}
+
 /// Ballistic flight of the ball after release (no drag): position at time `t` after release.
 pub fn ballistic_position(g: f64, (x, y): (f64, f64), (vx, vy): (f64, f64), t: f64) -> (f64, f64) {
     (x + vx * t, y + vy * t - 0.5 * g * t * t)

@@ -17,7 +17,7 @@
 
 #![allow(clippy::needless_range_loop)] // index loops mirror the equations
 
-use super::integrate::{Forward, Release, crosses, simulate_heun};
+use super::integrate::{Forward, Release, crosses, cut_at_release, simulate_heun};
 use super::model::{Model, NX, QM_DOT, State};
 use super::profile::{Limits, PitcherProfile};
 
@@ -165,6 +165,8 @@ pub struct Eval {
     /// be > 0; [`NO_PASSAGE_GAP_M`] when no segment comes within that of crossing.
     pub crossing_gap_m: f64,
     seeds: Vec<Seed>,
+    /// The seeds are there (see [`Ocp::evaluate_values`]).
+    has_seeds: bool,
 }
 
 impl Eval {
@@ -271,7 +273,7 @@ pub struct StructJac {
 impl StructJac {
     /// J d.
     pub fn mul(&self, d: &[f64]) -> Vec<f64> {
-        let vd: Vec<f64> = self.rows.iter().map(|r| dot(r, d)).collect();
+        let vd = dots(&self.rows, d);
         self.entries
             .iter()
             .map(|&(r, a, i, b)| a * vd[r] + b * d[i])
@@ -305,6 +307,38 @@ impl StructJac {
 
 pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// `dot(r, v)` for every row `r`, four sums side by side: each in the order of [`dot`] (from
+/// −0, as `sum` does), so the same numbers, but four independent chains hide the latency of
+/// one addition.
+pub(crate) fn dots<R: AsRef<[f64]>>(rows: &[R], v: &[f64]) -> Vec<f64> {
+    let mut out = Vec::with_capacity(rows.len());
+    let mut quads = rows.chunks_exact(4);
+    for q in &mut quads {
+        let len = q[0].as_ref().len().min(v.len());
+        if q.iter().any(|r| r.as_ref().len().min(v.len()) != len) {
+            out.extend(q.iter().map(|r| dot(r.as_ref(), v)));
+            continue;
+        }
+        let (a, b, c, d) = (
+            &q[0].as_ref()[..len],
+            &q[1].as_ref()[..len],
+            &q[2].as_ref()[..len],
+            &q[3].as_ref()[..len],
+        );
+        let v = &v[..len];
+        let (mut s0, mut s1, mut s2, mut s3) = (-0.0, -0.0, -0.0, -0.0);
+        for i in 0..len {
+            s0 += a[i] * v[i];
+            s1 += b[i] * v[i];
+            s2 += c[i] * v[i];
+            s3 += d[i] * v[i];
+        }
+        out.extend([s0, s1, s2, s3]);
+    }
+    out.extend(quads.remainder().iter().map(|r| dot(r.as_ref(), v)));
+    out
 }
 
 /// Pointwise constraints of exact mode: values c_i (dimensionless, ≤ 0 feasible) and Jacobian.
@@ -354,12 +388,58 @@ impl Ocp {
         v
     }
 
-    /// Forward pass up to the release and the values of J and the Lᵖ constraints.
+    /// Forward pass up to the release and the values of J and the Lᵖ constraints, with the
+    /// seeds [`Ocp::gradients`] starts from.
     pub fn evaluate(&self, tau: &[f64], x_r: f64) -> Result<Eval, EvalError> {
-        let fwd = match self.pin_release {
+        self.evaluate_from(self.forward(tau, x_r)?, tau, x_r, true)
+    }
+
+    /// [`Ocp::evaluate`] without the seeds (a line-search trial needs the values only): the
+    /// same values; [`Ocp::with_seeds`] adds the seeds later without another forward pass.
+    pub fn evaluate_values(&self, tau: &[f64], x_r: f64) -> Result<Eval, EvalError> {
+        self.evaluate_from(self.forward(tau, x_r)?, tau, x_r, false)
+    }
+
+    /// An [`Eval`] of `evaluate_values(tau, x_r)` completed with its seeds: the same as
+    /// `evaluate(tau, x_r)`, from the stored forward pass.
+    pub fn with_seeds(&self, ev: Eval, tau: &[f64], x_r: f64) -> Result<Eval, EvalError> {
+        if ev.has_seeds {
+            return Ok(ev);
+        }
+        self.evaluate_from(ev.fwd, tau, x_r, true)
+    }
+
+    /// [`Ocp::evaluate_values`] for the release line `x_r` from `full`, the free pass of the
+    /// same torques over the whole horizon (`simulate_heun(.., f64::NAN, false)`, see
+    /// [`cut_at_release`]): the same values without integrating again. Free release only.
+    pub fn evaluate_values_cut(
+        &self,
+        full: &Forward,
+        tau: &[f64],
+        x_r: f64,
+    ) -> Result<Eval, EvalError> {
+        assert!(
+            self.pin_release.is_none(),
+            "a pinned release has its own pass"
+        );
+        self.evaluate_from(cut_at_release(full, x_r, self.dt), tau, x_r, false)
+    }
+
+    fn forward(&self, tau: &[f64], x_r: f64) -> Result<Forward, EvalError> {
+        Ok(match self.pin_release {
             None => simulate_heun(&self.model, &self.x0, tau, self.dt, x_r, true),
             Some(m) => self.simulate_pinned(tau, m, x_r)?,
-        };
+        })
+    }
+
+    /// The values (and, `want_seeds`, the adjoint seeds) of the forward pass `fwd`.
+    fn evaluate_from(
+        &self,
+        fwd: Forward,
+        tau: &[f64],
+        x_r: f64,
+        want_seeds: bool,
+    ) -> Result<Eval, EvalError> {
         let Some(rel) = fwd.release.clone() else {
             return Err(
                 if fwd.states.iter().all(|s| s.iter().all(|v| v.is_finite())) {
@@ -382,48 +462,56 @@ impl Ocp {
             return Err(EvalError::NoLanding);
         };
         let mut seeds = Vec::new();
-        let mut sj = Seed::new(ns, n);
-        sj.dxr += 1.0;
-        self.add_release(&fwd, &mut sj, &dj, 0.0);
-        seeds.push(sj);
+        if want_seeds {
+            let mut sj = Seed::new(ns, n);
+            sj.dxr += 1.0;
+            self.add_release(&fwd, &mut sj, &dj, 0.0);
+            seeds.push(sj);
+        }
         let mut g_raw = Vec::new();
         let c = lp_factor(self.p);
         // G1: ‖θ4‖ (30a)
         let u: Vec<f64> = th[..len].iter().map(|s| s[QM_DOT]).collect();
         let (nrm, du, db) = time_scaled_norm(&u, j, beta, self.dt, self.p);
         g_raw.push(nrm - c * self.limits.qm_dot_max_rad_s * self.lp_tighten[0]);
-        let mut s1 = Seed::new(ns, n);
-        for k in 0..len {
-            s1.dth[k][QM_DOT] += du[k];
+        if want_seeds {
+            let mut s1 = Seed::new(ns, n);
+            for k in 0..len {
+                s1.dth[k][QM_DOT] += du[k];
+            }
+            self.add_release(&fwd, &mut s1, &[0.0; NX], db);
+            seeds.push(s1);
         }
-        self.add_release(&fwd, &mut s1, &[0.0; NX], db);
-        seeds.push(s1);
         // G2: ‖P‖ with P_k = τ_k Θ_{k,4} (paper's indexing: the torque held up to t_k) (30b)
         let tau_at = |k: usize| if k == 0 { self.tau0 } else { tau[k - 1] };
         let u: Vec<f64> = (0..len).map(|k| tau_at(k) * th[k][QM_DOT]).collect();
         let (nrm, du, db) = time_scaled_norm(&u, j, beta, self.dt, self.p);
         g_raw.push(nrm - c * self.limits.power_max_w * self.lp_tighten[1]);
-        let mut s2 = Seed::new(ns, n);
-        for k in 0..len {
-            s2.dth[k][QM_DOT] += du[k] * tau_at(k);
-            if k > 0 {
-                s2.dtau[k - 1] += du[k] * th[k][QM_DOT];
+        if want_seeds {
+            let mut s2 = Seed::new(ns, n);
+            for k in 0..len {
+                s2.dth[k][QM_DOT] += du[k] * tau_at(k);
+                if k > 0 {
+                    s2.dtau[k - 1] += du[k] * th[k][QM_DOT];
+                }
             }
+            self.add_release(&fwd, &mut s2, &[0.0; NX], db);
+            seeds.push(s2);
         }
-        self.add_release(&fwd, &mut s2, &[0.0; NX], db);
-        seeds.push(s2);
         // G3: spring range (not in the paper), plain p-norm ≥ max
         if let Some(range) = self.limits.spring_range_rad {
             let u: Vec<f64> = th[..len].iter().map(|s| s[0] - s[1]).collect();
             let (nrm, du, db) = sum_norm(&u, j, beta, self.p);
             g_raw.push(nrm - range);
-            let mut s3 = Seed::new(ns, n);
-            for k in 0..len {
-                s3.dth[k][0] += du[k];
-                s3.dth[k][1] -= du[k];
+            if want_seeds {
+                let mut s3 = Seed::new(ns, n);
+                for k in 0..len {
+                    s3.dth[k][0] += du[k];
+                    s3.dth[k][1] -= du[k];
+                }
+                self.add_release(&fwd, &mut s3, &[0.0; NX], db);
+                seeds.push(s3);
             }
-            self.add_release(&fwd, &mut s3, &[0.0; NX], db);
-            seeds.push(s3);
         }
         // The rising condition of (27), y_{j+1} − y_j ≥ 0, interpolated to the release:
         // ρ = (1 − β)(y_{j+1} − y_j) + β(y_{j+2} − y_{j+1}) ≥ 0. It is continuous when j changes
@@ -450,41 +538,45 @@ impl Ocp {
             r0
         };
         let rise = (1.0 - beta) * r0 + beta * r1;
-        let mut sr = Seed::new(ns, n);
-        let (g0, g1) = (gy(j), gy(j + 1));
-        for i in 0..NX {
-            sr.dth[j + 1][i] += (1.0 - beta) * g1[i] / self.dt;
-            sr.dth[j][i] -= (1.0 - beta) * g0[i] / self.dt;
-        }
-        if has_next {
-            let g2 = gy(j + 2);
+        if want_seeds {
+            let mut sr = Seed::new(ns, n);
+            let (g0, g1) = (gy(j), gy(j + 1));
             for i in 0..NX {
-                sr.dth[j + 2][i] += beta * g2[i] / self.dt;
-                sr.dth[j + 1][i] -= beta * g1[i] / self.dt;
+                sr.dth[j + 1][i] += (1.0 - beta) * g1[i] / self.dt;
+                sr.dth[j][i] -= (1.0 - beta) * g0[i] / self.dt;
             }
-        } else {
-            for i in 0..NX {
-                sr.dth[j + 1][i] += beta * g1[i] / self.dt;
-                sr.dth[j][i] -= beta * g0[i] / self.dt;
+            if has_next {
+                let g2 = gy(j + 2);
+                for i in 0..NX {
+                    sr.dth[j + 2][i] += beta * g2[i] / self.dt;
+                    sr.dth[j + 1][i] -= beta * g1[i] / self.dt;
+                }
+            } else {
+                for i in 0..NX {
+                    sr.dth[j + 1][i] += beta * g1[i] / self.dt;
+                    sr.dth[j][i] -= beta * g0[i] / self.dt;
+                }
             }
+            self.add_release(&fwd, &mut sr, &[0.0; NX], r1 - r0);
+            seeds.push(sr);
         }
-        self.add_release(&fwd, &mut sr, &[0.0; NX], r1 - r0);
-        seeds.push(sr);
         // release height y(θ_r) (eq. 5): the ground is y = 0 (Fig. 3); see `SolveOptions`
         let (s1, c1) = rel.state[1].sin_cos();
         let (s12, c12) = (rel.state[1] + rel.state[2]).sin_cos();
         let height = self.model.l1 * s1 + self.model.l2 * s12;
-        let mut sh = Seed::new(ns, n);
-        let gh = [
-            0.0,
-            self.model.l1 * c1 + self.model.l2 * c12,
-            self.model.l2 * c12,
-            0.0,
-            0.0,
-            0.0,
-        ];
-        self.add_release(&fwd, &mut sh, &gh, 0.0);
-        seeds.push(sh);
+        if want_seeds {
+            let mut sh = Seed::new(ns, n);
+            let gh = [
+                0.0,
+                self.model.l1 * c1 + self.model.l2 * c12,
+                self.model.l2 * c12,
+                0.0,
+                0.0,
+                0.0,
+            ];
+            self.add_release(&fwd, &mut sh, &gh, 0.0);
+            seeds.push(sh);
+        }
         // No earlier crossing (the first-crossing rule (27) over the whole horizon, ERRATA 9)
         // as an explicit constraint, so the method sees this edge of the domain instead of
         // stepping over it (J jumps there). Segment k crosses iff x_{k+1} < x_r ≤ x_k and
@@ -519,12 +611,12 @@ impl Ocp {
             })
             .collect();
         let mut gap = NO_PASSAGE_GAP_M;
-        let mut sp = Seed::new(ns, n);
+        let mut sp = Seed::new(if want_seeds { ns } else { 0 }, 0);
         let mmin = segs.iter().map(|s| s.2).fold(f64::INFINITY, f64::min);
         if mmin < NO_PASSAGE_GAP_M {
             let wsum: f64 = segs.iter().map(|s| (-(s.2 - mmin) / tsm).exp()).sum();
             gap = mmin - tsm * wsum.ln();
-            for &(k, ref t, m) in &segs {
+            for &(k, ref t, m) in segs.iter().filter(|_| want_seeds) {
                 let w = (-(m - mmin) / tsm).exp() / wsum; // ∂gap/∂m_k
                 if w < 1e-16 {
                     continue;
@@ -542,12 +634,16 @@ impl Ocp {
                 sp.dxr += v[0] - v[1];
             }
         }
-        seeds.push(sp);
-        // β itself (the segment constraints 0 ≤ β ≤ 1 of a pinned release)
-        let mut sb = Seed::new(ns, n);
-        self.add_release(&fwd, &mut sb, &[0.0; NX], 1.0);
-        seeds.push(sb);
+        if want_seeds {
+            sp.dtau = vec![0.0; n];
+            seeds.push(sp);
+            // β itself (the segment constraints 0 ≤ β ≤ 1 of a pinned release)
+            let mut sb = Seed::new(ns, n);
+            self.add_release(&fwd, &mut sb, &[0.0; NX], 1.0);
+            seeds.push(sb);
+        }
         Ok(Eval {
+            has_seeds: want_seeds,
             crossing_gap_m: gap,
             release_height_m: height,
             rise_m_per_s: rise,
@@ -629,8 +725,92 @@ impl Ocp {
     }
 
     /// Discrete adjoint (36)-(37) backward in time for all functionals at once, then (39)-(40):
-    /// gradients of [J, G1, G2, (G3), rise, release height] with respect to (τ, x_r).
+    /// gradients of [J, G1, G2, (G3), rise, release height, crossing gap, β] with respect to
+    /// (τ, x_r). The functionals are independent lanes of one sweep ([`ADJOINT_LANES`] at a
+    /// time, component-major so the compiler vectorises across them): the step Jacobians are
+    /// built once per step for all of them, and each lane does exactly the arithmetic of a
+    /// sweep of its own, in the same order (the same numbers).
     pub fn gradients(&self, ev: &Eval, tau: &[f64]) -> Vec<Gradient> {
+        const L: usize = ADJOINT_LANES;
+        assert!(
+            ev.has_seeds,
+            "gradients of an Eval without seeds (see Ocp::with_seeds)"
+        );
+        let r = ev.seeds.len();
+        let last = ev.fwd.states.len() - 1;
+        let mut gt: Vec<Vec<f64>> = ev.seeds.iter().map(|s| s.dtau.clone()).collect();
+        let b = self.model.rhs_tau();
+        let dt = self.dt;
+        let half_dt = 0.5 * dt;
+        let half_dt2 = 0.5 * dt * dt;
+        for c0 in (0..r).step_by(L) {
+            let w = L.min(r - c0);
+            let seeds = &ev.seeds[c0..c0 + w];
+            // λ of the lanes, lam[i][f] (lanes past w stay zero)
+            let mut lam = [[0.0; L]; NX];
+            for (f, s) in seeds.iter().enumerate() {
+                for i in 0..NX {
+                    lam[i][f] = s.dth[last][i];
+                }
+            }
+            for k in (0..last).rev() {
+                // the forward pass's trigonometry (bit-identical to recomputing it)
+                let a1 = self
+                    .model
+                    .rhs_jac_with(&ev.fwd.states[k], tau[k], &ev.fwd.trig[k]);
+                let a2 = self
+                    .model
+                    .rhs_jac_with(&ev.fwd.tilde[k], tau[k], &ev.fwd.trig_tilde[k]);
+                // ∂Θ_{k+1}/∂τ_k = Δt b + Δt²/2 A2 b
+                let mut dtau_col = [0.0; NX];
+                for i in 0..NX {
+                    dtau_col[i] = dt * b[i] + 0.5 * dt * dt * a2[i][QM_DOT] * b[QM_DOT];
+                }
+                // eq. (39)/(40): −λᵀ ∂F/∂τ (the sum of `dot`, from −0)
+                let mut g = [-0.0; L];
+                for i in 0..NX {
+                    for f in 0..L {
+                        g[f] += lam[i][f] * dtau_col[i];
+                    }
+                }
+                for (f, gf) in gt[c0..c0 + w].iter_mut().enumerate() {
+                    gf[k] += g[f];
+                }
+                // λ_k = ∂F/∂Θ_k + (∂Θ_{k+1}/∂Θ_k)ᵀ λ_{k+1}   (eq. 37)
+                let a2l = jac_t_lanes(&a2, &lam);
+                // A1ᵀ (Δt/2 λ + Δt²/2 A2ᵀ λ)
+                let mut sa = [[0.0; L]; NX];
+                for i in 0..NX {
+                    for f in 0..L {
+                        sa[i][f] = half_dt * lam[i][f] + half_dt2 * a2l[i][f];
+                    }
+                }
+                let a1s = jac_t_lanes(&a1, &sa);
+                let mut seed = [[0.0; L]; NX];
+                for (f, s) in seeds.iter().enumerate() {
+                    for i in 0..NX {
+                        seed[i][f] = s.dth[k][i];
+                    }
+                }
+                for i in 0..NX {
+                    for f in 0..L {
+                        lam[i][f] = seed[i][f] + lam[i][f] + a1s[i][f] + half_dt * a2l[i][f];
+                    }
+                }
+            }
+        }
+        (0..r)
+            .map(|f| Gradient {
+                tau: std::mem::take(&mut gt[f]),
+                x_r: ev.seeds[f].dxr,
+            })
+            .collect()
+    }
+
+    /// [`Ocp::gradients`] one functional after the other (the sweep before the lanes): the
+    /// reference the lanes must reproduce bit for bit.
+    #[cfg(test)]
+    fn gradients_one_by_one(&self, ev: &Eval, tau: &[f64]) -> Vec<Gradient> {
         let r = ev.seeds.len();
         let last = ev.fwd.states.len() - 1;
         let mut lam: Vec<State> = ev.seeds.iter().map(|s| s.dth[last]).collect();
@@ -809,12 +989,36 @@ impl Ocp {
 
 /// Aᵀ v for a Jacobian A of [`Model::rhs_jac`], whose rows 0–2 are the unit rows e3, e4, e5
 /// (q̇ = d/dt q): the sums of the full product, in the same order, without the exact zeros.
+#[cfg(test)]
 fn jac_t_vec(a: &[[f64; NX]; NX], v: &State) -> State {
     let mut out = [0.0; NX];
     for k in 0..NX {
         let mut acc = if k >= 3 { v[k - 3] } else { 0.0 };
         for i in 3..NX {
             acc += a[i][k] * v[i];
+        }
+        out[k] = acc;
+    }
+    out
+}
+
+/// Functionals one adjoint sweep carries side by side (the Lᵖ problem has 7 or 8).
+pub const ADJOINT_LANES: usize = 8;
+
+/// [`jac_t_vec`] for [`ADJOINT_LANES`] vectors at once, component-major (`v[i][f]`): the same
+/// sums in the same order per lane.
+fn jac_t_lanes(a: &[[f64; NX]; NX], v: &[[f64; ADJOINT_LANES]; NX]) -> [[f64; ADJOINT_LANES]; NX] {
+    let mut out = [[0.0; ADJOINT_LANES]; NX];
+    for k in 0..NX {
+        let mut acc = if k >= 3 {
+            v[k - 3]
+        } else {
+            [0.0; ADJOINT_LANES]
+        };
+        for i in 3..NX {
+            for f in 0..ADJOINT_LANES {
+                acc[f] += a[i][k] * v[i][f];
+            }
         }
         out[k] = acc;
     }
@@ -843,4 +1047,100 @@ fn step_matrix(a1: &[[f64; NX]; NX], a2: &[[f64; NX]; NX], dt: f64) -> [[f64; NX
         m[i][i] += 1.0;
     }
     m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pitch::solver::paper_start;
+
+    fn ocp() -> Ocp {
+        let p = PitcherProfile::load(&crate::profile::resolve("dlr-pitcher", "pitchers")).unwrap();
+        Ocp::new(&p, &p.limits, Mode::Lp)
+    }
+
+    /// The lanes of the adjoint sweep give the numbers of one sweep per functional, bit for bit
+    /// (free and pinned release), and the values-only evaluation completed with its seeds is
+    /// the full evaluation.
+    #[test]
+    fn adjoint_lanes_match_one_by_one() {
+        let mut ocp = ocp();
+        let st = paper_start(&ocp, 1.0);
+        let tau = tau_from_eta(ocp.tau0, &st.eta);
+        let j = ocp.evaluate(&tau, st.x_r_m).unwrap().j;
+        for pin in [None, Some(j)] {
+            ocp.pin_release = pin;
+            let ev = ocp.evaluate(&tau, st.x_r_m).unwrap();
+            let a = ocp.gradients(&ev, &tau);
+            let b = ocp.gradients_one_by_one(&ev, &tau);
+            assert_eq!(a.len(), b.len());
+            for (ga, gb) in a.iter().zip(&b) {
+                assert_eq!(ga.x_r.to_bits(), gb.x_r.to_bits());
+                for (x, y) in ga.tau.iter().zip(&gb.tau) {
+                    assert_eq!(x.to_bits(), y.to_bits());
+                }
+            }
+            let v = ocp.evaluate_values(&tau, st.x_r_m).unwrap();
+            assert_eq!(v.objective.to_bits(), ev.objective.to_bits());
+            assert_eq!(v.g_raw, ev.g_raw);
+            let v = ocp.with_seeds(v, &tau, st.x_r_m).unwrap();
+            assert_eq!(ocp.gradients(&v, &tau), a);
+        }
+    }
+
+    /// The four-chain dot products are `dot`'s, bit for bit (also for rows of other lengths).
+    #[test]
+    fn dots_match_dot() {
+        let f = |i: usize, a: f64| ((i as f64) * a).sin() * 1e3f64.powf(((i * 7) % 5) as f64 - 2.0);
+        let v: Vec<f64> = (0..801).map(|i| f(i, 0.37)).collect();
+        let rows: Vec<Vec<f64>> = (0..11)
+            .map(|r| {
+                (0..801 - 90 * (r % 3 == 2) as usize)
+                    .map(|i| f(i + r, 0.11 * r as f64 + 0.3))
+                    .collect()
+            })
+            .collect();
+        let d = dots(&rows, &v);
+        assert_eq!(d.len(), rows.len());
+        for (r, x) in rows.iter().zip(&d) {
+            assert_eq!(dot(r, &v).to_bits(), x.to_bits());
+        }
+    }
+
+    /// A release line's evaluation cut from the pass over the whole horizon is the evaluation
+    /// of its own pass: the same states, release and values, bit for bit (or the same error).
+    #[test]
+    fn cut_pass_matches_own_pass() {
+        let ocp = ocp();
+        let st = paper_start(&ocp, 1.0);
+        let tau = tau_from_eta(ocp.tau0, &st.eta);
+        let full = simulate_heun(&ocp.model, &ocp.x0, &tau, ocp.dt, f64::NAN, false);
+        assert_eq!(full.states.len(), ocp.n + 1);
+        let mut released = 0;
+        for i in 0..=40 {
+            let x_r = ocp.x_r_max * (2.0 * i as f64 / 40.0 - 1.0);
+            let own = simulate_heun(&ocp.model, &ocp.x0, &tau, ocp.dt, x_r, true);
+            let cut = cut_at_release(&full, x_r, ocp.dt);
+            assert_eq!(own.states, cut.states);
+            assert_eq!(own.tilde, cut.tilde);
+            assert_eq!(own.pos, cut.pos);
+            assert_eq!(own.trig, cut.trig);
+            assert_eq!(own.trig_tilde, cut.trig_tilde);
+            assert_eq!(own.release, cut.release);
+            match (
+                ocp.evaluate_values(&tau, x_r),
+                ocp.evaluate_values_cut(&full, &tau, x_r),
+            ) {
+                (Ok(a), Ok(b)) => {
+                    released += 1;
+                    assert_eq!(a.objective.to_bits(), b.objective.to_bits());
+                    assert_eq!(a.g_raw, b.g_raw);
+                    assert_eq!(a.crossing_gap_m.to_bits(), b.crossing_gap_m.to_bits());
+                }
+                (Err(a), Err(b)) => assert_eq!(a, b),
+                (a, b) => panic!("x_r {x_r}: {:?} vs {:?}", a.err(), b.err()),
+            }
+        }
+        assert!(released > 0);
+    }
 }

@@ -17,7 +17,7 @@
 
 use super::kkt::{EXACT_ROW_KEEP, Factor, factor_lowrank, factor_structured};
 use super::lbfgs::Lbfgs;
-use super::problem::{LinearBounds, Point, evaluate_point};
+use super::problem::{LinearBounds, Point, with_gradients};
 use super::release::PIN_WINDOW;
 use super::report::simulate_tau;
 use super::{Controls, Progress, Solution, SolveError, SolveOptions, SolverEvent, StepStatus};
@@ -333,9 +333,10 @@ impl Optimizer {
     ) -> Result<StepStatus, SolveError> {
         self.stall = 0;
         let n = self.ocp.n;
-        let xt = trial.x;
+        let xt = trial.x.clone();
         self.adjoint_passes += 1;
-        let newpt = evaluate_point(&self.ocp, &xt, true)
+        // the trial's own forward pass, with the adjoint
+        let newpt = with_gradients(&self.ocp, trial)
             .map_err(|e| SolveError::Numerical(format!("accepted point lost: {e}")))?;
         self.step_duals(dir, &xt, &newpt);
         // quasi-Newton update on the nonlinear part of the Lagrangian

@@ -13,7 +13,7 @@
 use super::SolveError;
 use super::lbfgs::{Lbfgs, m0_parts};
 use super::linalg::{SmallLu, Tridiag};
-use crate::pitch::ocp::{StructJac, dot};
+use crate::pitch::ocp::{StructJac, dot, dots};
 use faer::linalg::solvers::Solve;
 use faer::{Mat, Side};
 
@@ -53,7 +53,7 @@ impl Factor {
                 let k = u.len();
                 let mut x = tr.clone();
                 if k > 0 {
-                    let rhs: Vec<f64> = u.iter().map(|c| dot(c, &tr)).collect();
+                    let rhs = dots(u, &tr);
                     let sol = cap.solve(&rhs);
                     for (i, c) in tu.iter().enumerate() {
                         let s = sol[i];
@@ -102,8 +102,10 @@ pub(super) fn factor_lowrank(
     let k = u.len();
     let tu: Vec<Vec<f64>> = u.iter().map(|c| t.solve(c)).collect();
     let mut cap = vec![0.0; k * k];
-    for i in 0..k {
-        for jj in i..k {
+    for jj in 0..k {
+        // u_i · T⁻¹u_jj for i ≤ jj, side by side
+        let utu = dots(&u[..=jj], &tu[jj]);
+        for i in 0..=jj {
             let cinv = if i < mw && jj < mw {
                 -mid[i * mw + jj]
             } else if i == jj {
@@ -111,7 +113,7 @@ pub(super) fn factor_lowrank(
             } else {
                 0.0
             };
-            let v = cinv + dot(&u[i], &tu[jj]);
+            let v = cinv + utu[i];
             cap[i * k + jj] = v;
             cap[jj * k + i] = v;
         }

@@ -10,7 +10,7 @@
 #![allow(clippy::needless_range_loop)] // index loops mirror the equations
 
 use super::linalg::{SmallLu, Tridiag};
-use crate::pitch::ocp::dot;
+use crate::pitch::ocp::{dot, dots};
 use faer::Mat;
 use std::collections::VecDeque;
 
@@ -128,7 +128,7 @@ impl Lbfgs {
         let Some(lu) = lu else {
             return out;
         };
-        let wtv: Vec<f64> = w.iter().map(|c| dot(c, v)).collect();
+        let wtv = dots(w, v);
         let sol = lu.solve(&wtv);
         for (i, col) in w.iter().enumerate() {
             let c = sol[i];

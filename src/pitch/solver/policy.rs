@@ -26,6 +26,7 @@
 use super::ipm::Optimizer;
 use super::report::simulate_ocp;
 use super::{Controls, Progress, Solution, SolveError, SolveOptions, StepStatus, validate_limits};
+use crate::pitch::integrate::simulate_heun;
 use crate::pitch::ocp::{Mode, Ocp, tau_from_eta};
 use crate::pitch::profile::{Limits, PitcherProfile};
 use std::time::{Duration, Instant};
@@ -50,9 +51,19 @@ pub fn paper_start(ocp: &Ocp, sign: f64) -> Controls {
 pub fn best_release_line(ocp: &Ocp, tau: &[f64]) -> Option<f64> {
     let mut best: Option<(f64, f64)> = None;
     let m = 160;
+    // the release line does not change the motion: one pass over the whole horizon serves
+    // every line (`cut_at_release`; a pinned release has its own pass)
+    let full = ocp
+        .pin_release
+        .is_none()
+        .then(|| simulate_heun(&ocp.model, &ocp.x0, tau, ocp.dt, f64::NAN, false));
     for i in 0..=m {
         let x_r = ocp.x_r_max * 0.98 * (2.0 * i as f64 / m as f64 - 1.0);
-        if let Ok(ev) = ocp.evaluate(tau, x_r) {
+        let ev = match &full {
+            Some(full) => ocp.evaluate_values_cut(full, tau, x_r),
+            None => ocp.evaluate_values(tau, x_r),
+        };
+        if let Ok(ev) = ev {
             let feasible = match ocp.mode {
                 Mode::Lp => ev.g_raw.iter().all(|g| *g < 0.0),
                 Mode::Exact => ocp

@@ -23,7 +23,7 @@
 //!   fails; without the margin they found throws the grid calls clear but a finer integration
 //!   of the same torques releases early (Table 2 row 6: 27.1 m by Heun, −0.2 m by RK4 at Δt/8).
 
-use crate::pitch::ocp::{EvalError, Gradient, Mode, Ocp, StructJac};
+use crate::pitch::ocp::{Eval, EvalError, Gradient, Mode, Ocp, StructJac};
 
 // ---------------------------------------------------------------------------------------------
 
@@ -37,6 +37,9 @@ pub(super) struct Point {
     pub(super) grad_f: Vec<f64>,
     pub(super) jac: StructJac,
     pub(super) release: (usize, f64, f64),
+    /// A point evaluated without gradients keeps its evaluation, so that [`with_gradients`]
+    /// adds them without a second forward pass.
+    pub(super) eval: Option<Box<Eval>>,
 }
 
 /// The linear constraints (26) and (45) as one family of slacks s(x) = A x − b > 0 with duals
@@ -141,12 +144,35 @@ impl LinearBounds {
     }
 }
 
+/// The point x evaluated: J, c and, `with_grad`, their gradients.
 pub(super) fn evaluate_point(ocp: &Ocp, x: &[f64], with_grad: bool) -> Result<Point, EvalError> {
+    let n = ocp.n;
+    let ev = if with_grad {
+        ocp.evaluate(&x[..n], x[n])?
+    } else {
+        ocp.evaluate_values(&x[..n], x[n])?
+    };
+    point_from(ocp, x, ev, with_grad)
+}
+
+/// A point of `evaluate_point(ocp, x, false)` with its gradients: the same as
+/// `evaluate_point(ocp, x, true)`, from the forward pass it keeps (the accepted line-search
+/// trial: no second forward pass).
+pub(super) fn with_gradients(ocp: &Ocp, pt: Point) -> Result<Point, EvalError> {
+    let n = ocp.n;
+    match pt.eval {
+        Some(ev) => {
+            let ev = ocp.with_seeds(*ev, &pt.x[..n], pt.x[n])?;
+            point_from(ocp, &pt.x, ev, true)
+        }
+        None => evaluate_point(ocp, &pt.x, true),
+    }
+}
+
+fn point_from(ocp: &Ocp, x: &[f64], ev: Eval, with_grad: bool) -> Result<Point, EvalError> {
     let ground = ocp.release_above_ground;
     let n = ocp.n;
     let tau = &x[..n];
-    let x_r = x[n];
-    let ev = ocp.evaluate(tau, x_r)?;
     let (c, jac, grad_f) = match ocp.mode {
         Mode::Lp => {
             let scales = ocp.lp_scales();
@@ -237,6 +263,7 @@ pub(super) fn evaluate_point(ocp: &Ocp, x: &[f64], with_grad: bool) -> Result<Po
         grad_f,
         jac,
         release: (ev.j, ev.beta, ev.t_r),
+        eval: (!with_grad).then(|| Box::new(ev)),
     })
 }
 

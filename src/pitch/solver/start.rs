@@ -11,7 +11,7 @@
 use super::ipm::Optimizer;
 use super::lbfgs::{Lbfgs, m0_solve};
 use super::policy::{best_release_line, make_ocp, paper_start};
-use super::problem::{LinearBounds, evaluate_point};
+use super::problem::{LinearBounds, evaluate_point, with_gradients};
 use super::{Controls, SolveError, SolveOptions, validate_limits};
 use crate::pitch::ocp::{Ocp, dot, eta_from_tau, tau_from_eta};
 use crate::pitch::profile::{Limits, PitcherProfile};
@@ -101,11 +101,15 @@ impl Optimizer {
             let mut x = tau.clone();
             x.push(x_r);
             forward_passes += 1;
-            match evaluate_point(&ocp, &x, true) {
+            // values first: the gradients only for the attempt that is kept
+            match evaluate_point(&ocp, &x, false) {
                 Ok(p) => {
                     let worst = p.c.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
                     if worst < 0.0 {
-                        found = Some(p);
+                        found = Some(
+                            with_gradients(&ocp, p)
+                                .map_err(|e| SolveError::Evaluation(e.to_string()))?,
+                        );
                         break;
                     }
                     last_reason =
