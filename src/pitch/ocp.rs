@@ -232,8 +232,8 @@ fn time_scaled_norm(u: &[f64], j: usize, beta: f64, dt: f64, p: f64) -> (f64, Ve
 }
 
 /// Plain discrete p-norm (Σ_{k≤j} |u_k|ᵖ + β |u_r|ᵖ)^{1/p} ≥ max |u| on the grid; continuous when
-/// j changes. Returns the norm, ∂/∂u_k and ∂/∂β.
-fn sum_norm(u: &[f64], j: usize, beta: f64, p: f64) -> (f64, Vec<f64>, f64) {
+/// j changes. Returns the norm, ∂/∂u_k and ∂/∂β (without `want_grad`: the norm, no ∂/∂u_k, 0).
+fn sum_norm(u: &[f64], j: usize, beta: f64, p: f64, want_grad: bool) -> (f64, Vec<f64>, f64) {
     let ur = (1.0 - beta) * u[j] + beta * u[j + 1];
     let m = u[..=j].iter().fold(ur.abs(), |acc, v| acc.max(v.abs()));
     let mut du = vec![0.0; j + 2];
@@ -243,6 +243,9 @@ fn sum_norm(u: &[f64], j: usize, beta: f64, p: f64) -> (f64, Vec<f64>, f64) {
     let a = |v: f64| (v.abs() / m).powf(p);
     let s: f64 = u[..=j].iter().map(|&v| a(v)).sum::<f64>() + beta * a(ur);
     let norm = m * s.powf(1.0 / p);
+    if !want_grad {
+        return (norm, Vec::new(), 0.0);
+    }
     let c = norm / (m * s);
     let ap1 = |v: f64| (v.abs() / m).powf(p - 1.0) * v.signum();
     for k in 0..=j {
@@ -501,7 +504,7 @@ impl Ocp {
         // G3: spring range (not in the paper), plain p-norm ≥ max
         if let Some(range) = self.limits.spring_range_rad {
             let u: Vec<f64> = th[..len].iter().map(|s| s[0] - s[1]).collect();
-            let (nrm, du, db) = sum_norm(&u, j, beta, self.p);
+            let (nrm, du, db) = sum_norm(&u, j, beta, self.p, want_seeds);
             g_raw.push(nrm - range);
             if want_seeds {
                 let mut s3 = Seed::new(ns, n);

@@ -100,7 +100,7 @@ pub(super) fn factor_lowrank(
         u.push(jac.rows[row].iter().map(|v| v * s).collect());
     }
     let k = u.len();
-    let tu: Vec<Vec<f64>> = u.iter().map(|c| t.solve(c)).collect();
+    let tu = t.solve_many(&u);
     let mut cap = vec![0.0; k * k];
     for jj in 0..k {
         // u_i · T⁻¹u_jj for i ≤ jj, side by side
@@ -134,7 +134,7 @@ pub(super) fn woodbury(
     let mut u: Vec<Vec<f64>> = w.to_vec();
     u.extend(extra);
     let k = u.len();
-    let tu: Vec<Vec<f64>> = u.iter().map(|c| t.solve(c)).collect();
+    let tu = t.solve_many(&u);
     // Uᵀ T⁻¹ U as one matrix product (one thread: the method is sequential by design)
     let n1 = t.diag.len();
     let um = Mat::<f64>::from_fn(n1, k, |i, c| u[c][i]);

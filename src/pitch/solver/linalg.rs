@@ -60,6 +60,31 @@ impl SmallLu {
     }
 }
 
+#[cfg(test)]
+mod tests {
+    use super::Tridiag;
+
+    /// Four columns side by side are the single solves, bit for bit.
+    #[test]
+    fn solve_many_matches_solve() {
+        let n = 37;
+        let f = |i: usize, a: f64| ((i as f64) * a).sin();
+        let t = Tridiag::new(
+            (0..n).map(|i| 3.0 + f(i, 0.7)).collect(),
+            (0..n).map(|i| 0.9 * f(i, 1.3)).collect(),
+        );
+        let cols: Vec<Vec<f64>> = (0..7)
+            .map(|c| (0..n).map(|i| f(i + c, 0.3 + 0.2 * c as f64)).collect())
+            .collect();
+        let many = t.solve_many(&cols);
+        assert_eq!(many.len(), cols.len());
+        for (c, m) in cols.iter().zip(&many) {
+            let one = t.solve(c);
+            assert!(one.iter().zip(m).all(|(a, b)| a.to_bits() == b.to_bits()));
+        }
+    }
+}
+
 /// Tridiagonal T over τ (diag `d`, off-diagonal `e`, e[k] couples k−1 and k) plus the scalar
 /// x_r entry, factored once (Thomas algorithm).
 pub(super) struct Tridiag {
@@ -98,5 +123,50 @@ impl Tridiag {
             x[k] = (y[k] - self.off[k + 1] * x[k + 1]) / self.m[k];
         }
         x
+    }
+
+    /// [`Tridiag::solve`] for every column, four side by side: per column the same operations
+    /// in the same order (the same numbers), but four independent chains hide the latency of
+    /// the substitutions (one division per entry).
+    pub(super) fn solve_many(&self, cols: &[Vec<f64>]) -> Vec<Vec<f64>> {
+        let n = self.diag.len();
+        let mut out = Vec::with_capacity(cols.len());
+        let mut quads = cols.chunks_exact(4);
+        for q in &mut quads {
+            if q.iter().all(|c| c.len() == n) {
+                out.extend(self.solve4([&q[0], &q[1], &q[2], &q[3]]));
+            } else {
+                out.extend(q.iter().map(|c| self.solve(c)));
+            }
+        }
+        out.extend(quads.remainder().iter().map(|c| self.solve(c)));
+        out
+    }
+
+    /// Four right-hand sides of length n, interleaved ([k][l]) through [`Tridiag::solve`].
+    fn solve4(&self, b: [&[f64]; 4]) -> [Vec<f64>; 4] {
+        let n = self.diag.len();
+        let nt = n - 1;
+        let mut y: Vec<[f64; 4]> = (0..n).map(|k| b.map(|c| c[k])).collect();
+        for k in 1..nt {
+            let c = self.c[k];
+            let prev = y[k - 1];
+            for l in 0..4 {
+                y[k][l] -= c * prev[l];
+            }
+        }
+        let mut x = vec![[0.0; 4]; n];
+        for l in 0..4 {
+            x[nt][l] = y[nt][l] / self.m[nt];
+            x[nt - 1][l] = y[nt - 1][l] / self.m[nt - 1];
+        }
+        for k in (0..nt - 1).rev() {
+            let (o, m) = (self.off[k + 1], self.m[k]);
+            let next = x[k + 1];
+            for l in 0..4 {
+                x[k][l] = (y[k][l] - o * next[l]) / m;
+            }
+        }
+        [0, 1, 2, 3].map(|l| x.iter().map(|r| r[l]).collect())
     }
 }
