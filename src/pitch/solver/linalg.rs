@@ -60,31 +60,6 @@ impl SmallLu {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::Tridiag;
-
-    /// Four columns side by side are the single solves, bit for bit.
-    #[test]
-    fn solve_many_matches_solve() {
-        let n = 37;
-        let f = |i: usize, a: f64| ((i as f64) * a).sin();
-        let t = Tridiag::new(
-            (0..n).map(|i| 3.0 + f(i, 0.7)).collect(),
-            (0..n).map(|i| 0.9 * f(i, 1.3)).collect(),
-        );
-        let cols: Vec<Vec<f64>> = (0..7)
-            .map(|c| (0..n).map(|i| f(i + c, 0.3 + 0.2 * c as f64)).collect())
-            .collect();
-        let many = t.solve_many(&cols);
-        assert_eq!(many.len(), cols.len());
-        for (c, m) in cols.iter().zip(&many) {
-            let one = t.solve(c);
-            assert!(one.iter().zip(m).all(|(a, b)| a.to_bits() == b.to_bits()));
-        }
-    }
-}
-
 /// Tridiagonal T over τ (diag `d`, off-diagonal `e`, e[k] couples k−1 and k) plus the scalar
 /// x_r entry, factored once (Thomas algorithm).
 pub(super) struct Tridiag {
@@ -168,5 +143,30 @@ impl Tridiag {
             }
         }
         [0, 1, 2, 3].map(|l| x.iter().map(|r| r[l]).collect())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Tridiag;
+
+    /// Four columns side by side are the single solves, bit for bit.
+    #[test]
+    fn solve_many_matches_solve() {
+        let n = 37;
+        let f = |i: usize, a: f64| ((i as f64) * a).sin();
+        let t = Tridiag::new(
+            (0..n).map(|i| 3.0 + f(i, 0.7)).collect(),
+            (0..n).map(|i| 0.9 * f(i, 1.3)).collect(),
+        );
+        let cols: Vec<Vec<f64>> = (0..7)
+            .map(|c| (0..n).map(|i| f(i + c, 0.3 + 0.2 * c as f64)).collect())
+            .collect();
+        let many = t.solve_many(&cols);
+        assert_eq!(many.len(), cols.len());
+        for (c, m) in cols.iter().zip(&many) {
+            let one = t.solve(c);
+            assert!(one.iter().zip(m).all(|(a, b)| a.to_bits() == b.to_bits()));
+        }
     }
 }
