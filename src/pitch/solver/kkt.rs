@@ -13,7 +13,7 @@
 use super::SolveError;
 use super::lbfgs::{Lbfgs, m0_parts};
 use super::linalg::{SmallLu, Tridiag};
-use crate::pitch::ocp::{StructJac, dot};
+use crate::pitch::ocp::{StructJac, dot, dots};
 use faer::linalg::solvers::Solve;
 use faer::{Mat, Side};
 
@@ -53,7 +53,7 @@ impl Factor {
                 let k = u.len();
                 let mut x = tr.clone();
                 if k > 0 {
-                    let rhs: Vec<f64> = u.iter().map(|c| dot(c, &tr)).collect();
+                    let rhs = dots(u, &tr);
                     let sol = cap.solve(&rhs);
                     for (i, c) in tu.iter().enumerate() {
                         let s = sol[i];
@@ -100,10 +100,12 @@ pub(super) fn factor_lowrank(
         u.push(jac.rows[row].iter().map(|v| v * s).collect());
     }
     let k = u.len();
-    let tu: Vec<Vec<f64>> = u.iter().map(|c| t.solve(c)).collect();
+    let tu = t.solve_many(&u);
     let mut cap = vec![0.0; k * k];
-    for i in 0..k {
-        for jj in i..k {
+    for jj in 0..k {
+        // u_i · T⁻¹u_jj for i ≤ jj, side by side
+        let utu = dots(&u[..=jj], &tu[jj]);
+        for i in 0..=jj {
             let cinv = if i < mw && jj < mw {
                 -mid[i * mw + jj]
             } else if i == jj {
@@ -111,7 +113,7 @@ pub(super) fn factor_lowrank(
             } else {
                 0.0
             };
-            let v = cinv + dot(&u[i], &tu[jj]);
+            let v = cinv + utu[i];
             cap[i * k + jj] = v;
             cap[jj * k + i] = v;
         }
@@ -132,7 +134,7 @@ pub(super) fn woodbury(
     let mut u: Vec<Vec<f64>> = w.to_vec();
     u.extend(extra);
     let k = u.len();
-    let tu: Vec<Vec<f64>> = u.iter().map(|c| t.solve(c)).collect();
+    let tu = t.solve_many(&u);
     // Uᵀ T⁻¹ U as one matrix product (one thread: the method is sequential by design)
     let n1 = t.diag.len();
     let um = Mat::<f64>::from_fn(n1, k, |i, c| u[c][i]);
