@@ -398,13 +398,12 @@ impl Arm {
         })
     }
 
-    /// A solution's scene: links, ball, the planned path and landing, the ground. `None` when
-    /// the solution cannot be drawn (not simulated: non-finite numbers).
-    pub fn solution_scene(&self, s: &Solution, t_ns: u64) -> Option<Value> {
+    /// The planned path (hand to the release, then the flight) with its distance at the
+    /// landing, and the landing's x; `None` when the plan cannot be drawn.
+    fn plan_entity(&self, s: &Solution) -> Option<(Entity<'static>, f64)> {
         let (pts, flight) = self.plan_path(s)?;
         let land = flight.landing_x();
-        let mut e = self.arm_entities();
-        e.push(Entity {
+        let plan = Entity {
             id: "flight_planned",
             frame: "shoulder",
             locked: false,
@@ -417,7 +416,16 @@ impl Arm {
                 &format!("plan {:.2} m", s.distance_m),
                 PLAN_COLOUR,
             )],
-        });
+        };
+        Some((plan, land))
+    }
+
+    /// A solution's scene: links, ball, the planned path and landing, the ground. `None` when
+    /// the solution cannot be drawn (not simulated: non-finite numbers).
+    pub fn solution_scene(&self, s: &Solution, t_ns: u64) -> Option<Value> {
+        let (plan, land) = self.plan_entity(s)?;
+        let mut e = self.arm_entities();
+        e.push(plan);
         e.push(self.ground(land.min(0.0) - 1.0));
         // a plan has no measured flight: the last throw's is gone
         Some(self.scene(e, &["flight_measured"], t_ns))
@@ -428,23 +436,9 @@ impl Arm {
     pub fn throw_scene(&self, r: &ThrowRecord, flight: &Option<Flight>, t_ns: u64) -> Value {
         let mut e = self.arm_entities();
         let mut far = -1.0f64;
-        if let Some((pts, f)) = self.plan_path(&r.planned) {
-            let land = f.landing_x();
+        if let Some((plan, land)) = self.plan_entity(&r.planned) {
             far = far.min(land - 1.0);
-            e.push(Entity {
-                id: "flight_planned",
-                frame: "shoulder",
-                locked: false,
-                what: "plan",
-                spheres: vec![],
-                lines: vec![line(&pts, PATH_THICKNESS_M, PLAN_COLOUR)],
-                texts: vec![text(
-                    land,
-                    0.4,
-                    &format!("plan {:.2} m", r.planned.distance_m),
-                    PLAN_COLOUR,
-                )],
-            });
+            e.push(plan);
         }
         if let Some(f) = flight {
             let m = &r.measured;
