@@ -6,7 +6,7 @@ Standard library only. It is the starting point for a lab's own driver: keep the
 your robot: command the swing, read the torque sensor and the joint encoder, return the samples.
 
     python3 examples/toy_rig.py [--host 127.0.0.1] [--port 7070] [--token-file FILE]
-                                [--cycle 2.0] [--name toy-hitter]
+                                [--cycle 2.0] [--name toy-hitter] [--arrays json|f64le]
 
 The first line on stdout is `listening tcp://HOST:PORT` (`--port 0` picks a free port).
 Then, in another terminal:
@@ -21,11 +21,13 @@ of the same amplitude. So the console's search converges towards 0.70 m.
 """
 
 import argparse
+import base64
 import hmac
 import json
 import math
 import random
 import socket
+import struct
 import sys
 import threading
 import time
@@ -107,12 +109,24 @@ def encode(msg):
     return (json.dumps(msg, allow_nan=False, separators=(",", ":")) + "\n").encode()
 
 
+def samples(xs, arrays):
+    """One sample array as sent: a JSON array of numbers, or (`f64le`) the doubles'
+    little-endian bytes in base64: exact, about half the size, and fast for the console to read
+    (worth it from a few thousand samples a message)."""
+    if arrays == "f64le":
+        if not all(math.isfinite(x) for x in xs):
+            raise ValueError("a non-finite sample")  # as allow_nan=False does for numbers
+        return {"f64le": base64.b64encode(struct.pack(f"<{len(xs)}d", *xs)).decode("ascii")}
+    return list(xs)
+
+
 class ToyHitter:
     """The robot. Replace `measure` (and the limits) with your own."""
 
-    def __init__(self, name, cycle_s):
+    def __init__(self, name, cycle_s, arrays="json"):
         self.name = name
         self.cycle_s = cycle_s
+        self.arrays = arrays  # how sample arrays are sent: "json" or "f64le"
         self.rate_hz = 5000.0
         self.impact_p_m = [0.5, 0.9]  # reachable impact points from the handle end, m
         self.joint_velocity_rad_s = 4.0  # largest joint velocity, rad/s
@@ -268,12 +282,14 @@ class Connection:
                 break
             self.send({"type": "samples", "id": cmd["id"], "t0_s": t0 + i / self.rig.rate_hz,
                        "rate_hz": self.rig.rate_hz,
-                       "channels": {"torque_nm": torque[i:j], "angle_rad": angle[i:j]}})
+                       "channels": {"torque_nm": samples(torque[i:j], self.rig.arrays),
+                                    "angle_rad": samples(angle[i:j], self.rig.arrays)}})
             i = j
         self.in_motion = False
         self.send({"type": "result", "id": cmd["id"], "time_s": self.clock(),
                    "swing": {"t0_s": t0, "rate_hz": self.rig.rate_hz, "impact_time_s": impact,
-                             "torque_nm": torque, "angle_rad": angle}})
+                             "torque_nm": samples(torque, self.rig.arrays),
+                             "angle_rad": samples(angle, self.rig.arrays)}})
 
     def moving(self):
         return self.in_motion
@@ -373,6 +389,8 @@ def main():
     ap.add_argument("--token-file")
     ap.add_argument("--cycle", type=float, default=2.0, help="seconds per swing cycle (>= 0.4)")
     ap.add_argument("--name", default="toy-hitter")
+    ap.add_argument("--arrays", choices=["json", "f64le"], default="json",
+                    help="sample arrays as JSON numbers or as base64 little-endian doubles")
     a = ap.parse_args()
     if a.cycle < 0.4:
         ap.error("--cycle: expected at least 0.4 s (the record spans 0.16 s around mid-cycle)")
@@ -382,7 +400,7 @@ def main():
             token = f.read().strip()
     elif a.host not in ("127.0.0.1", "::1", "localhost"):
         ap.error("a rig reachable from the network requires --token-file")
-    rig = ToyHitter(a.name, a.cycle)
+    rig = ToyHitter(a.name, a.cycle, a.arrays)
     start = time.monotonic()
     srv = socket.create_server((a.host, a.port))
     host, port = srv.getsockname()[:2]

@@ -11,6 +11,7 @@ use serde_json::{Value, json};
 use std::collections::BTreeSet;
 use std::path::PathBuf;
 
+use swinglab::rig::arrays::ArrayEncoding;
 use swinglab::rig::protocol::{
     self, ConsoleHello, Empty, ErrorCode, ErrorFrame, FromRig, Heartbeat, Message, StopCommand,
     SwingCommand, ThrowCommand, ToRig,
@@ -191,6 +192,18 @@ fn messages_of_the_rust_types_validate_and_malformed_ones_do_not() {
         let v = serde_json::to_value(m).unwrap();
         lines.push(json!({"direction": "from-rig", "message": v, "valid": true}));
         expected.push(true);
+        // sample arrays in the byte form too (what `rig serve` sends by default)
+        if matches!(m, FromRig::Samples(_) | FromRig::Result(_)) {
+            let line = protocol::encode_line_as(m, ArrayEncoding::F64le);
+            assert!(line.contains(r#"{"f64le":""#), "{line}");
+            assert_eq!(
+                &protocol::decode_line::<FromRig>(line.trim_end()).unwrap(),
+                m
+            );
+            let v: Value = serde_json::from_str(&line).unwrap();
+            lines.push(json!({"direction": "from-rig", "message": v, "valid": true}));
+            expected.push(true);
+        }
     }
     // every type in both directions is among them
     let seen = |dir: &str| -> BTreeSet<String> {
@@ -254,7 +267,16 @@ fn messages_of_the_rust_types_validate_and_malformed_ones_do_not() {
         json!({"type": "accepted", "id": 1, "time_s": 0.0, "duration_s": -1.0}),
         json!({"type": "samples", "id": 1, "t0_s": 0.0, "rate_hz": 5000.0,
                "channels": {"torque_nm": ["a"]}}),
+        json!({"type": "samples", "id": 1, "t0_s": 0.0, "rate_hz": 5000.0,
+               "channels": {"torque_nm": {"f64le": "not base64!"}}}),
+        json!({"type": "samples", "id": 1, "t0_s": 0.0, "rate_hz": 5000.0,
+               "channels": {"torque_nm": {"f64le": "AAAAAAAA+D8=", "n": 1}}}),
+        json!({"type": "samples", "id": 1, "t0_s": 0.0, "rate_hz": 5000.0,
+               "channels": {"torque_nm": {"f32le": "AAAAAA=="}}}),
         json!({"type": "result", "id": 1, "time_s": 1.0}),
+        json!({"type": "result", "id": 1, "time_s": 1.0,
+               "swing": {"t0_s": 0, "rate_hz": 1, "impact_time_s": 0,
+                         "torque_nm": {"f64le": ""}, "angle_rad": {"f64le": ""}}}),
         json!({"type": "result", "id": 1, "time_s": 1.0,
                "swing": {"t0_s": 0, "rate_hz": 1, "impact_time_s": 0,
                          "torque_nm": [1], "angle_rad": [1]},
@@ -303,32 +325,46 @@ fn messages_of_the_rust_types_validate_and_malformed_ones_do_not() {
 
 #[test]
 fn the_python_example_rig_speaks_valid_messages() {
-    let r = py(&[
-        "toy",
-        schemas().to_str().unwrap(),
-        root().join("examples/toy_rig.py").to_str().unwrap(),
-    ]);
-    assert_eq!(r["invalid"], json!([]), "{r}");
-    for ty in [
-        "hello",
-        "armed",
-        "disarmed",
-        "accepted",
-        "samples",
-        "result",
-        "error",
-        "stopped",
-        "heartbeat",
-    ] {
-        assert!(
-            r["received"][ty].as_u64().unwrap_or(0) >= 1,
-            "no `{ty}` from the toy rig: {r}"
-        );
-    }
-    // and the Rust side takes every one of them too
-    for m in r["messages"].as_array().unwrap() {
-        if let Err(e) = protocol::decode_line::<FromRig>(&m.to_string()) {
-            panic!("decode_line refused the toy rig's {m}: {e}");
+    // both array forms: Python's struct + base64 is an encoder independent of ours
+    for arrays in ["json", "f64le"] {
+        let r = py(&[
+            "toy",
+            schemas().to_str().unwrap(),
+            root().join("examples/toy_rig.py").to_str().unwrap(),
+            "--arrays",
+            arrays,
+        ]);
+        assert_eq!(r["invalid"], json!([]), "{arrays}: {r}");
+        for ty in [
+            "hello",
+            "armed",
+            "disarmed",
+            "accepted",
+            "samples",
+            "result",
+            "error",
+            "stopped",
+            "heartbeat",
+        ] {
+            assert!(
+                r["received"][ty].as_u64().unwrap_or(0) >= 1,
+                "no `{ty}` from the toy rig ({arrays}): {r}"
+            );
+        }
+        // and the Rust side takes every one of them too, in the form asked for
+        let mut encoded = 0;
+        for m in r["messages"].as_array().unwrap() {
+            if let Err(e) = protocol::decode_line::<FromRig>(&m.to_string()) {
+                panic!("decode_line refused the toy rig's {m}: {e}");
+            }
+            let text = m.to_string();
+            encoded += usize::from(text.contains(r#"{"f64le":""#));
+            if arrays == "json" {
+                assert!(!text.contains("f64le"), "{text}");
+            }
+        }
+        if arrays == "f64le" {
+            assert!(encoded >= 2, "no byte-form arrays from the toy rig: {r}");
         }
     }
 }

@@ -179,39 +179,55 @@ const HITTER: &str = "profile bats/wood-rod\nseed 7\nswing 3\nauto max=12 tol=0.
 
 #[test]
 fn the_served_rig_gives_the_same_hits_as_the_in_process_rig() {
-    let rig = Rig::serve("bats/wood-rod", &["--speed", "1000"]);
     let dir = tempfile::tempdir().unwrap();
-    let net = dir.path().join("net.mcap");
     let sim = dir.path().join("sim.mcap");
-    let o = run(
-        HITTER,
-        &["--rig", &rig.addr, "--record", net.to_str().unwrap()],
-    );
-    assert!(o.status.success(), "{}", text(&o));
     let o = run(HITTER, &["--record", sim.to_str().unwrap()]);
     assert!(o.status.success(), "{}", text(&o));
-    let (a, b) = (hits_on(&net, "sim wood-rod"), hits_on(&sim, "SIMULATED"));
-    assert!(a.len() >= 4, "{} hits", a.len());
-    // bit for bit (serde_json round-trips f64), on the same session times
-    assert_eq!(a, b);
-    assert_eq!(
-        messages(&net, "/hitter/signal"),
-        messages(&sim, "/hitter/signal")
-    );
-    // the first command is the connection, recorded like any other
-    let cmds = messages(&net, "/command");
-    assert_eq!(
-        cmds[0].1["line"].as_str().unwrap(),
-        format!("rig connect {}", rig.addr)
-    );
-    // the rig it ran on is in the recording
-    let events = messages(&net, "/event");
-    assert!(
-        events.iter().any(|(_, e)| e["message"]
-            == "rig: connected to `sim wood-rod` (hitter, simulated, 5000 Hz), arming"),
-        "{events:?}"
-    );
-    mcap_doctor(&net);
+    // both forms of sample arrays: the bytes (the default) and decimal numbers
+    for arrays in ["f64le", "json"] {
+        let rig = Rig::serve("bats/wood-rod", &["--speed", "1000", "--arrays", arrays]);
+        let net = dir.path().join(format!("net-{arrays}.mcap"));
+        let o = run(
+            HITTER,
+            &["--rig", &rig.addr, "--record", net.to_str().unwrap()],
+        );
+        assert!(o.status.success(), "{arrays}: {}", text(&o));
+        assert!(
+            rig.log().contains(&format!("arrays {arrays}")),
+            "{}",
+            rig.log()
+        );
+        let (a, b) = (hits_on(&net, "sim wood-rod"), hits_on(&sim, "SIMULATED"));
+        assert!(a.len() >= 4, "{} hits", a.len());
+        // bit for bit (serde_json round-trips f64; bytes are bytes), on the same session times
+        assert_eq!(a, b, "{arrays}");
+        assert_eq!(
+            messages(&net, "/hitter/signal"),
+            messages(&sim, "/hitter/signal"),
+            "{arrays}"
+        );
+        // the first command is the connection, recorded like any other
+        let cmds = messages(&net, "/command");
+        assert_eq!(
+            cmds[0].1["line"].as_str().unwrap(),
+            format!("rig connect {}", rig.addr)
+        );
+        // the rig it ran on is in the recording
+        let events = messages(&net, "/event");
+        assert!(
+            events.iter().any(|(_, e)| e["message"]
+                == "rig: connected to `sim wood-rod` (hitter, simulated, 5000 Hz), arming"),
+            "{events:?}"
+        );
+        // what the rig sent is recorded as numbers, whichever form it came in
+        let results = messages(&net, "/rig/result");
+        assert!(
+            results[0].1["swing"]["torque_nm"].is_array(),
+            "{:?}",
+            results[0].1["swing"]
+        );
+        mcap_doctor(&net);
+    }
 }
 
 #[test]

@@ -1,4 +1,5 @@
-//! `swinglab rig serve PROFILE [--listen ADDR] [--token-file F] [--speed X] [--fault SPEC]...`:
+//! `swinglab rig serve PROFILE [--listen ADDR] [--token-file F] [--speed X] [--arrays FORM]
+//! [--fault SPEC]...`:
 //! the simulated rig of a profile as a network rig ([`crate::rig::server`], protocol in
 //! `docs/rig-protocol.md`).
 //!
@@ -42,6 +43,10 @@ pub struct ServeArgs {
     /// is the profile's `[rig] swing_duration_s` (default 3 s).
     #[arg(long, value_name = "X", default_value_t = 1.0)]
     pub speed: f64,
+    /// How sample arrays are sent: `f64le` (base64 of little-endian doubles: exact, about half
+    /// the size, fast to read) or `json` (arrays of numbers, for reading the traffic).
+    #[arg(long, value_name = "FORM", default_value = "f64le")]
+    pub arrays: crate::rig::arrays::ArrayEncoding,
     /// Inject a fault (repeatable): drop-after=N, drop-mid=N, kill-mid=N, delay=SECONDS,
     /// nan-samples, nan-result=N, garbage, oversized.
     #[arg(long, value_name = "SPEC")]
@@ -102,6 +107,7 @@ fn serve(a: ServeArgs) -> anyhow::Result<ExitCode> {
             faults: faults.clone(),
             log: Arc::new(|l: &str| errln!("rig serve: {l}")),
             observe,
+            arrays: a.arrays,
         },
     )
     .map_err(anyhow::Error::msg)?;
@@ -111,12 +117,13 @@ fn serve(a: ServeArgs) -> anyhow::Result<ExitCode> {
         out.flush()?;
     }
     errln!(
-        "rig serve: `{}` ({}, {} Hz, heartbeat {} s), speed ×{}{}{}",
+        "rig serve: `{}` ({}, {} Hz, heartbeat {} s), speed ×{}, arrays {}{}{}",
         hello.name,
         hello.kind.name(),
         hello.sensor_rate_hz,
         hello.heartbeat_period_s,
         a.speed,
+        a.arrays.name(),
         if a.token_file.is_some() {
             ", token required"
         } else {

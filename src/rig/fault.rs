@@ -13,6 +13,7 @@
 //! | `garbage` | sends, at the start of every motion: a line that is not JSON, a JSON array, an unknown `type`, a line that is not UTF-8 |
 //! | `oversized` | sends, at the start of every motion, one line one byte longer than [`MAX_LINE_BYTES`] |
 
+use super::arrays::ArrayEncoding;
 use super::protocol::{self, FromRig, MAX_LINE_BYTES};
 
 /// One injected fault (see the module docs).
@@ -118,15 +119,21 @@ impl Faults {
         })
     }
 
-    /// The bytes to send for `frame` (normally its line), and what to do after them.
-    pub fn outgoing(&mut self, frame: &FromRig) -> (Vec<Vec<u8>>, Option<Action>) {
+    /// The bytes to send for `frame` (normally its line, sample arrays as `arrays`; a NaN fault
+    /// writes its frame with JSON numbers, where `NaN` is what a careless peer sends), and what
+    /// to do after them.
+    pub fn outgoing(
+        &mut self,
+        frame: &FromRig,
+        arrays: ArrayEncoding,
+    ) -> (Vec<Vec<u8>>, Option<Action>) {
         let mut lines = Vec::new();
         let mut then = None;
         match frame {
             FromRig::Accepted(_) => {
                 self.motions += 1;
                 self.fired_mid = false;
-                lines.push(protocol::encode_line(frame).into_bytes());
+                lines.push(protocol::encode_line_as(frame, arrays).into_bytes());
                 if self.list.contains(&Fault::Garbage) {
                     lines.push(b"this line is not JSON\n".to_vec());
                     lines.push(b"[1, 2, 3]\n".to_vec());
@@ -169,7 +176,7 @@ impl Faults {
                     }
                     lines.push(with_nan(&FromRig::Result(r)));
                 } else {
-                    lines.push(protocol::encode_line(frame).into_bytes());
+                    lines.push(protocol::encode_line_as(frame, arrays).into_bytes());
                 }
                 if !self.fired_after && self.list.contains(&Fault::DropAfter(n)) {
                     self.fired_after = true;
@@ -179,7 +186,7 @@ impl Faults {
             }
             _ => {}
         }
-        lines.push(protocol::encode_line(frame).into_bytes());
+        lines.push(protocol::encode_line_as(frame, arrays).into_bytes());
         (lines, then)
     }
 
@@ -242,11 +249,14 @@ mod tests {
     #[test]
     fn injected_frames_are_refused_by_the_protocol_as_intended() {
         let mut f = Faults::new(vec![Fault::Garbage, Fault::Oversized, Fault::NanSamples]);
-        let (lines, then) = f.outgoing(&FromRig::Accepted(Accepted {
-            id: 1,
-            time_s: 0.0,
-            duration_s: 3.0,
-        }));
+        let (lines, then) = f.outgoing(
+            &FromRig::Accepted(Accepted {
+                id: 1,
+                time_s: 0.0,
+                duration_s: 3.0,
+            }),
+            ArrayEncoding::F64le,
+        );
         assert_eq!(then, None);
         assert_eq!(lines.len(), 6);
         let codes: Vec<ErrorCode> = lines[1..5]
@@ -277,13 +287,17 @@ mod tests {
         );
         let mut ch = std::collections::BTreeMap::new();
         ch.insert("torque_nm".to_string(), vec![1.0, 2.0]);
-        let (lines, _) = f.outgoing(&FromRig::Samples(SamplesChunk {
-            id: 1,
-            t0_s: 0.0,
-            rate_hz: 5000.0,
-            channels: ch,
-        }));
+        let (lines, _) = f.outgoing(
+            &FromRig::Samples(SamplesChunk {
+                id: 1,
+                t0_s: 0.0,
+                rate_hz: 5000.0,
+                channels: ch,
+            }),
+            ArrayEncoding::F64le,
+        );
         let text = String::from_utf8(lines[0].clone()).unwrap();
+        // the NaN fault writes numbers whatever the rig's encoding
         assert!(text.contains("[NaN,2.0]"), "{text}");
         let e = protocol::decode_line::<FromRig>(text.trim_end()).unwrap_err();
         assert_eq!((e.code, e.id), (ErrorCode::BadMessage, Some(1)));

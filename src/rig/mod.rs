@@ -20,6 +20,7 @@
 //! Everything above the rig (features, fit, controller, optimiser, recording, views) is the same
 //! code for every rig: the engine only ever sees protocol messages.
 
+pub mod arrays;
 pub mod client;
 pub mod fault;
 pub mod link;
@@ -65,6 +66,7 @@ pub trait RigLink: Send {
 /// and a zero swing cycle (no modelled motion time), minus the simulated rig's own computation
 /// of the swing (measured on the same commands in this thread); a `stop` → `stopped` round trip.
 pub fn bench(report: &mut dyn FnMut(&str, f64, &str)) {
+    use arrays::ArrayEncoding;
     use protocol::{FromRig, MotionResult, SwingResult};
     use rand::SeedableRng;
     use rand_distr::{Distribution, Normal};
@@ -102,39 +104,56 @@ pub fn bench(report: &mut dyn FnMut(&str, f64, &str)) {
         }),
         throw: None,
     });
-    let line = protocol::encode_line(&frame);
-    let text = line.trim_end();
     let reps = 21;
-    let mut enc = Vec::new();
-    let mut dec = Vec::new();
-    let mut exact = true;
-    for _ in 0..reps {
-        let t = Instant::now();
-        let l = protocol::encode_line(&frame);
-        enc.push(t.elapsed().as_secs_f64());
-        std::hint::black_box(l);
-        let t = Instant::now();
-        let back = protocol::decode_line::<FromRig>(text);
-        dec.push(t.elapsed().as_secs_f64());
-        exact &= back.as_ref().ok() == Some(&frame);
+    for arrays in [ArrayEncoding::F64le, ArrayEncoding::Json] {
+        let line = protocol::encode_line_as(&frame, arrays);
+        let text = line.trim_end();
+        let mut enc = Vec::new();
+        let mut dec = Vec::new();
+        let mut exact = true;
+        for _ in 0..reps {
+            let t = Instant::now();
+            let l = protocol::encode_line_as(&frame, arrays);
+            enc.push(t.elapsed().as_secs_f64());
+            std::hint::black_box(l);
+            let t = Instant::now();
+            let back = protocol::decode_line::<FromRig>(text);
+            dec.push(t.elapsed().as_secs_f64());
+            exact &= back.as_ref().ok() == Some(&frame);
+        }
+        let form = arrays.name();
+        report(
+            &format!("rig/decode_swing_result_10s_5kHz_2ch_{form}"),
+            median(dec),
+            &format!(
+                "median of {reps}: {} bytes, {} samples as {form}, decode_line incl. checks; \
+                 round trip bit-identical: {exact}",
+                line.len(),
+                2 * n
+            ),
+        );
+        report(
+            &format!("rig/encode_swing_result_10s_5kHz_2ch_{form}"),
+            median(enc),
+            &format!("median of {reps}: encode_line_as {form}"),
+        );
     }
-    report(
-        "rig/decode_swing_result_10s_5kHz_2ch",
-        median(dec),
-        &format!(
-            "median of {reps}: {} bytes, {} numbers, decode_line incl. checks; round trip \
-             bit-identical: {exact}",
-            line.len(),
-            2 * n
-        ),
-    );
-    report(
-        "rig/encode_swing_result_10s_5kHz_2ch",
-        median(enc),
-        &format!("median of {reps}: encode_line"),
-    );
 
-    // --- loopback round trip of a swing through the server and the client
+    // --- loopback round trip of a swing through the server and the client, per array form
+    for arrays in [ArrayEncoding::F64le, ArrayEncoding::Json] {
+        loopback(arrays, report, &median);
+    }
+}
+
+/// The loopback part of [`bench`] with the server writing sample arrays as `arrays`.
+fn loopback(
+    arrays: arrays::ArrayEncoding,
+    report: &mut dyn FnMut(&str, f64, &str),
+    median: &dyn Fn(Vec<f64>) -> f64,
+) {
+    use protocol::FromRig;
+    use std::time::Instant;
+    let form = arrays.name();
     let path = crate::profile::resolve("wood-rod", "bats");
     let profile = match crate::bat::BatProfile::load(&path) {
         Ok(p) => p,
@@ -153,6 +172,7 @@ pub fn bench(report: &mut dyn FnMut(&str, f64, &str)) {
         served,
         server::ServeOptions {
             speed: f64::INFINITY,
+            arrays,
             ..server::ServeOptions::default()
         },
     )
@@ -222,11 +242,11 @@ pub fn bench(report: &mut dyn FnMut(&str, f64, &str)) {
     }
     let (tm, cm) = (median(total), median(compute));
     report(
-        "rig/loopback_swing_round_trip",
+        &format!("rig/loopback_swing_round_trip_{form}"),
         tm - cm,
         &format!(
             "median of {reps}: send → result {:.3} ms minus the rig's own computation {:.3} ms \
-             (send → accepted {:.3} ms); zero cycle time, speed ∞, samples streamed",
+             (send → accepted {:.3} ms); zero cycle time, speed ∞, samples streamed as {form}",
             tm * 1e3,
             cm * 1e3,
             median(accept) * 1e3
@@ -249,7 +269,7 @@ pub fn bench(report: &mut dyn FnMut(&str, f64, &str)) {
     if !stops.is_empty() {
         let k = stops.len();
         report(
-            "rig/loopback_stop_round_trip",
+            &format!("rig/loopback_stop_round_trip_{form}"),
             median(stops),
             &format!("median of {k}: `stop` sent → `stopped` received, idle rig"),
         );

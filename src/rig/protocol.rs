@@ -34,8 +34,9 @@ use std::collections::BTreeMap;
 /// The protocol version this build speaks (sent in both `hello`s).
 pub const PROTOCOL_VERSION: u32 = 1;
 
-/// Longest accepted line, bytes. A 10 s, 5 kHz, two-channel swing result is about 2.2 MB of JSON
-/// (100 000 numbers of ~22 characters); 16 MiB leaves room for faster sensors while bounding the
+/// Longest accepted line, bytes. A 10 s, 5 kHz, two-channel swing result is about 2 MB of JSON
+/// numbers (100 000 of ~20 characters), 1.1 MB in the byte form ([`super::arrays`]); 16 MiB
+/// leaves room for faster sensors while bounding the
 /// memory a misbehaving peer can make us hold.
 pub const MAX_LINE_BYTES: usize = 16 * 1024 * 1024;
 
@@ -286,6 +287,8 @@ pub struct SamplesChunk {
     pub id: u64,
     pub t0_s: f64,
     pub rate_hz: f64,
+    /// Each channel a JSON array of numbers or `{"f64le": …}` ([`super::arrays`]).
+    #[serde(with = "super::arrays::channels")]
     pub channels: BTreeMap<String, Vec<f64>>,
 }
 
@@ -309,7 +312,9 @@ pub struct SwingResult {
     pub rate_hz: f64,
     /// When the ball was struck (the rig's contact detection or its commanded impact instant).
     pub impact_time_s: f64,
+    #[serde(with = "super::arrays")]
     pub torque_nm: Vec<f64>,
+    #[serde(with = "super::arrays")]
     pub angle_rad: Vec<f64>,
     /// Ball exit speed, when the rig has motion capture.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -322,12 +327,19 @@ pub struct SwingResult {
 pub struct ThrowResult {
     pub t0_s: f64,
     pub rate_hz: f64,
+    #[serde(with = "super::arrays")]
     pub torque_nm: Vec<f64>,
+    #[serde(with = "super::arrays")]
     pub motor_angle_rad: Vec<f64>,
+    #[serde(with = "super::arrays")]
     pub motor_speed_rad_s: Vec<f64>,
+    #[serde(with = "super::arrays")]
     pub link1_angle_rad: Vec<f64>,
+    #[serde(with = "super::arrays")]
     pub link2_angle_rad: Vec<f64>,
+    #[serde(with = "super::arrays")]
     pub link1_rate_rad_s: Vec<f64>,
+    #[serde(with = "super::arrays")]
     pub link2_rate_rad_s: Vec<f64>,
     /// When the ball left the hand; absent if it was never released.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -802,8 +814,17 @@ fn seed(s: Option<u64>) -> Result<(), String> {
     }
 }
 
-/// One message as one line (JSON + `\n`).
+/// One message as one line (JSON + `\n`), sample arrays as JSON numbers.
 pub fn encode_line<T: Serialize>(msg: &T) -> String {
+    encode_line_as(msg, super::arrays::ArrayEncoding::Json)
+}
+
+/// One message as one line, sample arrays in the given form ([`super::arrays`]).
+pub fn encode_line_as<T: Serialize>(msg: &T, arrays: super::arrays::ArrayEncoding) -> String {
+    super::arrays::with_encoding(arrays, || encode_line_json(msg))
+}
+
+fn encode_line_json<T: Serialize>(msg: &T) -> String {
     // serde_json cannot fail on these types (string keys, finite numbers are checked before
     // sending; a non-finite number serialises as `null` and is refused by the peer).
     let mut s = serde_json::to_string(msg).unwrap_or_else(|e| {
@@ -1362,6 +1383,37 @@ mod tests {
         )
         .unwrap_err();
         assert_eq!((e.code, e.id), (ErrorCode::BadMessage, Some(3)));
+    }
+
+    #[test]
+    fn byte_form_arrays_are_checked_like_numbers() {
+        let nan = super::super::arrays::f64le_base64(&[1.0, f64::NAN]);
+        let two = super::super::arrays::f64le_base64(&[1.0, 2.0]);
+        let line = |torque: &str, angle: &str| {
+            format!(
+                r#"{{"type":"result","id":4,"time_s":1,"swing":{{"t0_s":0,"rate_hz":5000,"impact_time_s":0,"torque_nm":{{"f64le":"{torque}"}},"angle_rad":{angle}}}}}"#
+            )
+        };
+        let ok = decode_line::<FromRig>(&line(&two, "[3,4]")).unwrap();
+        let FromRig::Result(r) = ok else { panic!() };
+        assert_eq!(r.swing.unwrap().torque_nm, [1.0, 2.0]);
+        let e = decode_line::<FromRig>(&line(&nan, "[3,4]")).unwrap_err();
+        assert_eq!((e.code, e.id), (ErrorCode::BadMessage, Some(4)));
+        assert!(
+            e.text
+                .contains("swing.torque_nm[1]: expected a finite number"),
+            "{}",
+            e.text
+        );
+        let e = decode_line::<FromRig>(&line(&two, "[3]")).unwrap_err();
+        assert!(e.text.contains("samples"), "{}", e.text);
+        let e = decode_line::<FromRig>(&line("AAAA", "[3,4]")).unwrap_err();
+        assert_eq!((e.code, e.id), (ErrorCode::BadMessage, Some(4)));
+        assert!(
+            e.text.contains("not a whole number of 8-byte doubles"),
+            "{}",
+            e.text
+        );
     }
 
     #[test]

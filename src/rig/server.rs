@@ -30,6 +30,7 @@
 //!   answered `busy`.
 //! - **Faults** for tests: [`super::fault`].
 
+use super::arrays::ArrayEncoding;
 use super::fault::{Action, Fault, Faults};
 use super::protocol::{
     self, DecodeError, ErrorCode, ErrorFrame, FromRig, Heartbeat, Line, LineReader,
@@ -71,6 +72,9 @@ pub struct ServeOptions {
     pub log: Arc<dyn Fn(&str) + Send + Sync>,
     /// Sees every frame the rig sends, as it goes out (`rig serve --live` publishes them).
     pub observe: Option<Observer>,
+    /// How sample arrays are written ([`super::arrays`]): bytes by default, exact and cheap to
+    /// read; `json` for traffic a person reads.
+    pub arrays: ArrayEncoding,
 }
 
 /// A watcher of the frames a served rig sends (with the rig's clock, s); it must not block.
@@ -85,6 +89,7 @@ impl Default for ServeOptions {
             faults: Vec::new(),
             log: Arc::new(|_: &str| {}),
             observe: None,
+            arrays: ArrayEncoding::F64le,
         }
     }
 }
@@ -149,6 +154,7 @@ struct Shared {
     active_cv: Condvar,
     log: Arc<dyn Fn(&str) + Send + Sync>,
     observe: Option<Observer>,
+    arrays: ArrayEncoding,
 }
 
 impl Shared {
@@ -182,7 +188,7 @@ impl Conn {
         {
             o(f, self.sh.clock_s());
         }
-        self.send_bytes(protocol::encode_line(f).as_bytes());
+        self.send_bytes(protocol::encode_line_as(f, self.sh.arrays).as_bytes());
     }
 
     fn send_bytes(&self, b: &[u8]) {
@@ -305,6 +311,7 @@ impl Server {
             active_cv: Condvar::new(),
             log: opts.log.clone(),
             observe: opts.observe.clone(),
+            arrays: opts.arrays,
         });
         let sh = shared.clone();
         let faults = Faults::new(opts.faults.clone());
@@ -672,7 +679,7 @@ fn run_rig(mut rig: SimRig, rx: Receiver<Job>, sh: Arc<Shared>, faults: Faults, 
             {
                 o(&f, sh.clock_s()); // the frame as meant (before any injected fault)
             }
-            let (lines, then) = faults.borrow_mut().outgoing(&f);
+            let (lines, then) = faults.borrow_mut().outgoing(&f, sh.arrays);
             if let Some(c) = &conn {
                 for l in &lines {
                     c.send_bytes(l);

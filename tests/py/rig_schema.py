@@ -6,8 +6,10 @@ Usage:
                                                schema with $id, title, additionalProperties false
   rig_schema.py validate SCHEMA_DIR FILE    -> FILE: JSON lines {"direction", "message", "valid"};
                                                JSON: per line whether the schema agrees
-  rig_schema.py toy SCHEMA_DIR TOY_RIG      -> drives examples/toy_rig.py as a console would and
-                                               validates every line both ways; JSON report
+  rig_schema.py toy SCHEMA_DIR TOY_RIG [ARG...]
+                                            -> drives examples/toy_rig.py (with ARGs) as a console
+                                               would and validates every line both ways; JSON
+                                               report
 """
 import json
 import os
@@ -116,9 +118,9 @@ class Console:
         raise TimeoutError("no such message from the toy rig")
 
 
-def toy(schema_dir, toy_path):
+def toy(schema_dir, toy_path, extra=()):
     vals = validators(schema_dir)
-    proc = subprocess.Popen([sys.executable, toy_path, "--port", "0", "--cycle", "0.4"],
+    proc = subprocess.Popen([sys.executable, toy_path, "--port", "0", "--cycle", "0.4", *extra],
                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     try:
         first = proc.stdout.readline().split()
@@ -170,6 +172,6 @@ if __name__ == "__main__":
     elif cmd == "validate":
         validate(sys.argv[2], sys.argv[3])
     elif cmd == "toy":
-        toy(sys.argv[2], sys.argv[3])
+        toy(sys.argv[2], sys.argv[3], sys.argv[4:])
     else:
         raise SystemExit(__doc__)
