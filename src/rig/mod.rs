@@ -60,8 +60,9 @@ pub trait RigLink: Send {
     fn close(&mut self);
 }
 
-/// Benchmarks of the rig protocol (`swinglab bench --only rig`), medians of repeated runs:
-/// decoding (and encoding) a 10 s, 5 kHz, two-channel swing result; the loopback round trip of a
+/// Benchmarks of the rig protocol (`swinglab bench --only rig`), medians of repeated runs, each
+/// for both forms of sample arrays ([`arrays`]): decoding (and encoding) a 10 s, 5 kHz,
+/// two-channel swing result; the loopback round trip of a
 /// swing through `rig serve`'s server and the network client, with the server at infinite speed
 /// and a zero swing cycle (no modelled motion time), minus the simulated rig's own computation
 /// of the swing (measured on the same commands in this thread); a `stop` → `stopped` round trip.
