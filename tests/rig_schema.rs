@@ -335,17 +335,8 @@ fn the_python_example_rig_speaks_valid_messages() {
             arrays,
         ]);
         assert_eq!(r["invalid"], json!([]), "{arrays}: {r}");
-        for ty in [
-            "hello",
-            "armed",
-            "disarmed",
-            "accepted",
-            "samples",
-            "result",
-            "error",
-            "stopped",
-            "heartbeat",
-        ] {
+        // every message type a rig sends
+        for ty in FromRig::TYPES {
             assert!(
                 r["received"][ty].as_u64().unwrap_or(0) >= 1,
                 "no `{ty}` from the toy rig ({arrays}): {r}"
