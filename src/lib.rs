@@ -10,6 +10,7 @@
 //! - [`record`]: MCAP recording (a subscriber to engine events), recovery and reading.
 //! - [`rig`]: the robot as a replaceable part: the rig protocol, the simulated rig, the links.
 //! - [`tui`], [`cli`]: the shells.
+//! - [`compute`]: how threads that run the models and the optimiser start.
 //!
 //! Pure library code (everything but `tui`, `cli` and `record`'s file I/O) has no terminal,
 //! file or clock inside.
@@ -34,6 +35,7 @@ macro_rules! errprint {
 
 pub mod bat;
 pub mod cli;
+pub mod compute;
 pub mod hitter;
 pub mod live;
 pub mod pitch;

@@ -39,31 +39,29 @@ impl SimLink {
         let (tx, rx) = channel::<Job>();
         let stop = Arc::new(AtomicBool::new(false));
         let flag = stop.clone();
-        let thread = std::thread::Builder::new()
-            .name("sim-rig".into())
-            .spawn(move || {
-                while let Ok(job) = rx.recv() {
-                    match job {
-                        Job::Sensor(s) => rig.set_sensor(s),
-                        Job::Msg(msg) => {
-                            if matches!(msg, ToRig::Stop(_)) {
-                                flag.store(false, Ordering::SeqCst);
-                            }
-                            // In process the modelled time passes at once; a stop raised while
-                            // the motion is computed halts it at its next stretch.
-                            let mut pace = |_secs: f64| {
-                                if flag.load(Ordering::SeqCst) {
-                                    Pace::Stopped(0.0)
-                                } else {
-                                    Pace::Elapsed
-                                }
-                            };
-                            rig.handle(&msg, &mut |f| sink(RigEvent::Frame(f)), &mut pace);
+        let thread = crate::compute::spawn("sim-rig", move || {
+            while let Ok(job) = rx.recv() {
+                match job {
+                    Job::Sensor(s) => rig.set_sensor(s),
+                    Job::Msg(msg) => {
+                        if matches!(msg, ToRig::Stop(_)) {
+                            flag.store(false, Ordering::SeqCst);
                         }
+                        // In process the modelled time passes at once; a stop raised while
+                        // the motion is computed halts it at its next stretch.
+                        let mut pace = |_secs: f64| {
+                            if flag.load(Ordering::SeqCst) {
+                                Pace::Stopped(0.0)
+                            } else {
+                                Pace::Elapsed
+                            }
+                        };
+                        rig.handle(&msg, &mut |f| sink(RigEvent::Frame(f)), &mut pace);
                     }
                 }
-            })
-            .map_err(|e| format!("cannot start the simulated rig's thread: {e}"))?;
+            }
+        })
+        .map_err(|e| format!("cannot start the simulated rig's thread: {e}"))?;
         Ok(Self {
             tx: Some(tx),
             stop,

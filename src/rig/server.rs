@@ -316,9 +316,7 @@ impl Server {
         let sh = shared.clone();
         let faults = Faults::new(opts.faults.clone());
         let speed = opts.speed;
-        std::thread::Builder::new()
-            .name("rig-serve-rig".into())
-            .spawn(move || run_rig(rig, rx, sh, faults, speed))
+        crate::compute::spawn("rig-serve-rig", move || run_rig(rig, rx, sh, faults, speed))
             .map_err(|e| format!("cannot start the rig's thread: {e}"))?;
         Ok(Self {
             listener,

@@ -267,79 +267,77 @@ impl PitcherState {
             }
         };
         let cancel = self.cancel.clone();
-        let spawn = std::thread::Builder::new()
-            .name("pitch-optimiser".into())
-            .spawn(move || {
-                let msg = match job {
-                    Job::Steps(mut opt, n) => {
-                        let mut done = 0usize;
-                        let status = loop {
-                            if cancel.load(Ordering::SeqCst) {
-                                break Ok(StepStatus::Stopped("cancelled".into()));
-                            }
-                            let before = opt.progress().iteration;
-                            match opt.step() {
-                                Ok(s) => {
-                                    done += 1;
-                                    // a step that only reports the end (converged, cap, ...)
-                                    // took no iteration: nothing new to show or record
-                                    let p = opt.progress();
-                                    if p.iteration != before {
-                                        sink(WorkerMsg::Progress(p));
-                                    }
-                                    match s {
-                                        StepStatus::Continue if done < n => {}
-                                        other => break Ok(other),
-                                    }
-                                }
-                                Err(e) => break Err(e.to_string()),
-                            }
-                        };
-                        let solution = Box::new(opt.solution());
-                        WorkerMsg::Done {
-                            optimizer: Some(opt),
-                            status,
-                            solution,
+        let spawn = crate::compute::spawn("pitch-optimiser", move || {
+            let msg = match job {
+                Job::Steps(mut opt, n) => {
+                    let mut done = 0usize;
+                    let status = loop {
+                        if cancel.load(Ordering::SeqCst) {
+                            break Ok(StepStatus::Stopped("cancelled".into()));
                         }
-                    }
-                    Job::Solve {
-                        profile,
-                        limits,
-                        start,
-                        opts,
-                    } => {
-                        let mut on_progress = |p: &Progress| {
-                            sink(WorkerMsg::Progress(p.clone()));
-                        };
-                        match crate::pitch::solve(
-                            &profile,
-                            &limits,
-                            start.as_ref(),
-                            *opts,
-                            &mut on_progress,
-                        ) {
-                            Ok(sol) => {
-                                let status = if sol.converged {
-                                    StepStatus::Converged
-                                } else if cancel.load(Ordering::SeqCst) {
-                                    StepStatus::Stopped("cancelled".into())
-                                } else if sol.warnings.is_empty() {
-                                    StepStatus::Stopped("not converged".into())
-                                } else {
-                                    StepStatus::Stopped(sol.warnings.join("; "))
-                                };
-                                WorkerMsg::Done {
-                                    optimizer: None,
-                                    status: Ok(status),
-                                    solution: Box::new(sol),
+                        let before = opt.progress().iteration;
+                        match opt.step() {
+                            Ok(s) => {
+                                done += 1;
+                                // a step that only reports the end (converged, cap, ...)
+                                // took no iteration: nothing new to show or record
+                                let p = opt.progress();
+                                if p.iteration != before {
+                                    sink(WorkerMsg::Progress(p));
+                                }
+                                match s {
+                                    StepStatus::Continue if done < n => {}
+                                    other => break Ok(other),
                                 }
                             }
-                            Err(e) => WorkerMsg::Failed(format!("optimiser failed: {e}")),
+                            Err(e) => break Err(e.to_string()),
                         }
+                    };
+                    let solution = Box::new(opt.solution());
+                    WorkerMsg::Done {
+                        optimizer: Some(opt),
+                        status,
+                        solution,
                     }
-                };
-                sink(msg);
-            });
+                }
+                Job::Solve {
+                    profile,
+                    limits,
+                    start,
+                    opts,
+                } => {
+                    let mut on_progress = |p: &Progress| {
+                        sink(WorkerMsg::Progress(p.clone()));
+                    };
+                    match crate::pitch::solve(
+                        &profile,
+                        &limits,
+                        start.as_ref(),
+                        *opts,
+                        &mut on_progress,
+                    ) {
+                        Ok(sol) => {
+                            let status = if sol.converged {
+                                StepStatus::Converged
+                            } else if cancel.load(Ordering::SeqCst) {
+                                StepStatus::Stopped("cancelled".into())
+                            } else if sol.warnings.is_empty() {
+                                StepStatus::Stopped("not converged".into())
+                            } else {
+                                StepStatus::Stopped(sol.warnings.join("; "))
+                            };
+                            WorkerMsg::Done {
+                                optimizer: None,
+                                status: Ok(status),
+                                solution: Box::new(sol),
+                            }
+                        }
+                        Err(e) => WorkerMsg::Failed(format!("optimiser failed: {e}")),
+                    }
+                }
+            };
+            sink(msg);
+        });
         if let Err(e) = spawn {
             return Err(format!("cannot start the optimiser thread: {e}"));
         }
