@@ -191,6 +191,19 @@ pub const CROSSING_SMOOTH_M: f64 = 1e-4;
 pub const CROSSING_MARGIN_X_M: f64 = 1e-3;
 pub const CROSSING_MARGIN_Y_M: f64 = 2.5e-5;
 
+/// xᵖ for 0 ≤ x ≤ 1 (a ratio |u_k|/max|u| of the Lᵖ norms): for a whole-number p (the
+/// profiles' p = 100; `discretisation.p` is at most 1000) by repeated squaring (`powi`, ~10
+/// multiplications, several times cheaper than `powf`'s exp-log — these are most of the cost of
+/// evaluating the norms at every grid point of every pass), else `powf`. The two agree to a few
+/// ulps.
+fn pow_ratio(x: f64, p: f64) -> f64 {
+    if p.fract() == 0.0 && p.abs() <= 1024.0 {
+        x.powi(p as i32)
+    } else {
+        x.powf(p)
+    }
+}
+
 /// Time-scaled discrete Lᵖ norm (29) of u_0..u_{j+1}, with the partial step to t_r; returns the
 /// norm, ∂/∂u_k and ∂/∂β.
 fn time_scaled_norm(u: &[f64], j: usize, beta: f64, dt: f64, p: f64) -> (f64, Vec<f64>, f64) {
@@ -209,7 +222,7 @@ fn time_scaled_norm(u: &[f64], j: usize, beta: f64, dt: f64, p: f64) -> (f64, Ve
         return (0.0, du, 0.0);
     }
     // |u/m|^(p−1) once per point; |u/m|^p = |u/m|^(p−1)·|u/m| (one pow per point, not two)
-    let ap1 = |v: f64| (v.abs() / m).powf(p - 1.0);
+    let ap1 = |v: f64| pow_ratio(v.abs() / m, p - 1.0);
     let pm1: Vec<f64> = u[..=j].iter().map(|&v| ap1(v)).collect();
     let pm1_r = ap1(ur);
     let a = |k: usize| pm1[k] * (u[k].abs() / m);
@@ -240,14 +253,14 @@ fn sum_norm(u: &[f64], j: usize, beta: f64, p: f64, want_grad: bool) -> (f64, Ve
     if m == 0.0 {
         return (0.0, du, 0.0);
     }
-    let a = |v: f64| (v.abs() / m).powf(p);
+    let a = |v: f64| pow_ratio(v.abs() / m, p);
     let s: f64 = u[..=j].iter().map(|&v| a(v)).sum::<f64>() + beta * a(ur);
     let norm = m * s.powf(1.0 / p);
     if !want_grad {
         return (norm, Vec::new(), 0.0);
     }
     let c = norm / (m * s);
-    let ap1 = |v: f64| (v.abs() / m).powf(p - 1.0) * v.signum();
+    let ap1 = |v: f64| pow_ratio(v.abs() / m, p - 1.0) * v.signum();
     for k in 0..=j {
         du[k] = c * ap1(u[k]);
     }
@@ -734,79 +747,115 @@ impl Ocp {
     /// built once per step for all of them, and each lane does exactly the arithmetic of a
     /// sweep of its own, in the same order (the same numbers).
     pub fn gradients(&self, ev: &Eval, tau: &[f64]) -> Vec<Gradient> {
-        const L: usize = ADJOINT_LANES;
         assert!(
             ev.has_seeds,
             "gradients of an Eval without seeds (see Ocp::with_seeds)"
         );
-        let r = ev.seeds.len();
-        let last = ev.fwd.states.len() - 1;
-        let mut gt: Vec<Vec<f64>> = ev.seeds.iter().map(|s| s.dtau.clone()).collect();
+        ev.seeds
+            .chunks(ADJOINT_LANES)
+            .flat_map(|lanes| self.adjoint_sweep::<ADJOINT_LANES>(&ev.fwd, tau, lanes))
+            .collect()
+    }
+
+    /// The gradient of Σ_f w_f F_f, F_f the functionals of [`Ocp::gradients`] in its order
+    /// (`w` as long as that list): one adjoint sweep of the combined seed Σ_f w_f ∂F_f/∂Θ (the
+    /// adjoint (36)-(37) and (39)-(40) are linear in the seed). A gradient of the Lagrangian,
+    /// as a Hessian–vector product needs it, at the cost of one lane instead of
+    /// [`ADJOINT_LANES`]; the same gradient as Σ_f w_f [`Ocp::gradients`]`[f]` up to rounding.
+    pub fn gradient_of_sum(&self, ev: &Eval, tau: &[f64], w: &[f64]) -> Gradient {
+        assert!(
+            ev.has_seeds,
+            "gradients of an Eval without seeds (see Ocp::with_seeds)"
+        );
+        assert_eq!(w.len(), ev.seeds.len(), "one weight per functional");
+        let mut sum = Seed::new(ev.fwd.states.len(), tau.len());
+        for (s, &wf) in ev.seeds.iter().zip(w).filter(|(_, wf)| **wf != 0.0) {
+            for (a, b) in sum.dth.iter_mut().zip(&s.dth) {
+                for i in 0..NX {
+                    a[i] += wf * b[i];
+                }
+            }
+            for (a, b) in sum.dtau.iter_mut().zip(&s.dtau) {
+                *a += wf * b;
+            }
+            sum.dxr += wf * s.dxr;
+        }
+        self.adjoint_sweep::<1>(&ev.fwd, tau, std::slice::from_ref(&sum))
+            .pop()
+            .expect("one lane")
+    }
+
+    /// One backward sweep (36)-(37), (39)-(40) for up to `L` seeds side by side (lanes past
+    /// `seeds.len()` stay zero).
+    fn adjoint_sweep<const L: usize>(
+        &self,
+        fwd: &Forward,
+        tau: &[f64],
+        seeds: &[Seed],
+    ) -> Vec<Gradient> {
+        let w = seeds.len();
+        assert!(w <= L);
+        let last = fwd.states.len() - 1;
+        let mut gt: Vec<Vec<f64>> = seeds.iter().map(|s| s.dtau.clone()).collect();
         let b = self.model.rhs_tau();
         let dt = self.dt;
         let half_dt = 0.5 * dt;
         let half_dt2 = 0.5 * dt * dt;
-        for c0 in (0..r).step_by(L) {
-            let w = L.min(r - c0);
-            let seeds = &ev.seeds[c0..c0 + w];
-            // λ of the lanes, lam[i][f] (lanes past w stay zero)
-            let mut lam = [[0.0; L]; NX];
-            for (f, s) in seeds.iter().enumerate() {
-                for i in 0..NX {
-                    lam[i][f] = s.dth[last][i];
+        // λ of the lanes, lam[i][f]
+        let mut lam = [[0.0; L]; NX];
+        for (f, s) in seeds.iter().enumerate() {
+            for i in 0..NX {
+                lam[i][f] = s.dth[last][i];
+            }
+        }
+        for k in (0..last).rev() {
+            // the forward pass's trigonometry (bit-identical to recomputing it)
+            let a1 = self
+                .model
+                .rhs_jac_with(&fwd.states[k], tau[k], &fwd.trig[k]);
+            let a2 = self
+                .model
+                .rhs_jac_with(&fwd.tilde[k], tau[k], &fwd.trig_tilde[k]);
+            // ∂Θ_{k+1}/∂τ_k = Δt b + Δt²/2 A2 b
+            let mut dtau_col = [0.0; NX];
+            for i in 0..NX {
+                dtau_col[i] = dt * b[i] + 0.5 * dt * dt * a2[i][QM_DOT] * b[QM_DOT];
+            }
+            // eq. (39)/(40): −λᵀ ∂F/∂τ (the sum of `dot`, from −0)
+            let mut g = [-0.0; L];
+            for i in 0..NX {
+                for f in 0..L {
+                    g[f] += lam[i][f] * dtau_col[i];
                 }
             }
-            for k in (0..last).rev() {
-                // the forward pass's trigonometry (bit-identical to recomputing it)
-                let a1 = self
-                    .model
-                    .rhs_jac_with(&ev.fwd.states[k], tau[k], &ev.fwd.trig[k]);
-                let a2 = self
-                    .model
-                    .rhs_jac_with(&ev.fwd.tilde[k], tau[k], &ev.fwd.trig_tilde[k]);
-                // ∂Θ_{k+1}/∂τ_k = Δt b + Δt²/2 A2 b
-                let mut dtau_col = [0.0; NX];
+            for (f, gf) in gt.iter_mut().enumerate() {
+                gf[k] += g[f];
+            }
+            // λ_k = ∂F/∂Θ_k + (∂Θ_{k+1}/∂Θ_k)ᵀ λ_{k+1}   (eq. 37)
+            let a2l = jac_t_lanes(&a2, &lam);
+            // A1ᵀ (Δt/2 λ + Δt²/2 A2ᵀ λ)
+            let mut sa = [[0.0; L]; NX];
+            for i in 0..NX {
+                for f in 0..L {
+                    sa[i][f] = half_dt * lam[i][f] + half_dt2 * a2l[i][f];
+                }
+            }
+            let a1s = jac_t_lanes(&a1, &sa);
+            let mut seed = [[0.0; L]; NX];
+            for (f, s) in seeds.iter().enumerate() {
                 for i in 0..NX {
-                    dtau_col[i] = dt * b[i] + 0.5 * dt * dt * a2[i][QM_DOT] * b[QM_DOT];
+                    seed[i][f] = s.dth[k][i];
                 }
-                // eq. (39)/(40): −λᵀ ∂F/∂τ (the sum of `dot`, from −0)
-                let mut g = [-0.0; L];
-                for i in 0..NX {
-                    for f in 0..L {
-                        g[f] += lam[i][f] * dtau_col[i];
-                    }
-                }
-                for (f, gf) in gt[c0..c0 + w].iter_mut().enumerate() {
-                    gf[k] += g[f];
-                }
-                // λ_k = ∂F/∂Θ_k + (∂Θ_{k+1}/∂Θ_k)ᵀ λ_{k+1}   (eq. 37)
-                let a2l = jac_t_lanes(&a2, &lam);
-                // A1ᵀ (Δt/2 λ + Δt²/2 A2ᵀ λ)
-                let mut sa = [[0.0; L]; NX];
-                for i in 0..NX {
-                    for f in 0..L {
-                        sa[i][f] = half_dt * lam[i][f] + half_dt2 * a2l[i][f];
-                    }
-                }
-                let a1s = jac_t_lanes(&a1, &sa);
-                let mut seed = [[0.0; L]; NX];
-                for (f, s) in seeds.iter().enumerate() {
-                    for i in 0..NX {
-                        seed[i][f] = s.dth[k][i];
-                    }
-                }
-                for i in 0..NX {
-                    for f in 0..L {
-                        lam[i][f] = seed[i][f] + lam[i][f] + a1s[i][f] + half_dt * a2l[i][f];
-                    }
+            }
+            for i in 0..NX {
+                for f in 0..L {
+                    lam[i][f] = seed[i][f] + lam[i][f] + a1s[i][f] + half_dt * a2l[i][f];
                 }
             }
         }
-        (0..r)
-            .map(|f| Gradient {
-                tau: std::mem::take(&mut gt[f]),
-                x_r: ev.seeds[f].dxr,
-            })
+        gt.into_iter()
+            .zip(seeds)
+            .map(|(tau, s)| Gradient { tau, x_r: s.dxr })
             .collect()
     }
 
@@ -1008,18 +1057,14 @@ fn jac_t_vec(a: &[[f64; NX]; NX], v: &State) -> State {
 /// Functionals one adjoint sweep carries side by side (the Lᵖ problem has 7 or 8).
 pub const ADJOINT_LANES: usize = 8;
 
-/// [`jac_t_vec`] for [`ADJOINT_LANES`] vectors at once, component-major (`v[i][f]`): the same
-/// sums in the same order per lane.
-fn jac_t_lanes(a: &[[f64; NX]; NX], v: &[[f64; ADJOINT_LANES]; NX]) -> [[f64; ADJOINT_LANES]; NX] {
-    let mut out = [[0.0; ADJOINT_LANES]; NX];
+/// [`jac_t_vec`] for `L` vectors at once, component-major (`v[i][f]`): the same sums in the
+/// same order per lane.
+fn jac_t_lanes<const L: usize>(a: &[[f64; NX]; NX], v: &[[f64; L]; NX]) -> [[f64; L]; NX] {
+    let mut out = [[0.0; L]; NX];
     for k in 0..NX {
-        let mut acc = if k >= 3 {
-            v[k - 3]
-        } else {
-            [0.0; ADJOINT_LANES]
-        };
+        let mut acc = if k >= 3 { v[k - 3] } else { [0.0; L] };
         for i in 3..NX {
-            for f in 0..ADJOINT_LANES {
+            for f in 0..L {
                 acc[f] += a[i][k] * v[i][f];
             }
         }
@@ -1088,6 +1133,42 @@ mod tests {
             assert_eq!(v.g_raw, ev.g_raw);
             let v = ocp.with_seeds(v, &tau, st.x_r_m).unwrap();
             assert_eq!(ocp.gradients(&v, &tau), a);
+        }
+    }
+
+    /// One sweep of the combined seed gives Σ_f w_f ∇F_f of the per-functional sweeps (to
+    /// rounding), free and pinned release.
+    #[test]
+    fn combined_seed_is_the_sum_of_the_gradients() {
+        let mut ocp = ocp();
+        let st = paper_start(&ocp, 1.0);
+        let tau = tau_from_eta(ocp.tau0, &st.eta);
+        let j = ocp.evaluate(&tau, st.x_r_m).unwrap().j;
+        for pin in [None, Some(j)] {
+            ocp.pin_release = pin;
+            let ev = ocp.evaluate(&tau, st.x_r_m).unwrap();
+            let all = ocp.gradients(&ev, &tau);
+            let w: Vec<f64> = (0..all.len()).map(|f| 1.0 - 0.3 * f as f64).collect();
+            let sum = ocp.gradient_of_sum(&ev, &tau, &w);
+            let expect = |k: Option<usize>| -> f64 {
+                all.iter()
+                    .zip(&w)
+                    .map(|(g, wf)| wf * k.map_or(g.x_r, |k| g.tau[k]))
+                    .sum()
+            };
+            let scale = (0..tau.len())
+                .map(|k| expect(Some(k)).abs())
+                .fold(expect(None).abs(), f64::max);
+            assert!(scale > 0.0);
+            assert!((sum.x_r - expect(None)).abs() <= 1e-12 * scale);
+            for k in 0..tau.len() {
+                assert!(
+                    (sum.tau[k] - expect(Some(k))).abs() <= 1e-12 * scale,
+                    "τ_{k}: {} vs {}",
+                    sum.tau[k],
+                    expect(Some(k))
+                );
+            }
         }
     }
 

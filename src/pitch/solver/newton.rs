@@ -7,7 +7,7 @@
 use super::SolveError;
 use super::ipm::Optimizer;
 use super::kkt::{Factor, tridiag_parts};
-use super::problem::evaluate_point;
+use super::problem::lagrangian_gradient_lp;
 use crate::pitch::ocp::dot;
 
 pub(super) const CG_REL_TOL: f64 = 0.1; // truncated Newton: relative (preconditioned) residual
@@ -42,11 +42,11 @@ impl Optimizer {
             let xt: Vec<f64> = x0.iter().zip(v).map(|(a, b)| a + eps * b).collect();
             me.forward_passes += 1;
             me.adjoint_passes += 1;
-            let pt = evaluate_point(&me.ocp, &xt, true).ok()?;
-            if pt.release.0 != j0 {
+            // ∇L at the perturbed point: one adjoint sweep of the Lagrangian's combined seed
+            let (g1, j1) = lagrangian_gradient_lp(&me.ocp, &xt, &me.z_n).ok()?;
+            if j1 != j0 {
                 return None; // the release index moved: the derivative kinks there
             }
-            let g1 = me.grad_lagrangian(&pt, &me.z_n, false);
             let mut out: Vec<f64> = g1.iter().zip(&g0).map(|(a, b)| (a - b) / eps).collect();
             // barrier terms of the linear constraints (tridiagonal) and of the nonlinear ones
             let nt = n1 - 1;

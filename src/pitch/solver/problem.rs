@@ -185,23 +185,7 @@ fn point_from(ocp: &Ocp, x: &[f64], ev: Eval, with_grad: bool) -> Result<Point, 
             c.extend(segment_constraints(ocp, ev.beta));
             if with_grad {
                 let grads = ocp.gradients(&ev, tau);
-                let ng = scales.len();
-                // grads: [J, G.., rise, height, crossing gap, β]
-                let mut sc: Vec<(usize, f64)> = scales
-                    .iter()
-                    .enumerate()
-                    .map(|(i, s)| (1 + i, 1.0 / s))
-                    .collect();
-                sc.push((ng + 1, -1.0 / RISE_SCALE_M_PER_S));
-                if ground {
-                    sc.push((ng + 2, -1.0 / HEIGHT_SCALE_M));
-                }
-                sc.push((ng + 3, -1.0 / GAP_SCALE_M));
-                // β ≥ 0 and β ≤ 1 of a pinned segment (zero rows when free)
-                let on = if ocp.pin_release.is_some() { 1.0 } else { 0.0 };
-                sc.push((ng + 4, -on));
-                sc.push((ng + 4, on));
-                let rows: Vec<Vec<f64>> = sc
+                let rows: Vec<Vec<f64>> = lp_constraint_functionals(ocp)
                     .iter()
                     .map(|&(i, s)| flat(&grads[i]).iter().map(|v| v * s).collect())
                     .collect();
@@ -267,6 +251,51 @@ fn point_from(ocp: &Ocp, x: &[f64], ev: Eval, with_grad: bool) -> Result<Point, 
     })
 }
 
+/// Lᵖ mode: each nonlinear constraint c_i of [`Point::c`] as a multiple of one functional of
+/// [`Ocp::gradients`] (`[J, G.., rise, height, crossing gap, β]`): (index, factor), in the
+/// order of the constraints.
+fn lp_constraint_functionals(ocp: &Ocp) -> Vec<(usize, f64)> {
+    let scales = ocp.lp_scales();
+    let ng = scales.len();
+    let mut sc: Vec<(usize, f64)> = scales
+        .iter()
+        .enumerate()
+        .map(|(i, s)| (1 + i, 1.0 / s))
+        .collect();
+    sc.push((ng + 1, -1.0 / RISE_SCALE_M_PER_S));
+    if ocp.release_above_ground {
+        sc.push((ng + 2, -1.0 / HEIGHT_SCALE_M));
+    }
+    sc.push((ng + 3, -1.0 / GAP_SCALE_M));
+    // β ≥ 0 and β ≤ 1 of a pinned segment (zero rows when free)
+    let on = if ocp.pin_release.is_some() { 1.0 } else { 0.0 };
+    sc.push((ng + 4, -on));
+    sc.push((ng + 4, on));
+    sc
+}
+
+/// Lᵖ mode: ∇_x (f + Σ_i z_i c_i)(x), the gradient of the Lagrangian's nonlinear part
+/// ([`Optimizer::grad_lagrangian`](super::Optimizer) without the linear constraints) by one
+/// adjoint sweep of the combined seed ([`Ocp::gradient_of_sum`]), and the release index j of
+/// x. The same numbers as `grad_lagrangian(&evaluate_point(ocp, x, true)?, z)` up to rounding,
+/// at about a third of the cost: what a Hessian–vector product needs.
+pub(super) fn lagrangian_gradient_lp(
+    ocp: &Ocp,
+    x: &[f64],
+    z: &[f64],
+) -> Result<(Vec<f64>, usize), EvalError> {
+    debug_assert_eq!(ocp.mode, Mode::Lp);
+    let n = ocp.n;
+    let ev = ocp.evaluate(&x[..n], x[n])?;
+    let mut w = vec![0.0; ocp.num_lp() + 5];
+    w[0] = 1.0;
+    for (&(f, s), zi) in lp_constraint_functionals(ocp).iter().zip(z) {
+        w[f] += zi * s;
+    }
+    let g = ocp.gradient_of_sum(&ev, &x[..n], &w);
+    Ok((flat(&g), ev.j))
+}
+
 /// The segment constraints −β ≤ 0, β − 1 ≤ 0 of a release pinned to one segment of (28)
 /// ([`Ocp::pin_release`]); inactive constants (−1) when the release is free.
 pub(super) fn segment_constraints(ocp: &Ocp, beta: f64) -> [f64; 2] {
@@ -290,4 +319,37 @@ pub(super) fn flat(g: &Gradient) -> Vec<f64> {
     let mut v = g.tau.clone();
     v.push(g.x_r);
     v
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pitch::PitcherProfile;
+    use crate::pitch::ocp::tau_from_eta;
+    use crate::pitch::solver::paper_start;
+
+    /// The Lagrangian's gradient by one sweep of the combined seed is ∇f + Jᵀ z of the full
+    /// evaluation (to rounding), free and pinned release.
+    #[test]
+    fn lagrangian_gradient_by_combined_seed() {
+        let p = PitcherProfile::load(&crate::profile::resolve("dlr-pitcher", "pitchers")).unwrap();
+        let mut ocp = Ocp::new(&p, &p.limits, Mode::Lp);
+        let st = paper_start(&ocp, 1.0);
+        let mut x = tau_from_eta(ocp.tau0, &st.eta);
+        x.push(st.x_r_m);
+        let j = evaluate_point(&ocp, &x, false).unwrap().release.0;
+        for pin in [None, Some(j)] {
+            ocp.pin_release = pin;
+            let pt = evaluate_point(&ocp, &x, true).unwrap();
+            let z: Vec<f64> = (0..pt.c.len()).map(|i| 0.5 + 0.25 * i as f64).collect();
+            let mut expect = pt.grad_f.clone();
+            pt.jac.mul_t_add(&z, &mut expect);
+            let (g, j1) = lagrangian_gradient_lp(&ocp, &x, &z).unwrap();
+            assert_eq!(j1, pt.release.0);
+            let scale = expect.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            for (a, b) in g.iter().zip(&expect) {
+                assert!((a - b).abs() <= 1e-12 * scale, "{a} vs {b}");
+            }
+        }
+    }
 }
