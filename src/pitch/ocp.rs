@@ -932,8 +932,11 @@ impl Ocp {
                 break;
             }
             // step k: Θ_k → Θ_{k+1}
-            let a1 = self.model.rhs_jac(&states[k], tau[k]);
-            let a2 = self.model.rhs_jac(&ev.fwd.tilde[k], tau[k]);
+            // the forward pass's trigonometry (bit-identical to recomputing it)
+            let a1 = self.model.rhs_jac_with(&states[k], tau[k], &ev.fwd.trig[k]);
+            let a2 = self
+                .model
+                .rhs_jac_with(&ev.fwd.tilde[k], tau[k], &ev.fwd.trig_tilde[k]);
             let phi = step_matrix(&a1, &a2, dt);
             if k == j {
                 full_j = sens.clone();

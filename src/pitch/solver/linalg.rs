@@ -32,11 +32,15 @@ impl SmallLu {
             if d == 0.0 {
                 continue;
             }
-            for i in k + 1..n {
-                let f = a[i * n + k] / d;
-                a[i * n + k] = f;
-                for j in k + 1..n {
-                    a[i * n + j] -= f * a[k * n + j];
+            // eliminate below the pivot: row i −= f_i · row k (as slices, so the update of a
+            // row vectorises; the same operations in the same order)
+            let (upper, lower) = a.split_at_mut((k + 1) * n);
+            let pivot_row = &upper[k * n + k + 1..(k + 1) * n];
+            for row in lower.chunks_exact_mut(n) {
+                let f = row[k] / d;
+                row[k] = f;
+                for (x, p) in row[k + 1..].iter_mut().zip(pivot_row) {
+                    *x -= f * p;
                 }
             }
         }
