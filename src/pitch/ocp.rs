@@ -1110,11 +1110,9 @@ mod tests {
         Ocp::new(&p, &p.limits, Mode::Lp)
     }
 
-    /// The lanes of the adjoint sweep give the numbers of one sweep per functional, bit for bit
-    /// (free and pinned release), and the values-only evaluation completed with its seeds is
-    /// the full evaluation.
-    #[test]
-    fn adjoint_lanes_match_one_by_one() {
+    /// `f(ocp, evaluation, τ, x_r)` at the paper's start, the release free and then pinned to
+    /// its segment.
+    fn at_paper_start_free_and_pinned(mut f: impl FnMut(&Ocp, &Eval, &[f64], f64)) {
         let mut ocp = ocp();
         let st = paper_start(&ocp, 1.0);
         let tau = tau_from_eta(ocp.tau0, &st.eta);
@@ -1122,8 +1120,18 @@ mod tests {
         for pin in [None, Some(j)] {
             ocp.pin_release = pin;
             let ev = ocp.evaluate(&tau, st.x_r_m).unwrap();
-            let a = ocp.gradients(&ev, &tau);
-            let b = ocp.gradients_one_by_one(&ev, &tau);
+            f(&ocp, &ev, &tau, st.x_r_m);
+        }
+    }
+
+    /// The lanes of the adjoint sweep give the numbers of one sweep per functional, bit for bit
+    /// (free and pinned release), and the values-only evaluation completed with its seeds is
+    /// the full evaluation.
+    #[test]
+    fn adjoint_lanes_match_one_by_one() {
+        at_paper_start_free_and_pinned(|ocp, ev, tau, x_r_m| {
+            let a = ocp.gradients(ev, tau);
+            let b = ocp.gradients_one_by_one(ev, tau);
             assert_eq!(a.len(), b.len());
             for (ga, gb) in a.iter().zip(&b) {
                 assert_eq!(ga.x_r.to_bits(), gb.x_r.to_bits());
@@ -1131,28 +1139,22 @@ mod tests {
                     assert_eq!(x.to_bits(), y.to_bits());
                 }
             }
-            let v = ocp.evaluate_values(&tau, st.x_r_m).unwrap();
+            let v = ocp.evaluate_values(tau, x_r_m).unwrap();
             assert_eq!(v.objective.to_bits(), ev.objective.to_bits());
             assert_eq!(v.g_raw, ev.g_raw);
-            let v = ocp.with_seeds(v, &tau, st.x_r_m).unwrap();
-            assert_eq!(ocp.gradients(&v, &tau), a);
-        }
+            let v = ocp.with_seeds(v, tau, x_r_m).unwrap();
+            assert_eq!(ocp.gradients(&v, tau), a);
+        });
     }
 
     /// One sweep of the combined seed gives Σ_f w_f ∇F_f of the per-functional sweeps (to
     /// rounding), free and pinned release.
     #[test]
     fn combined_seed_is_the_sum_of_the_gradients() {
-        let mut ocp = ocp();
-        let st = paper_start(&ocp, 1.0);
-        let tau = tau_from_eta(ocp.tau0, &st.eta);
-        let j = ocp.evaluate(&tau, st.x_r_m).unwrap().j;
-        for pin in [None, Some(j)] {
-            ocp.pin_release = pin;
-            let ev = ocp.evaluate(&tau, st.x_r_m).unwrap();
-            let all = ocp.gradients(&ev, &tau);
+        at_paper_start_free_and_pinned(|ocp, ev, tau, _| {
+            let all = ocp.gradients(ev, tau);
             let w: Vec<f64> = (0..all.len()).map(|f| 1.0 - 0.3 * f as f64).collect();
-            let sum = ocp.gradient_of_sum(&ev, &tau, &w);
+            let sum = ocp.gradient_of_sum(ev, tau, &w);
             let expect = |k: Option<usize>| -> f64 {
                 all.iter()
                     .zip(&w)
@@ -1172,7 +1174,7 @@ mod tests {
                     expect(Some(k))
                 );
             }
-        }
+        });
     }
 
     /// The four-chain dot products are `dot`'s, bit for bit (also for rows of other lengths).
