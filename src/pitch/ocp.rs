@@ -536,15 +536,7 @@ impl Ocp {
         let y = |k: usize| fwd.pos[k.min(ns - 1)].1;
         let gy = |k: usize| {
             let s = &th[k.min(ns - 1)];
-            let (c1, c12) = (s[1].cos(), (s[1] + s[2]).cos());
-            [
-                0.0,
-                self.model.l1 * c1 + self.model.l2 * c12,
-                self.model.l2 * c12,
-                0.0,
-                0.0,
-                0.0,
-            ]
+            self.height_gradient(s[1].cos(), (s[1] + s[2]).cos())
         };
         let has_next = ns > j + 2;
         let r0 = (y(j + 1) - y(j)) / self.dt;
@@ -582,15 +574,7 @@ impl Ocp {
         let height = self.model.l1 * s1 + self.model.l2 * s12;
         if want_seeds {
             let mut sh = Seed::new(ns, n);
-            let gh = [
-                0.0,
-                self.model.l1 * c1 + self.model.l2 * c12,
-                self.model.l2 * c12,
-                0.0,
-                0.0,
-                0.0,
-            ];
-            self.add_release(&fwd, &mut sh, &gh, 0.0);
+            self.add_release(&fwd, &mut sh, &self.height_gradient(c1, c12), 0.0);
             seeds.push(sh);
         }
         // No earlier crossing (the first-crossing rule (27) over the whole horizon, ERRATA 9)
@@ -715,6 +699,19 @@ impl Ocp {
             dx_m: dx,
         });
         Ok(fwd)
+    }
+
+    /// ∂y/∂x of the hand's height y = l1 sin q1 + l2 sin(q1 + q2) (eq. 5), from cos q1 and
+    /// cos(q1 + q2).
+    fn height_gradient(&self, c1: f64, c12: f64) -> State {
+        [
+            0.0,
+            self.model.l1 * c1 + self.model.l2 * c12,
+            self.model.l2 * c12,
+            0.0,
+            0.0,
+            0.0,
+        ]
     }
 
     /// Chain rule through θ_r = (1 − β)Θ_j + βΘ_{j+1} and β = (x_r − x_j)/(x_{j+1} − x_j).
