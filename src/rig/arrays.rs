@@ -200,34 +200,25 @@ impl<'de> Visitor<'de> for SamplesVisitor {
     }
 
     fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Vec<f64>, A::Error> {
-        let Some(key) = map.next_key::<KeyName>()? else {
+        let Some(key) = map.next_key::<String>()? else {
             return Err(de::Error::custom(format_args!(
                 "an empty object: expected {{\"{F64LE_KEY}\": \"<base64>\"}}"
             )));
         };
-        if key.0 != F64LE_KEY {
+        if key != F64LE_KEY {
             return Err(de::Error::custom(format_args!(
                 "unknown array encoding `{}`: expected `{F64LE_KEY}` (base64 of little-endian \
                  doubles)",
-                super::protocol::abbreviate(&key.0, 40)
+                super::protocol::abbreviate(&key, 40)
             )));
         }
         let v = map.next_value_seed(Base64Seed)?;
-        if map.next_key::<KeyName>()?.is_some() {
+        if map.next_key::<String>()?.is_some() {
             return Err(de::Error::custom(format_args!(
                 "`{F64LE_KEY}` must be the only key of an encoded array"
             )));
         }
         Ok(v)
-    }
-}
-
-/// An object key, borrowed or owned (serde_json's map deserializer hands out either).
-struct KeyName(String);
-
-impl<'de> Deserialize<'de> for KeyName {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        String::deserialize(d).map(KeyName)
     }
 }
 
