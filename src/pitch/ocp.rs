@@ -204,6 +204,49 @@ fn pow_ratio(x: f64, p: f64) -> f64 {
     }
 }
 
+/// The ratios |u_k|/m of `u` (and of the release value `ur`) raised to `p` by
+/// [`pow_ratios`]: the last entry is the release's.
+fn ratios_pow(u: &[f64], ur: f64, m: f64, p: f64) -> Vec<f64> {
+    let mut r: Vec<f64> = u
+        .iter()
+        .chain(std::iter::once(&ur))
+        .map(|v| v.abs() / m)
+        .collect();
+    pow_ratios(&mut r, p);
+    r
+}
+
+/// [`pow_ratio`] of every entry, in place, side by side: for a whole-number p the squarings and
+/// products of `powi` (compiler-rt's and libgcc's `__powidf2`: y = x if p is odd, else 1; then
+/// for each further bit of p, x ← x·x and, if the bit is set, y ← y·x), in the same order, so
+/// the same numbers bit for bit; one exponent for the whole slice, so the loops vectorise
+/// instead of calling `__powidf2` per point.
+fn pow_ratios(xs: &mut [f64], p: f64) {
+    if !(p.fract() == 0.0 && (0.0..=1024.0).contains(&p)) {
+        for x in xs.iter_mut() {
+            *x = pow_ratio(*x, p);
+        }
+        return;
+    }
+    let mut n = p as u32;
+    let mut base = xs.to_vec();
+    if n % 2 == 0 {
+        xs.fill(1.0);
+    }
+    n >>= 1;
+    while n > 0 {
+        for b in base.iter_mut() {
+            *b *= *b;
+        }
+        if n % 2 == 1 {
+            for (y, b) in xs.iter_mut().zip(&base) {
+                *y *= *b;
+            }
+        }
+        n >>= 1;
+    }
+}
+
 /// Time-scaled discrete Lᵖ norm (29) of u_0..u_{j+1}, with the partial step to t_r; returns the
 /// norm, ∂/∂u_k and ∂/∂β.
 fn time_scaled_norm(u: &[f64], j: usize, beta: f64, dt: f64, p: f64) -> (f64, Vec<f64>, f64) {
@@ -222,9 +265,8 @@ fn time_scaled_norm(u: &[f64], j: usize, beta: f64, dt: f64, p: f64) -> (f64, Ve
         return (0.0, du, 0.0);
     }
     // |u/m|^(p−1) once per point; |u/m|^p = |u/m|^(p−1)·|u/m| (one pow per point, not two)
-    let ap1 = |v: f64| pow_ratio(v.abs() / m, p - 1.0);
-    let pm1: Vec<f64> = u[..=j].iter().map(|&v| ap1(v)).collect();
-    let pm1_r = ap1(ur);
+    let mut pm1 = ratios_pow(&u[..=j], ur, m, p - 1.0);
+    let pm1_r = pm1.pop().expect("the release's ratio");
     let a = |k: usize| pm1[k] * (u[k].abs() / m);
     let a_r = pm1_r * (ur.abs() / m);
     let mut s = 0.0;
@@ -253,21 +295,22 @@ fn sum_norm(u: &[f64], j: usize, beta: f64, p: f64, want_grad: bool) -> (f64, Ve
     if m == 0.0 {
         return (0.0, du, 0.0);
     }
-    let a = |v: f64| pow_ratio(v.abs() / m, p);
-    let s: f64 = u[..=j].iter().map(|&v| a(v)).sum::<f64>() + beta * a(ur);
+    let mut a = ratios_pow(&u[..=j], ur, m, p);
+    let a_r = a.pop().expect("the release's ratio");
+    let s: f64 = a.iter().sum::<f64>() + beta * a_r;
     let norm = m * s.powf(1.0 / p);
     if !want_grad {
         return (norm, Vec::new(), 0.0);
     }
     let c = norm / (m * s);
-    let ap1 = |v: f64| pow_ratio(v.abs() / m, p - 1.0) * v.signum();
+    let pm1 = ratios_pow(&u[..=j], ur, m, p - 1.0);
     for k in 0..=j {
-        du[k] = c * ap1(u[k]);
+        du[k] = c * (pm1[k] * u[k].signum());
     }
-    let dur = c * beta * ap1(ur);
+    let dur = c * beta * (pm1[j + 1] * ur.signum());
     du[j] += dur * (1.0 - beta);
     du[j + 1] += dur * beta;
-    let dbeta = norm / p * a(ur) / s + dur * (u[j + 1] - u[j]);
+    let dbeta = norm / p * a_r / s + dur * (u[j + 1] - u[j]);
     (norm, du, dbeta)
 }
 
@@ -1172,6 +1215,27 @@ mod tests {
                 );
             }
         });
+    }
+
+    /// The slice powers are `powi`'s (and `powf`'s for a fractional p), bit for bit.
+    #[test]
+    fn pow_ratios_match_powi() {
+        let xs: Vec<f64> = (0..=400)
+            .map(|i| (i as f64 / 400.0).powf(0.3))
+            .chain([0.0, 1.0, 1e-300, 0.999_999_9, 0.5])
+            .collect();
+        for p in [0.0, 1.0, 2.0, 7.0, 99.0, 100.0, 1000.0, 2.5] {
+            let mut got = xs.clone();
+            super::pow_ratios(&mut got, p);
+            for (x, g) in xs.iter().zip(&got) {
+                let want = if p.fract() == 0.0 {
+                    x.powi(p as i32)
+                } else {
+                    x.powf(p)
+                };
+                assert_eq!(g.to_bits(), want.to_bits(), "{x}^{p}");
+            }
+        }
     }
 
     /// The four-chain dot products are `dot`'s, bit for bit (also for rows of other lengths).

@@ -157,11 +157,16 @@ impl Optimizer {
         self.iteration += 1;
         self.event = self.pending_event.take();
         let pinned = self.ocp.pin_release.is_some();
-        let dir = self.direction()?;
-        let (accepted, alpha) = self.line_search(&dir)?;
-        let status = match accepted {
-            Some(pt) => self.accept(pt, &dir, alpha, pinned)?,
-            None => self.no_acceptable_step(pinned),
+        // a Newton system that gives a non-finite step (a degenerate quasi-Newton memory) is
+        // a failed step like a failed line search, not the end of the run: the memory is reset
+        let searched = self
+            .direction()
+            .and_then(|dir| Ok((self.line_search(&dir)?, dir)));
+        let status = match searched {
+            Ok(((Some(pt), alpha), dir)) => self.accept(pt, &dir, alpha, pinned)?,
+            Ok(((None, _), _)) => self.no_acceptable_step(pinned, "line search failed"),
+            Err(SolveError::Numerical(why)) => self.no_acceptable_step(pinned, &why),
+            Err(e) => return Err(e),
         };
         if let Some(e) = self.pending_event.take() {
             self.event = Some(e);
@@ -403,16 +408,16 @@ impl Optimizer {
     /// No acceptable step. A pinned problem that hit an edge (an earlier crossing, ...) goes
     /// back to the free problem; otherwise restart the quasi-Newton model and take a few plain
     /// L-BFGS steps, at most twice in a row, then give up.
-    fn no_acceptable_step(&mut self, pinned: bool) -> StepStatus {
+    fn no_acceptable_step(&mut self, pinned: bool, cause: &str) -> StepStatus {
         self.last_step = 0.0;
         if pinned && self.unpin() {
             return StepStatus::Continue;
         }
         self.stall += 1;
         if self.stall >= 3 {
-            return self.finish(StepStatus::Stopped(
-                "line search failed: no further progress possible from this point".into(),
-            ));
+            return self.finish(StepStatus::Stopped(format!(
+                "{cause}: no further progress possible from this point"
+            )));
         }
         self.event = Some(SolverEvent::LineSearchFailed { stalls: self.stall });
         self.lbfgs = Lbfgs::new(self.opts.memory.max(1), self.lbfgs.sigma * 10.0);
@@ -473,4 +478,46 @@ fn fraction_to_boundary(v: &[f64], dv: &[f64], tau: f64) -> f64 {
         }
     }
     a
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pitch::PitcherProfile;
+
+    /// A Newton system that gives a non-finite step (here a poisoned quasi-Newton memory) is a
+    /// failed step: the memory is reset and the run goes on from the same point, instead of the
+    /// run, and a whole table, ending in a numerical error.
+    #[test]
+    fn a_non_finite_newton_step_resets_the_memory_and_the_run_goes_on() {
+        let p = PitcherProfile::load(&crate::profile::resolve("dlr-pitcher", "pitchers")).unwrap();
+        let opts = SolveOptions {
+            multistart: false,
+            ..SolveOptions::default()
+        };
+        let mut opt = Optimizer::new(&p, &p.limits, None, opts).unwrap();
+        for _ in 0..3 {
+            assert_eq!(opt.step().unwrap(), StepStatus::Continue);
+        }
+        let n1 = opt.pt.x.len();
+        opt.lbfgs.s.push_back(vec![f64::NAN; n1]);
+        opt.lbfgs.y.push_back(vec![1.0; n1]);
+        opt.lbfgs.refresh();
+        assert!(
+            opt.direction().is_err(),
+            "the poisoned memory gives no step"
+        );
+        let f = opt.pt.f;
+        assert_eq!(opt.step().unwrap(), StepStatus::Continue);
+        assert_eq!(
+            opt.progress().event,
+            Some(SolverEvent::LineSearchFailed { stalls: 1 })
+        );
+        assert_eq!(opt.pt.f, f, "no step was taken");
+        assert!(opt.lbfgs.s.is_empty(), "the memory was reset");
+        for _ in 0..5 {
+            assert_eq!(opt.step().unwrap(), StepStatus::Continue);
+        }
+        assert!(opt.pt.f < f, "the run went on: J {} → {}", f, opt.pt.f);
+    }
 }
