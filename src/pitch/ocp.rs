@@ -230,7 +230,7 @@ fn pow_ratios(xs: &mut [f64], p: f64) {
     }
     let mut n = p as u32;
     let mut base = xs.to_vec();
-    if n % 2 == 0 {
+    if n.is_multiple_of(2) {
         xs.fill(1.0);
     }
     n >>= 1;
@@ -238,7 +238,7 @@ fn pow_ratios(xs: &mut [f64], p: f64) {
         for b in base.iter_mut() {
             *b *= *b;
         }
-        if n % 2 == 1 {
+        if !n.is_multiple_of(2) {
             for (y, b) in xs.iter_mut().zip(&base) {
                 *y *= *b;
             }
