@@ -370,22 +370,41 @@ impl Optimizer {
             self.try_pin();
         }
         // objective stall: reported as a stop, not as convergence
-        let w = self.opts.ftol_window;
-        if w > 0 && self.history.len() > w {
-            let old = self.history[self.history.len() - 1 - w];
-            if (old - self.pt.f).abs() < self.opts.ftol * (1.0 + self.pt.f.abs()) {
-                if pinned && self.unpin() {
-                    self.history.clear();
-                    return Ok(StepStatus::Continue);
-                }
-                return Ok(self.finish(StepStatus::Stopped(format!(
-                    "objective stalled: changed by less than {}·(1+|J|) over {} iterations \
-                     (stationarity {:.1e}, complementarity {:.1e}, μ {:.1e}: not converged)",
-                    self.opts.ftol, self.opts.ftol_window, st, cp, self.mu
-                ))));
+        if self.objective_stalled() {
+            if pinned && self.unpin() {
+                self.history.clear();
+                return Ok(StepStatus::Continue);
             }
+            return Ok(self.finish(StepStatus::Stopped(format!(
+                "objective stalled: changed by less than {}·(1+|J|) over {} iterations \
+                 (stationarity {:.1e}, complementarity {:.1e}, μ {:.1e}: not converged)",
+                self.opts.ftol, self.opts.ftol_window, st, cp, self.mu
+            ))));
         }
         Ok(StepStatus::Continue)
+    }
+
+    /// The objective-stall test: J changed by less than `ftol`·(1 + |J|) over the last
+    /// `ftol_window` iterates, and the point does not pass the convergence test (a free
+    /// release with stationarity, complementarity and μ within their tolerances is left to
+    /// [`Optimizer::check_termination`], which reports it converged at the next step; before,
+    /// a point that reached the tolerances on the iteration the window ran out was reported as
+    /// stalled and not converged).
+    pub(super) fn objective_stalled(&self) -> bool {
+        let w = self.opts.ftol_window;
+        if w == 0 || self.history.len() <= w {
+            return false;
+        }
+        let old = self.history[self.history.len() - 1 - w];
+        if (old - self.pt.f).abs() >= self.opts.ftol * (1.0 + self.pt.f.abs()) {
+            return false;
+        }
+        let ctol = self.opts.complementarity_tolerance;
+        let passes = self.ocp.pin_release.is_none()
+            && self.kkt_stat <= self.opts.tolerance
+            && self.kkt_comp <= ctol
+            && self.mu <= ctol;
+        !passes
     }
 
     /// The dual step z ← max(z + α_z dz, Z_MIN), then z kept within [μ/(κ s), κ μ/s] at the
@@ -519,5 +538,38 @@ mod tests {
             assert_eq!(opt.step().unwrap(), StepStatus::Continue);
         }
         assert!(opt.pt.f < f, "the run went on: J {} → {}", f, opt.pt.f);
+    }
+
+    /// An iterate that passes the convergence test on the iteration the objective-stall window
+    /// runs out is not a stall (the next step reports it converged); one that does not is.
+    #[test]
+    fn a_converged_point_is_not_an_objective_stall() {
+        let p = PitcherProfile::load(&crate::profile::resolve("dlr-pitcher", "pitchers")).unwrap();
+        let opts = SolveOptions {
+            multistart: false,
+            ..SolveOptions::default()
+        };
+        let mut opt = Optimizer::new(&p, &p.limits, None, opts).unwrap();
+        let (tol, ctol) = (opt.opts.tolerance, opt.opts.complementarity_tolerance);
+        opt.history = vec![opt.pt.f; opt.opts.ftol_window + 2];
+        (opt.kkt_stat, opt.kkt_comp, opt.mu) = (10.0 * tol, 0.5 * ctol, 0.5 * ctol);
+        assert!(opt.objective_stalled(), "flat J, not stationary: a stall");
+        opt.kkt_stat = 0.5 * tol;
+        assert!(
+            !opt.objective_stalled(),
+            "flat J at a converged point: not a stall"
+        );
+        opt.mu = 2.0 * ctol;
+        assert!(opt.objective_stalled(), "μ above its tolerance: a stall");
+        opt.mu = 0.5 * ctol;
+        opt.ocp.pin_release = Some(opt.pt.release.0);
+        assert!(
+            opt.objective_stalled(),
+            "pinned: the free problem decides (unpinned first)"
+        );
+        opt.ocp.pin_release = None;
+        opt.history.iter_mut().for_each(|f| *f += 1.0); // J was 1 m shorter a window ago
+        (opt.kkt_stat, opt.kkt_comp) = (10.0 * tol, 10.0 * ctol);
+        assert!(!opt.objective_stalled(), "J still moving: no stall");
     }
 }
