@@ -3,7 +3,8 @@
 //! Environment: `EVERY=N` print every N-th iteration; `FTOLW=N` objective-stall window (0 =
 //! off); `CG=N` truncated-Newton CG iterations; `CHAIN=3.787,4,5` start from the Table 2
 //! continuation through those rows; `TRACE=1` every iteration with its release step, line-search
-//! trials and solver events (pinning, failed line searches) from the progress report.
+//! trials and solver events (pinning, failed line searches) from the progress report; `EXACT=1`
+//! the pointwise constraints (exact mode, μ0 = 1e-4 as for its start from the Lᵖ optimum).
 use swinglab::pitch::{Optimizer, PitcherProfile, SolveOptions, StepStatus};
 
 fn main() {
@@ -26,6 +27,8 @@ fn main() {
             .ok()
             .and_then(|s| s.parse().ok())
             .unwrap_or(5),
+        exact: std::env::var_os("EXACT").is_some(),
+        initial_mu: std::env::var_os("EXACT").map(|_| 1e-4),
         ..SolveOptions::default()
     };
     let t = std::time::Instant::now();
