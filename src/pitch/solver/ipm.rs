@@ -504,17 +504,22 @@ mod tests {
     use super::*;
     use crate::pitch::PitcherProfile;
 
-    /// A Newton system that gives a non-finite step (here a poisoned quasi-Newton memory) is a
-    /// failed step: the memory is reset and the run goes on from the same point, instead of the
-    /// run, and a whole table, ending in a numerical error.
-    #[test]
-    fn a_non_finite_newton_step_resets_the_memory_and_the_run_goes_on() {
+    /// An optimiser for the DLR profile at the start (46), one run.
+    fn at_paper_start() -> Optimizer {
         let p = PitcherProfile::load(&crate::profile::resolve("dlr-pitcher", "pitchers")).unwrap();
         let opts = SolveOptions {
             multistart: false,
             ..SolveOptions::default()
         };
-        let mut opt = Optimizer::new(&p, &p.limits, None, opts).unwrap();
+        Optimizer::new(&p, &p.limits, None, opts).unwrap()
+    }
+
+    /// A Newton system that gives a non-finite step (here a poisoned quasi-Newton memory) is a
+    /// failed step: the memory is reset and the run goes on from the same point, instead of the
+    /// run, and a whole table, ending in a numerical error.
+    #[test]
+    fn a_non_finite_newton_step_resets_the_memory_and_the_run_goes_on() {
+        let mut opt = at_paper_start();
         for _ in 0..3 {
             assert_eq!(opt.step().unwrap(), StepStatus::Continue);
         }
@@ -544,12 +549,7 @@ mod tests {
     /// runs out is not a stall (the next step reports it converged); one that does not is.
     #[test]
     fn a_converged_point_is_not_an_objective_stall() {
-        let p = PitcherProfile::load(&crate::profile::resolve("dlr-pitcher", "pitchers")).unwrap();
-        let opts = SolveOptions {
-            multistart: false,
-            ..SolveOptions::default()
-        };
-        let mut opt = Optimizer::new(&p, &p.limits, None, opts).unwrap();
+        let mut opt = at_paper_start();
         let (tol, ctol) = (opt.opts.tolerance, opt.opts.complementarity_tolerance);
         opt.history = vec![opt.pt.f; opt.opts.ftol_window + 2];
         (opt.kkt_stat, opt.kkt_comp, opt.mu) = (10.0 * tol, 0.5 * ctol, 0.5 * ctol);
