@@ -303,6 +303,8 @@ fn sum_norm(u: &[f64], j: usize, beta: f64, p: f64, want_grad: bool) -> (f64, Ve
         return (norm, Vec::new(), 0.0);
     }
     let c = norm / (m * s);
+    // |u/m|^(p−1) by its own powers, not |u/m|^p / |u/m|: the numbers the iteration's paths
+    // were measured with (they move with rounding, see README "Known limits")
     let pm1 = ratios_pow(&u[..=j], ur, m, p - 1.0);
     for k in 0..=j {
         du[k] = c * (pm1[k] * u[k].signum());

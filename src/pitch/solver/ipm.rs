@@ -227,13 +227,11 @@ impl Optimizer {
     /// problem at the same point, where the Clarke test decides (both one-sided gradients if β
     /// sits at 0 or 1), else the neighbouring segment is pinned (a step without an iteration).
     fn check_termination(&mut self) -> Option<StepStatus> {
-        let tol = self.opts.tolerance;
-        let ctol = self.opts.complementarity_tolerance;
         let (st, cp) = self.kkt_parts(0.0);
         self.kkt = st.max(cp);
         self.kkt_stat = st;
         self.kkt_comp = cp;
-        if !(st <= tol && cp <= ctol && self.mu <= ctol) {
+        if !self.within_tolerances() {
             return None;
         }
         if self.ocp.pin_release.is_none() {
@@ -254,7 +252,7 @@ impl Optimizer {
             self.kkt = st.max(cp);
             self.kkt_stat = st;
             self.kkt_comp = cp;
-            if st <= tol && cp <= ctol {
+            if self.within_tolerances() {
                 self.converged = true;
                 return Some(self.finish(StepStatus::Converged));
             }
@@ -384,12 +382,17 @@ impl Optimizer {
         Ok(StepStatus::Continue)
     }
 
+    /// The last stationarity and complementarity errors and μ within their tolerances (the
+    /// convergence test of [`Optimizer::check_termination`], for the problem the iterate is in).
+    fn within_tolerances(&self) -> bool {
+        let ctol = self.opts.complementarity_tolerance;
+        self.kkt_stat <= self.opts.tolerance && self.kkt_comp <= ctol && self.mu <= ctol
+    }
+
     /// The objective-stall test: J changed by less than `ftol`·(1 + |J|) over the last
-    /// `ftol_window` iterates, and the point does not pass the convergence test (a free
-    /// release with stationarity, complementarity and μ within their tolerances is left to
-    /// [`Optimizer::check_termination`], which reports it converged at the next step; before,
-    /// a point that reached the tolerances on the iteration the window ran out was reported as
-    /// stalled and not converged).
+    /// `ftol_window` iterates, and the iterate does not pass the convergence test with the
+    /// release free (such an iterate is left to [`Optimizer::check_termination`], which
+    /// reports it converged at the next step).
     pub(super) fn objective_stalled(&self) -> bool {
         let w = self.opts.ftol_window;
         if w == 0 || self.history.len() <= w {
@@ -399,12 +402,7 @@ impl Optimizer {
         if (old - self.pt.f).abs() >= self.opts.ftol * (1.0 + self.pt.f.abs()) {
             return false;
         }
-        let ctol = self.opts.complementarity_tolerance;
-        let passes = self.ocp.pin_release.is_none()
-            && self.kkt_stat <= self.opts.tolerance
-            && self.kkt_comp <= ctol
-            && self.mu <= ctol;
-        !passes
+        !(self.ocp.pin_release.is_none() && self.within_tolerances())
     }
 
     /// The dual step z ← max(z + α_z dz, Z_MIN), then z kept within [μ/(κ s), κ μ/s] at the
