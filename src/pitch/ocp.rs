@@ -83,19 +83,49 @@ pub fn grad_eta_from_grad_tau(g: &[f64]) -> Vec<f64> {
 }
 
 /// Sensitivities of one scalar functional F to the trajectory: ∂F/∂Θ_k, direct ∂F/∂τ_k, ∂F/∂x_r.
+/// ∂F/∂Θ_k is stored from Θ_lo on (zero before: the release's functionals touch only Θ_j..,
+/// the Lᵖ norms every Θ_k) and ∂F/∂τ is stored only for a functional that has it (empty:
+/// zero), so a pass makes and sums only the entries that can be nonzero.
 #[derive(Clone, Debug)]
 struct Seed {
+    lo: usize,
+    /// ∂F/∂Θ_{lo + i}.
     dth: Vec<State>,
     dtau: Vec<f64>,
     dxr: f64,
 }
 
 impl Seed {
-    fn new(len: usize, n: usize) -> Self {
+    /// Zero sensitivities to Θ_lo..Θ_{len−1}, and to τ_0..τ_{n_tau−1} (0: no direct terms).
+    fn new(lo: usize, len: usize, n_tau: usize) -> Self {
         Self {
-            dth: vec![[0.0; NX]; len],
-            dtau: vec![0.0; n],
+            lo,
+            dth: vec![[0.0; NX]; len.saturating_sub(lo)],
+            dtau: vec![0.0; n_tau],
             dxr: 0.0,
+        }
+    }
+
+    /// ∂F/∂Θ_k to add to (k ≥ lo).
+    fn th(&mut self, k: usize) -> &mut State {
+        &mut self.dth[k - self.lo]
+    }
+
+    /// ∂F/∂Θ_k.
+    fn at(&self, k: usize) -> State {
+        if k < self.lo {
+            [0.0; NX]
+        } else {
+            self.dth[k - self.lo]
+        }
+    }
+
+    /// ∂F/∂τ over n torques.
+    fn dtau_full(&self, n: usize) -> Vec<f64> {
+        if self.dtau.is_empty() {
+            vec![0.0; n]
+        } else {
+            self.dtau.clone()
         }
     }
 }
@@ -524,7 +554,7 @@ impl Ocp {
         };
         let mut seeds = Vec::new();
         if want_seeds {
-            let mut sj = Seed::new(ns, n);
+            let mut sj = Seed::new(j, ns, 0);
             sj.dxr += 1.0;
             self.add_release(&fwd, &mut sj, &dj, 0.0);
             seeds.push(sj);
@@ -536,9 +566,9 @@ impl Ocp {
         let (nrm, du, db) = time_scaled_norm(&u, j, beta, self.dt, self.p);
         g_raw.push(nrm - c * self.limits.qm_dot_max_rad_s * self.lp_tighten[0]);
         if want_seeds {
-            let mut s1 = Seed::new(ns, n);
+            let mut s1 = Seed::new(0, ns, 0);
             for k in 0..len {
-                s1.dth[k][QM_DOT] += du[k];
+                s1.th(k)[QM_DOT] += du[k];
             }
             self.add_release(&fwd, &mut s1, &[0.0; NX], db);
             seeds.push(s1);
@@ -549,9 +579,9 @@ impl Ocp {
         let (nrm, du, db) = time_scaled_norm(&u, j, beta, self.dt, self.p);
         g_raw.push(nrm - c * self.limits.power_max_w * self.lp_tighten[1]);
         if want_seeds {
-            let mut s2 = Seed::new(ns, n);
+            let mut s2 = Seed::new(0, ns, n);
             for k in 0..len {
-                s2.dth[k][QM_DOT] += du[k] * tau_at(k);
+                s2.th(k)[QM_DOT] += du[k] * tau_at(k);
                 if k > 0 {
                     s2.dtau[k - 1] += du[k] * th[k][QM_DOT];
                 }
@@ -565,10 +595,10 @@ impl Ocp {
             let (nrm, du, db) = sum_norm(&u, j, beta, self.p, want_seeds);
             g_raw.push(nrm - range);
             if want_seeds {
-                let mut s3 = Seed::new(ns, n);
+                let mut s3 = Seed::new(0, ns, 0);
                 for k in 0..len {
-                    s3.dth[k][0] += du[k];
-                    s3.dth[k][1] -= du[k];
+                    s3.th(k)[0] += du[k];
+                    s3.th(k)[1] -= du[k];
                 }
                 self.add_release(&fwd, &mut s3, &[0.0; NX], db);
                 seeds.push(s3);
@@ -592,22 +622,22 @@ impl Ocp {
         };
         let rise = (1.0 - beta) * r0 + beta * r1;
         if want_seeds {
-            let mut sr = Seed::new(ns, n);
+            let mut sr = Seed::new(j, ns, 0);
             let (g0, g1) = (gy(j), gy(j + 1));
             for i in 0..NX {
-                sr.dth[j + 1][i] += (1.0 - beta) * g1[i] / self.dt;
-                sr.dth[j][i] -= (1.0 - beta) * g0[i] / self.dt;
+                sr.th(j + 1)[i] += (1.0 - beta) * g1[i] / self.dt;
+                sr.th(j)[i] -= (1.0 - beta) * g0[i] / self.dt;
             }
             if has_next {
                 let g2 = gy(j + 2);
                 for i in 0..NX {
-                    sr.dth[j + 2][i] += beta * g2[i] / self.dt;
-                    sr.dth[j + 1][i] -= beta * g1[i] / self.dt;
+                    sr.th(j + 2)[i] += beta * g2[i] / self.dt;
+                    sr.th(j + 1)[i] -= beta * g1[i] / self.dt;
                 }
             } else {
                 for i in 0..NX {
-                    sr.dth[j + 1][i] += beta * g1[i] / self.dt;
-                    sr.dth[j][i] -= beta * g0[i] / self.dt;
+                    sr.th(j + 1)[i] += beta * g1[i] / self.dt;
+                    sr.th(j)[i] -= beta * g0[i] / self.dt;
                 }
             }
             self.add_release(&fwd, &mut sr, &[0.0; NX], r1 - r0);
@@ -618,7 +648,7 @@ impl Ocp {
         let (s12, c12) = (rel.state[1] + rel.state[2]).sin_cos();
         let height = self.model.l1 * s1 + self.model.l2 * s12;
         if want_seeds {
-            let mut sh = Seed::new(ns, n);
+            let mut sh = Seed::new(j, ns, 0);
             self.add_release(&fwd, &mut sh, &self.height_gradient(c1, c12), 0.0);
             seeds.push(sh);
         }
@@ -649,20 +679,44 @@ impl Ocp {
                 ];
                 let tmax = t.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
                 (tmax < NO_PASSAGE_GAP_M).then(|| {
-                    let m =
-                        tmax + tsm * t.iter().map(|v| ((v - tmax) / tsm).exp()).sum::<f64>().ln();
-                    (k, t, m)
+                    let a = t.map(|v| (v - tmax) / tsm);
+                    // one term at the max and the others below e^-40 ≈ 4e-18: the sum of the
+                    // exponentials is 1 exactly (the small ones vanish in the rounding), its
+                    // log 0, so the exponentials need not be taken (the same numbers)
+                    let alone = a.iter().filter(|ai| **ai == 0.0).count() == 1
+                        && a.iter().all(|ai| *ai == 0.0 || *ai < -40.0);
+                    let ln_sum = if alone {
+                        0.0
+                    } else {
+                        a.iter().map(|ai| ai.exp()).sum::<f64>().ln()
+                    };
+                    (k, t, tmax + tsm * ln_sum)
                 })
             })
             .collect();
         let mut gap = NO_PASSAGE_GAP_M;
-        let mut sp = Seed::new(if want_seeds { ns } else { 0 }, 0);
+        // (the segments are in time order: the first is the earliest state the gap depends on)
+        let sp_lo = segs.first().map_or(ns, |s| s.0);
+        let mut sp = Seed::new(
+            if want_seeds { sp_lo } else { 0 },
+            if want_seeds { ns } else { 0 },
+            0,
+        );
         let mmin = segs.iter().map(|s| s.2).fold(f64::INFINITY, f64::min);
         if mmin < NO_PASSAGE_GAP_M {
-            let wsum: f64 = segs.iter().map(|s| (-(s.2 - mmin) / tsm).exp()).sum();
+            // (e^x is 0 for x < −746: those terms are not taken, the same sum)
+            let weight = |m: f64| {
+                let a = -(m - mmin) / tsm;
+                if a < -746.0 { 0.0 } else { a.exp() }
+            };
+            let wsum: f64 = segs.iter().map(|s| weight(s.2)).sum();
             gap = mmin - tsm * wsum.ln();
             for &(k, ref t, m) in segs.iter().filter(|_| want_seeds) {
-                let w = (-(m - mmin) / tsm).exp() / wsum; // ∂gap/∂m_k
+                // below e^-37 ≈ 8.5e-17 the weight is under the cut of 1e-16 (wsum ≥ 1)
+                if -(m - mmin) / tsm < -37.0 {
+                    continue;
+                }
+                let w = weight(m) / wsum; // ∂gap/∂m_k
                 if w < 1e-16 {
                     continue;
                 }
@@ -673,17 +727,16 @@ impl Ocp {
                 );
                 let (yk, yk1) = (gy(k), gy(k + 1));
                 for i in 0..NX {
-                    sp.dth[k][i] += -v[0] * gk[i] + v[2] * yk[i];
-                    sp.dth[k + 1][i] += v[1] * gk1[i] - v[2] * yk1[i];
+                    sp.th(k)[i] += -v[0] * gk[i] + v[2] * yk[i];
+                    sp.th(k + 1)[i] += v[1] * gk1[i] - v[2] * yk1[i];
                 }
                 sp.dxr += v[0] - v[1];
             }
         }
         if want_seeds {
-            sp.dtau = vec![0.0; n];
             seeds.push(sp);
             // β itself (the segment constraints 0 ≤ β ≤ 1 of a pinned release)
-            let mut sb = Seed::new(ns, n);
+            let mut sb = Seed::new(j, ns, 0);
             self.add_release(&fwd, &mut sb, &[0.0; NX], 1.0);
             seeds.push(sb);
         }
@@ -767,8 +820,8 @@ impl Ocp {
         let b = fwd.states[j + 1];
         let mut db = dbeta;
         for i in 0..NX {
-            seed.dth[j][i] += (1.0 - beta) * dthr[i];
-            seed.dth[j + 1][i] += beta * dthr[i];
+            seed.th(j)[i] += (1.0 - beta) * dthr[i];
+            seed.th(j + 1)[i] += beta * dthr[i];
             db += dthr[i] * (b[i] - a[i]);
         }
         let dx = rel.dx_m;
@@ -776,8 +829,8 @@ impl Ocp {
         let gj1 = self.model.ball_x_grad(&b);
         // ∂β/∂x_j = (β − 1)/Δx, ∂β/∂x_{j+1} = −β/Δx, ∂β/∂x_r = 1/Δx
         for i in 0..NX {
-            seed.dth[j][i] += db * (beta - 1.0) / dx * gj[i];
-            seed.dth[j + 1][i] += db * (-beta / dx) * gj1[i];
+            seed.th(j)[i] += db * (beta - 1.0) / dx * gj[i];
+            seed.th(j + 1)[i] += db * (-beta / dx) * gj1[i];
         }
         seed.dxr += db / dx;
     }
@@ -810,9 +863,10 @@ impl Ocp {
             "gradients of an Eval without seeds (see Ocp::with_seeds)"
         );
         assert_eq!(w.len(), ev.seeds.len(), "one weight per functional");
-        let mut sum = Seed::new(ev.fwd.states.len(), tau.len());
+        let mut sum = Seed::new(0, ev.fwd.states.len(), tau.len());
         for (s, &wf) in ev.seeds.iter().zip(w).filter(|(_, wf)| **wf != 0.0) {
-            for (a, b) in sum.dth.iter_mut().zip(&s.dth) {
+            // (entries a seed does not store are zeros: adding them changes no sum)
+            for (a, b) in sum.dth[s.lo..].iter_mut().zip(&s.dth) {
                 for i in 0..NX {
                     a[i] += wf * b[i];
                 }
@@ -838,7 +892,7 @@ impl Ocp {
         let w = seeds.len();
         assert!(w <= L);
         let last = fwd.states.len() - 1;
-        let mut gt: Vec<Vec<f64>> = seeds.iter().map(|s| s.dtau.clone()).collect();
+        let mut gt: Vec<Vec<f64>> = seeds.iter().map(|s| s.dtau_full(tau.len())).collect();
         let b = self.model.rhs_tau();
         let dt = self.dt;
         let half_dt = 0.5 * dt;
@@ -847,7 +901,7 @@ impl Ocp {
         let mut lam = [[0.0; L]; NX];
         for (f, s) in seeds.iter().enumerate() {
             for i in 0..NX {
-                lam[i][f] = s.dth[last][i];
+                lam[i][f] = s.at(last)[i];
             }
         }
         for k in (0..last).rev() {
@@ -885,8 +939,9 @@ impl Ocp {
             let a1s = jac_t_lanes(&a1, &sa);
             let mut seed = [[0.0; L]; NX];
             for (f, s) in seeds.iter().enumerate() {
+                let d = s.at(k);
                 for i in 0..NX {
-                    seed[i][f] = s.dth[k][i];
+                    seed[i][f] = d[i];
                 }
             }
             for i in 0..NX {
@@ -907,8 +962,8 @@ impl Ocp {
     fn gradients_one_by_one(&self, ev: &Eval, tau: &[f64]) -> Vec<Gradient> {
         let r = ev.seeds.len();
         let last = ev.fwd.states.len() - 1;
-        let mut lam: Vec<State> = ev.seeds.iter().map(|s| s.dth[last]).collect();
-        let mut gt: Vec<Vec<f64>> = ev.seeds.iter().map(|s| s.dtau.clone()).collect();
+        let mut lam: Vec<State> = ev.seeds.iter().map(|s| s.at(last)).collect();
+        let mut gt: Vec<Vec<f64>> = ev.seeds.iter().map(|s| s.dtau_full(tau.len())).collect();
         let b = self.model.rhs_tau();
         let dt = self.dt;
         for k in (0..last).rev() {
@@ -935,7 +990,7 @@ impl Ocp {
                     sa[i] = 0.5 * dt * l[i] + 0.5 * dt * dt * a2l[i];
                 }
                 let a1s = jac_t_vec(&a1, &sa);
-                let seed = &ev.seeds[f].dth[k];
+                let seed = &ev.seeds[f].at(k);
                 let mut nl = [0.0; NX];
                 for i in 0..NX {
                     nl[i] = seed[i] + l[i] + a1s[i] + 0.5 * dt * a2l[i];
