@@ -42,6 +42,7 @@ fn main() {
             SolveOptions::default(),
             &mut |_| {},
             &mut |_| {},
+            &mut |_| {},
         )
         .unwrap();
         rows.last().unwrap().1.controls.clone()

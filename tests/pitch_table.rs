@@ -133,15 +133,20 @@ fn check_row(p: &PitcherProfile, q: f64, s: &Solution, paper_d: f64) {
 #[test]
 fn table2_rows_reproduced_with_limits_met_and_row1_shape() {
     let p = profile();
+    // each row is handed out as it is solved (what `pitch table | head` prints at once)
+    let mut handed: Vec<(f64, f64)> = Vec::new();
     let rows = solve_table(
         &p,
         &p.limits,
         &TABLE2_QMAX,
         SolveOptions::default(),
         &mut |_| {},
+        &mut |(q, s, _)| handed.push((*q, s.distance_m)),
         &mut |_| {},
     )
     .unwrap();
+    let returned: Vec<(f64, f64)> = rows.iter().map(|(q, s, _)| (*q, s.distance_m)).collect();
+    assert_eq!(handed, returned, "rows handed out in order, as returned");
     for ((q, s, _), paper) in rows.iter().zip(PAPER_TABLE2.iter()) {
         check_row(&p, *q, s, paper[6]);
     }

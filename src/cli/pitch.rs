@@ -13,8 +13,10 @@ use crate::pitch::{Limits, PitcherProfile, Progress, Solution, solve};
 use crate::profile::Range;
 use clap::{Args, Subcommand};
 use serde_json::json;
-use std::io::Write;
+use std::io::{IsTerminal, Write};
 use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 #[derive(Subcommand, Debug)]
@@ -293,12 +295,21 @@ fn run_table(a: TableArgs) -> anyhow::Result<ExitCode> {
         limits.spring_range_rad = None;
     }
     check_budget(a.max_seconds, a.threads)?;
+    // a closed output (`pitch table | head -3`) stops the solve at its next iteration
+    let cancel = Arc::new(AtomicBool::new(false));
     let opts = SolveOptions {
         exact: a.exact,
         wall_clock_limit_s: Some(a.max_seconds),
         threads: a.threads,
+        cancel: Some(cancel.clone()),
         ..SolveOptions::default()
     };
+    let stream = !a.json && !std::io::stdout().is_terminal();
+    if stream {
+        print_table_header(a.exact, a.wide)?;
+    }
+    let mut write_error: Option<std::io::Error> = None;
+    let mut done = 0;
     let t0 = Instant::now();
     let mut pr = progress_printer();
     let rows = solve_table(
@@ -309,8 +320,22 @@ fn run_table(a: TableArgs) -> anyhow::Result<ExitCode> {
         &mut |q| {
             errln!("\nQ_max = {q} rad/s");
         },
+        &mut |row| {
+            if stream
+                && write_error.is_none()
+                && let Err(e) = print_table_row(a.wide, row, &PAPER_TABLE2[done])
+            {
+                write_error = Some(e);
+                cancel.store(true, Ordering::Relaxed);
+            }
+            done += 1;
+        },
         &mut pr,
-    )?;
+    );
+    if let Some(e) = write_error {
+        return Err(e.into());
+    }
+    let rows = rows?;
     errln!();
     let total = t0.elapsed().as_secs_f64();
     if a.json {
@@ -339,10 +364,14 @@ fn run_table(a: TableArgs) -> anyhow::Result<ExitCode> {
             "{}",
             serde_json::to_string_pretty(&json!({"rows": v, "total_time_s": total}))?
         );
-    } else if a.wide {
-        print_table_wide(a.exact, &rows, total)?;
     } else {
-        print_table(a.exact, &rows, total)?;
+        if !stream {
+            print_table_header(a.exact, a.wide)?;
+            for (row, p) in rows.iter().zip(PAPER_TABLE2.iter()) {
+                print_table_row(a.wide, row, p)?;
+            }
+        }
+        outln!("total {total:.2} s");
     }
     let failed: Vec<_> = rows
         .iter()
@@ -361,65 +390,58 @@ fn run_table(a: TableArgs) -> anyhow::Result<ExitCode> {
     })
 }
 
-/// Table 2 in 80 columns: the distance against the paper's, the peaks of the limits that bind,
-/// the release angle, and how the row went (`--wide`: every column and the winning start).
-fn print_table(exact: bool, rows: &[(f64, Solution, f64)], total: f64) -> anyhow::Result<()> {
-    outln!(
-        "Table 2, {} constraints: ours vs the paper (--wide: every column)",
-        if exact { "pointwise" } else { "Lᵖ" }
-    );
-    outln!(
-        "{:>6} {:>7} {:>6} {:>6} {:>8} {:>7} {:>6} {:>6} {:>5} {:>6} {:>4}",
-        "Q_max",
-        "D m",
-        "paper",
-        "diff",
-        "q̇m rad/s",
-        "power W",
-        "angle°",
-        "paper",
-        "iter",
-        "time s",
-        "conv"
-    );
-    for ((q, s, dt), p) in rows.iter().zip(PAPER_TABLE2.iter()) {
+/// Table 2 in 80 columns (the distance against the paper's, the peaks of the limits that bind,
+/// the release angle, and how the row went) or, `wide`, every column and the winning start.
+/// Each row goes out when it is solved if the output is not a terminal (`pitch table | head`
+/// shows the first rows at once); on a terminal, where the progress lines are, once at the end.
+fn print_table_header(exact: bool, wide: bool) -> std::io::Result<()> {
+    if wide {
         outln!(
-            "{:>6} {:7.2} {:6.2} {:+6.2} {:8.3} {:7.2} {:6.2} {:6.2} {:>5} {:6.2} {:>4}",
-            q,
-            s.distance_m,
-            p[6],
-            s.distance_m - p[6],
-            s.max_qm_dot,
-            s.max_power,
-            s.release_angle_deg,
-            p[5],
-            s.iterations,
-            dt,
-            if s.converged { "yes" } else { "NO" }
+            "Table 2 ({} constraints) — ours / paper (difference)",
+            if exact { "pointwise" } else { "Lᵖ" }
+        );
+        outln!(
+            "{:>6} | {:>15} | {:>17} | {:>17} | {:>15} | {:>15} | {:>22} | {:>5} {:>6} | winning start",
+            "Q_max",
+            "max|q̇m| rad/s",
+            "max|τ| Nm",
+            "max|τq̇m| W",
+            "|v_b| m/s",
+            "angle °",
+            "D m",
+            "iter",
+            "time s",
+        );
+    } else {
+        outln!(
+            "Table 2, {} constraints: ours vs the paper (--wide: every column)",
+            if exact { "pointwise" } else { "Lᵖ" }
+        );
+        outln!(
+            "{:>6} {:>7} {:>6} {:>6} {:>8} {:>7} {:>6} {:>6} {:>5} {:>6} {:>4}",
+            "Q_max",
+            "D m",
+            "paper",
+            "diff",
+            "q̇m rad/s",
+            "power W",
+            "angle°",
+            "paper",
+            "iter",
+            "time s",
+            "conv"
         );
     }
-    outln!("total {total:.2} s");
     Ok(())
 }
 
-fn print_table_wide(exact: bool, rows: &[(f64, Solution, f64)], total: f64) -> anyhow::Result<()> {
-    outln!(
-        "Table 2 ({} constraints) — ours / paper (difference)",
-        if exact { "pointwise" } else { "Lᵖ" }
-    );
-    outln!(
-        "{:>6} | {:>15} | {:>17} | {:>17} | {:>15} | {:>15} | {:>22} | {:>5} {:>6} | winning start",
-        "Q_max",
-        "max|q̇m| rad/s",
-        "max|τ| Nm",
-        "max|τq̇m| W",
-        "|v_b| m/s",
-        "angle °",
-        "D m",
-        "iter",
-        "time s",
-    );
-    for ((q, s, dt), p) in rows.iter().zip(PAPER_TABLE2.iter()) {
+/// One row of the table (see [`print_table_header`]); `p` the paper's row.
+fn print_table_row(
+    wide: bool,
+    (q, s, dt): &(f64, Solution, f64),
+    p: &[f64; 7],
+) -> std::io::Result<()> {
+    if wide {
         outln!(
             "{:>6} | {:6.3} / {:6.3} | {:7.2} / {:7.2} | {:7.2} / {:7.2} | {:6.2} / {:6.2} | {:6.2} / {:6.2} | {:6.2} / {:6.2} ({:+5.2}) | {:>5} {:6.2} | {}",
             q,
@@ -440,7 +462,21 @@ fn print_table_wide(exact: bool, rows: &[(f64, Solution, f64)], total: f64) -> a
             dt,
             s.start_label
         );
+    } else {
+        outln!(
+            "{:>6} {:7.2} {:6.2} {:+6.2} {:8.3} {:7.2} {:6.2} {:6.2} {:>5} {:6.2} {:>4}",
+            q,
+            s.distance_m,
+            p[6],
+            s.distance_m - p[6],
+            s.max_qm_dot,
+            s.max_power,
+            s.release_angle_deg,
+            p[5],
+            s.iterations,
+            dt,
+            if s.converged { "yes" } else { "NO" }
+        );
     }
-    outln!("total {:.2} s", total);
     Ok(())
 }

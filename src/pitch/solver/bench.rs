@@ -110,6 +110,7 @@ pub fn bench(report: &mut dyn FnMut(&str, f64, &str)) {
             opts,
             &mut |_| {},
             &mut |_| {},
+            &mut |_| {},
         );
         let note = match &r {
             Ok(rows) => {

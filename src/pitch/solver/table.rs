@@ -21,13 +21,15 @@ pub const PAPER_TABLE2: [[f64; 7]; 7] = [
 /// starts end in weaker optima there, see `policy.rs`). Exact rows: from that row's Lᵖ optimum
 /// and from the previous exact row, the farther throw wins. With `opts.threads` ≥ 2 the exact
 /// table runs the Lᵖ chain on a second thread, one row ahead of the exact rows (the numbers do
-/// not depend on it). Returns (Q_max, solution, seconds) per row.
+/// not depend on it). Returns (Q_max, solution, seconds) per row; `on_row(q)` is called when a
+/// row starts, `on_done(row)` when it is solved (in the order of `qmax`).
 pub fn solve_table(
     profile: &PitcherProfile,
     limits: &Limits,
     qmax: &[f64],
     opts: SolveOptions,
     on_row: &mut dyn FnMut(f64),
+    on_done: &mut dyn FnMut(&(f64, Solution, f64)),
     on_progress: &mut dyn FnMut(&Progress),
 ) -> Result<Vec<(f64, Solution, f64)>, SolveError> {
     let opts = with_deadline(opts)?;
@@ -45,6 +47,7 @@ pub fn solve_table(
             let prev = out.last().map(|(pq, s, _)| (*pq, s));
             let sol = lp_row(profile, limits, q, prev, &lp_opts, on_progress)?;
             out.push((q, sol, t.elapsed().as_secs_f64()));
+            on_done(out.last().expect("just pushed"));
         }
         return Ok(out);
     }
@@ -81,6 +84,7 @@ pub fn solve_table(
                 qmax,
                 &opts,
                 on_row,
+                on_done,
                 on_progress,
                 &mut |_, on_progress| {
                     let (r, seen): (Result<Solution, SolveError>, Vec<Progress>) =
@@ -100,6 +104,7 @@ pub fn solve_table(
         qmax,
         &opts,
         on_row,
+        on_done,
         &mut *on_progress,
         &mut |q, on_progress| {
             let prev = prev_lp.as_ref().map(|(pq, s)| (*pq, s));
@@ -144,6 +149,7 @@ fn exact_rows(
     qmax: &[f64],
     opts: &SolveOptions,
     on_row: &mut dyn FnMut(f64),
+    on_done: &mut dyn FnMut(&(f64, Solution, f64)),
     on_progress: &mut dyn FnMut(&Progress),
     lp_row: &mut LpRow<'_>,
 ) -> Result<Vec<(f64, Solution, f64)>, SolveError> {
@@ -163,6 +169,7 @@ fn exact_rows(
         }
         let sol = solve_with_starts(profile, &lim, Some(starts), opts.clone(), on_progress)?;
         out.push((q, sol, t.elapsed().as_secs_f64()));
+        on_done(out.last().expect("just pushed"));
     }
     Ok(out)
 }
