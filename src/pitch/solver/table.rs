@@ -83,8 +83,7 @@ pub fn solve_table(
                 limits,
                 qmax,
                 &opts,
-                on_row,
-                on_done,
+                (on_row, on_done),
                 on_progress,
                 &mut |_, on_progress| {
                     let (r, seen): (Result<Solution, SolveError>, Vec<Progress>) =
@@ -103,8 +102,7 @@ pub fn solve_table(
         limits,
         qmax,
         &opts,
-        on_row,
-        on_done,
+        (on_row, on_done),
         &mut *on_progress,
         &mut |q, on_progress| {
             let prev = prev_lp.as_ref().map(|(pq, s)| (*pq, s));
@@ -142,14 +140,20 @@ fn lp_row(
 /// Solves the Lᵖ row of a Q_max, reporting its progress.
 type LpRow<'a> = dyn FnMut(f64, &mut dyn FnMut(&Progress)) -> Result<Solution, SolveError> + 'a;
 
+/// What the caller of [`solve_table`] hears of the rows: a row starts (its Q_max), a row is
+/// solved.
+type RowReports<'a> = (
+    &'a mut dyn FnMut(f64),
+    &'a mut dyn FnMut(&(f64, Solution, f64)),
+);
+
 /// The exact rows: each from its Lᵖ optimum (`lp_row(q, progress)`) and the previous exact row.
 fn exact_rows(
     profile: &PitcherProfile,
     limits: &Limits,
     qmax: &[f64],
     opts: &SolveOptions,
-    on_row: &mut dyn FnMut(f64),
-    on_done: &mut dyn FnMut(&(f64, Solution, f64)),
+    (on_row, on_done): RowReports<'_>,
     on_progress: &mut dyn FnMut(&Progress),
     lp_row: &mut LpRow<'_>,
 ) -> Result<Vec<(f64, Solution, f64)>, SolveError> {
