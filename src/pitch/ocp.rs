@@ -432,6 +432,16 @@ pub(crate) fn dots<R: AsRef<[f64]>>(rows: &[R], v: &[f64]) -> Vec<f64> {
     out
 }
 
+/// Why a pass over `states` has no release: the ball never crosses the line, or the motion
+/// blew up.
+fn no_release_error(states: &[State]) -> EvalError {
+    if states.iter().all(|s| s.iter().all(|v| v.is_finite())) {
+        EvalError::NoRelease
+    } else {
+        EvalError::NonFinite
+    }
+}
+
 /// Pointwise constraints of exact mode: values c_i (dimensionless, ≤ 0 feasible) and Jacobian.
 #[derive(Clone, Debug)]
 pub struct Pointwise {
@@ -513,6 +523,12 @@ impl Ocp {
             self.pin_release.is_none(),
             "a pinned release has its own pass"
         );
+        let n = full.states.len() - 1;
+        if !(0..n).any(|k| crosses(x_r, full.pos[k], full.pos[k + 1])) {
+            // no crossing: the cut would be the whole pass, whose evaluation ends here (no
+            // copy of it for the many lines of a search that the ball never crosses)
+            return Err(no_release_error(&full.states));
+        }
         self.evaluate_from(cut_at_release(full, x_r, self.dt), tau, x_r, false)
     }
 
@@ -532,13 +548,7 @@ impl Ocp {
         want_seeds: bool,
     ) -> Result<Eval, EvalError> {
         let Some(rel) = fwd.release.clone() else {
-            return Err(
-                if fwd.states.iter().all(|s| s.iter().all(|v| v.is_finite())) {
-                    EvalError::NoRelease
-                } else {
-                    EvalError::NonFinite
-                },
-            );
+            return Err(no_release_error(&fwd.states));
         };
         if !rel.state.iter().all(|v| v.is_finite()) {
             return Err(EvalError::NonFinite);
@@ -1323,7 +1333,7 @@ mod tests {
         let tau = tau_from_eta(ocp.tau0, &st.eta);
         let full = simulate_heun(&ocp.model, &ocp.x0, &tau, ocp.dt, f64::NAN, false);
         assert_eq!(full.states.len(), ocp.n + 1);
-        let mut released = 0;
+        let (mut released, mut never_crossed) = (0, 0);
         for i in 0..=40 {
             let x_r = ocp.x_r_max * (2.0 * i as f64 / 40.0 - 1.0);
             let own = simulate_heun(&ocp.model, &ocp.x0, &tau, ocp.dt, x_r, true);
@@ -1344,10 +1354,17 @@ mod tests {
                     assert_eq!(a.g_raw, b.g_raw);
                     assert_eq!(a.crossing_gap_m.to_bits(), b.crossing_gap_m.to_bits());
                 }
-                (Err(a), Err(b)) => assert_eq!(a, b),
+                (Err(a), Err(b)) => {
+                    never_crossed += usize::from(own.release.is_none());
+                    assert_eq!(a, b)
+                }
                 (a, b) => panic!("x_r {x_r}: {:?} vs {:?}", a.err(), b.err()),
             }
         }
-        assert!(released > 0);
+        // both paths of the cut evaluation: lines crossed, and lines the ball never reaches
+        assert!(
+            released > 0 && never_crossed > 0,
+            "{released} {never_crossed}"
+        );
     }
 }
