@@ -737,6 +737,35 @@ fn item9_a_closed_stdout_ends_quietly_with_141() {
     }
 }
 
+/// `swinglab pitch table dlr-pitcher | head -3`: the header and the first row come as soon as
+/// row 1 is solved, and when the reader has gone the table stops at the next row instead of
+/// solving all seven (its progress on stderr names the rows it started).
+#[test]
+fn item9_pitch_table_into_head_gets_row_one_and_stops() {
+    use std::io::{BufRead, BufReader};
+    let mut child = Process::new(env!("CARGO_BIN_EXE_swinglab"))
+        .args(["pitch", "table", "dlr-pitcher", "--threads", "1"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+    let head: Vec<String> = (0..3).map(|_| lines.next().unwrap().unwrap()).collect();
+    drop(lines);
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(head[0].starts_with("Table 2, Lᵖ constraints"), "{head:?}");
+    let row1: Vec<&str> = head[2].split_whitespace().collect();
+    assert_eq!(row1[0], "3.787", "{head:?}");
+    let d: f64 = row1[1].parse().unwrap();
+    assert!((13.41..14.0).contains(&d), "row 1 distance {d}");
+    assert_eq!(row1.last(), Some(&"yes"), "{head:?}");
+    assert_eq!(out.status.code(), Some(141), "{err}");
+    let started = err.matches("Q_max = ").count();
+    assert!((2..=3).contains(&started), "rows started: {started}\n{err}");
+    assert!(!err.contains("Q_max = 9 rad/s"), "{err}");
+}
+
 /// `swinglab run SCRIPT 2>&1 | head -1`: stderr a pipe whose reader is gone. The messages are
 /// dropped, the run neither panics (101) nor stops early: the session is recorded in full.
 #[test]

@@ -24,6 +24,8 @@ pub enum PitchCommand {
     /// Solve the discrete optimal control problem (33) for one set of limits.
     Solve(SolveArgs),
     /// Reproduce Table 2 (Q_max = 3.787 … 9 rad/s) with the paper's values side by side.
+    /// Into a pipe or a file each row is written as soon as it is solved; on a terminal the
+    /// table follows the progress lines at the end.
     Table(TableArgs),
 }
 

@@ -22,7 +22,9 @@ pub const PAPER_TABLE2: [[f64; 7]; 7] = [
 /// and from the previous exact row, the farther throw wins. With `opts.threads` ≥ 2 the exact
 /// table runs the Lᵖ chain on a second thread, one row ahead of the exact rows (the numbers do
 /// not depend on it). Returns (Q_max, solution, seconds) per row; `on_row(q)` is called when a
-/// row starts, `on_done(row)` when it is solved (in the order of `qmax`).
+/// row starts, `on_done(row)` when it is solved (in the order of `qmax`). Cancelled
+/// (`opts.cancel`), it returns the rows up to the one that was running (that one stopped, not
+/// converged).
 pub fn solve_table(
     profile: &PitcherProfile,
     limits: &Limits,
@@ -42,6 +44,9 @@ pub fn solve_table(
     if !opts.exact {
         let mut out: Vec<(f64, Solution, f64)> = Vec::new();
         for &q in qmax {
+            if cancelled(&opts) {
+                break;
+            }
             on_row(q);
             let t = Instant::now();
             let prev = out.last().map(|(pq, s, _)| (*pq, s));
@@ -60,6 +65,9 @@ pub fn solve_table(
             scope.spawn(move || {
                 let mut prev: Option<(f64, Solution)> = None;
                 for &q in qmax {
+                    if cancelled(lp_opts) {
+                        break;
+                    }
                     let mut seen = Vec::new();
                     let r = lp_row(
                         profile,
@@ -159,6 +167,9 @@ fn exact_rows(
 ) -> Result<Vec<(f64, Solution, f64)>, SolveError> {
     let mut out: Vec<(f64, Solution, f64)> = Vec::new();
     for &q in qmax {
+        if cancelled(opts) {
+            break;
+        }
         on_row(q);
         let t = Instant::now();
         let mut lim = limits.clone();
@@ -176,6 +187,13 @@ fn exact_rows(
         on_done(out.last().expect("just pushed"));
     }
     Ok(out)
+}
+
+/// The caller cancelled (`opts.cancel`): the table ends after the row that was running.
+fn cancelled(opts: &SolveOptions) -> bool {
+    opts.cancel
+        .as_ref()
+        .is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed))
 }
 
 pub(super) fn prev_q(out: &[(f64, Solution, f64)]) -> f64 {
