@@ -36,6 +36,7 @@ macro_rules! errprint {
 pub mod bat;
 pub mod cli;
 pub mod compute;
+pub mod cpu;
 pub mod hitter;
 pub mod live;
 pub mod pitch;

@@ -184,7 +184,9 @@ pub fn modes(
     let a = Mat::<f64>::from_fn(nf, nf, |r, c| 0.5 * (a[(r, c)] + a[(c, r)]));
     let evd = a
         .self_adjoint_eigen(Side::Lower)
-        .map_err(|e| FeError::Eigen(format!("{e:?}")))?;
+        .map_err(|e| FeError::Eigen(format!("{e:?}")));
+    crate::cpu::after_vector_kernels();
+    let evd = evd?;
     let s = evd.S().column_vector();
     let u = evd.U();
     let skip = match support {

@@ -61,6 +61,7 @@ impl Cubic {
         let phi = Mat::<f64>::from_fn(n, 4, |i, j| x_m[i].powi(3 - j as i32));
         let svd = phi.thin_svd().map_err(|_| FitError::Svd)?;
         let pinv = svd.pseudoinverse(); // 4 × n
+        crate::cpu::after_vector_kernels();
         let mut zeta = [0.0; 4];
         for (j, z) in zeta.iter_mut().enumerate() {
             *z = (0..n).map(|i| pinv[(j, i)] * cost[i]).sum();

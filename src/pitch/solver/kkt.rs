@@ -68,6 +68,7 @@ impl Factor {
                 let n1 = r.len();
                 let rhs = Mat::<f64>::from_fn(n1, 1, |i, _| r[i]);
                 let x = llt.solve(&rhs);
+                crate::cpu::after_vector_kernels();
                 (0..n1).map(|i| x[(i, 0)]).collect()
             }
         };
@@ -148,6 +149,7 @@ pub(super) fn woodbury(
         1.0,
         faer::Par::Seq,
     );
+    crate::cpu::after_vector_kernels();
     let mut cap = vec![0.0; k * k];
     for i in 0..k {
         for jj in i..k {
@@ -359,7 +361,9 @@ pub(super) fn factor_dense(
                 k[(i, i)] += delta;
             }
         }
-        if let Ok(llt) = k.llt(Side::Lower) {
+        let llt = k.llt(Side::Lower);
+        crate::cpu::after_vector_kernels();
+        if let Ok(llt) = llt {
             return Ok(Factor::Dense(llt));
         }
         delta = if delta == 0.0 {

@@ -1,0 +1,30 @@
+//! One fact about the processors the console runs on that the numerics must respect.
+//!
+//! faer's kernels (SVD, Cholesky, eigendecomposition, matrix products) pick AVX2/AVX-512 code at
+//! run time and can return with the upper halves of the vector registers still in use. The rest
+//! of swinglab is plain SSE2 code (the default x86-64 target), and on Intel cores SSE code that
+//! runs while that upper state is dirty is slowed down until something clears it: measured on
+//! the 2-core Xeon (AVX-512) build machine, one 801×40 faer product made every later Lᵖ solve of
+//! Table 2 row 1 in the same process take 2.2 s instead of 1.1–1.3 s, and the whole table in
+//! `swinglab bench` (which runs after an exact solve) 19 s instead of 11 s. `vzeroupper` after
+//! each faer call clears it.
+
+/// Clear the upper halves of the vector registers (`vzeroupper`) after a faer kernel, so the
+/// scalar code that follows runs at full speed (see the module docs). No-op on processors
+/// without AVX and on other architectures.
+#[inline]
+pub fn after_vector_kernels() {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: AVX is present, so the instruction exists; it changes only bits 128 and up of
+        // the vector registers, which SSE2 code (all of swinglab's own) never holds values in,
+        // and the caller-saved registers are declared clobbered all the same.
+        unsafe {
+            std::arch::asm!(
+                "vzeroupper",
+                clobber_abi("C"),
+                options(nomem, nostack, preserves_flags)
+            );
+        }
+    }
+}
