@@ -135,14 +135,24 @@ pub fn simulate_heun(
     }
 }
 
+/// The first segment k of `pos` whose ball crosses the release line `x_r` by (27).
+pub fn first_crossing(pos: &[(f64, f64)], x_r: f64) -> Option<usize> {
+    (0..pos.len().saturating_sub(1)).find(|&k| crosses(x_r, pos[k], pos[k + 1]))
+}
+
 /// The pass `simulate_heun(model, x0, tau, dt, x_r, true)` makes, cut from `full`, the pass
 /// of the same torques over the whole horizon (`simulate_heun(.., f64::NAN, false)`): the
 /// release line only decides where a pass stops (27)-(28), not its states, so the two are the
 /// same numbers. A search over release lines for one torque thus integrates once.
 pub fn cut_at_release(full: &Forward, x_r: f64, dt: f64) -> Forward {
+    cut_at_crossing(full, first_crossing(&full.pos, x_r), x_r, dt)
+}
+
+/// [`cut_at_release`] with its [`first_crossing`] `k` known (`None`: the whole pass).
+pub fn cut_at_crossing(full: &Forward, k: Option<usize>, x_r: f64, dt: f64) -> Forward {
     let n = full.states.len() - 1;
     let pos = &full.pos;
-    let release = (0..n).find(|&k| crosses(x_r, pos[k], pos[k + 1])).map(|k| {
+    let release = k.map(|k| {
         let dx = pos[k + 1].0 - pos[k].0;
         let beta = (x_r - pos[k].0) / dx; // eq. (28)
         let a = &full.states[k];

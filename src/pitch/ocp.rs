@@ -17,7 +17,7 @@
 
 #![allow(clippy::needless_range_loop)] // index loops mirror the equations
 
-use super::integrate::{Forward, Release, crosses, cut_at_release, simulate_heun};
+use super::integrate::{Forward, Release, crosses, cut_at_crossing, first_crossing, simulate_heun};
 use super::model::{Model, NX, QM_DOT, State};
 use super::profile::{Limits, PitcherProfile};
 
@@ -523,13 +523,17 @@ impl Ocp {
             self.pin_release.is_none(),
             "a pinned release has its own pass"
         );
-        let n = full.states.len() - 1;
-        if !(0..n).any(|k| crosses(x_r, full.pos[k], full.pos[k + 1])) {
+        let Some(k) = first_crossing(&full.pos, x_r) else {
             // no crossing: the cut would be the whole pass, whose evaluation ends here (no
             // copy of it for the many lines of a search that the ball never crosses)
             return Err(no_release_error(&full.states));
-        }
-        self.evaluate_from(cut_at_release(full, x_r, self.dt), tau, x_r, false)
+        };
+        self.evaluate_from(
+            cut_at_crossing(full, Some(k), x_r, self.dt),
+            tau,
+            x_r,
+            false,
+        )
     }
 
     fn forward(&self, tau: &[f64], x_r: f64) -> Result<Forward, EvalError> {
@@ -1210,6 +1214,7 @@ fn step_matrix(a1: &[[f64; NX]; NX], a2: &[[f64; NX]; NX], dt: f64) -> [[f64; NX
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::pitch::integrate::cut_at_release;
     use crate::pitch::solver::paper_start;
 
     fn ocp() -> Ocp {

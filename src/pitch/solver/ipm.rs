@@ -23,7 +23,6 @@ use super::report::simulate_tau;
 use super::{Controls, Progress, Solution, SolveError, SolveOptions, SolverEvent, StepStatus};
 use crate::pitch::ocp::{Mode, Ocp, dot, eta_from_tau};
 use std::collections::VecDeque;
-use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 /// The interior-point state machine: call [`Optimizer::step`] until it stops.
@@ -179,9 +178,7 @@ impl Optimizer {
         if let Some(s) = &self.done {
             return Some(s.clone());
         }
-        if let Some(c) = &self.opts.cancel
-            && c.load(Ordering::Relaxed)
-        {
+        if self.opts.cancelled() {
             return Some(self.finish(StepStatus::Stopped("cancelled".into())));
         }
         if let Some(lim) = self.opts.wall_clock_limit_s

@@ -72,6 +72,15 @@ pub struct SolveOptions {
     pub newton_cg_iterations: usize,
 }
 
+impl SolveOptions {
+    /// Has the caller asked the solve to stop ([`SolveOptions::cancel`])?
+    pub fn cancelled(&self) -> bool {
+        self.cancel
+            .as_ref()
+            .is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed))
+    }
+}
+
 impl Default for SolveOptions {
     fn default() -> Self {
         Self {

@@ -44,7 +44,7 @@ pub fn solve_table(
     if !opts.exact {
         let mut out: Vec<(f64, Solution, f64)> = Vec::new();
         for &q in qmax {
-            if cancelled(&opts) {
+            if opts.cancelled() {
                 break;
             }
             on_row(q);
@@ -65,7 +65,7 @@ pub fn solve_table(
             scope.spawn(move || {
                 let mut prev: Option<(f64, Solution)> = None;
                 for &q in qmax {
-                    if cancelled(lp_opts) {
+                    if lp_opts.cancelled() {
                         break;
                     }
                     let mut seen = Vec::new();
@@ -167,7 +167,7 @@ fn exact_rows(
 ) -> Result<Vec<(f64, Solution, f64)>, SolveError> {
     let mut out: Vec<(f64, Solution, f64)> = Vec::new();
     for &q in qmax {
-        if cancelled(opts) {
+        if opts.cancelled() {
             break;
         }
         on_row(q);
@@ -187,13 +187,6 @@ fn exact_rows(
         on_done(out.last().expect("just pushed"));
     }
     Ok(out)
-}
-
-/// The caller cancelled (`opts.cancel`): the table ends after the row that was running.
-fn cancelled(opts: &SolveOptions) -> bool {
-    opts.cancel
-        .as_ref()
-        .is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed))
 }
 
 pub(super) fn prev_q(out: &[(f64, Solution, f64)]) -> f64 {
