@@ -70,7 +70,9 @@ pub use info::{
 };
 pub use ipm::Optimizer;
 pub use limits::validate_limits;
-pub use policy::{best_release_line, paper_start, solve, solve_with_starts, standard_starts};
+pub use policy::{
+    best_release_line, continuation_row, paper_start, solve, solve_with_starts, standard_starts,
+};
 pub use report::simulate;
 pub use settings::{DEFAULT_SOLVE_BUDGET_S, DEFAULT_TABLE_BUDGET_S, SolveOptions};
 pub use table::{PAPER_TABLE2, TABLE2_QMAX, solve_table};

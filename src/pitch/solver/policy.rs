@@ -19,7 +19,11 @@
 //!   (and the distances are monotone in Q_max, unlike the paper's row 9, which is therefore a
 //!   local optimum). [`solve`] does this by itself when the requested Q_max exceeds the
 //!   profile's (through the whole numbers in between); [`solve_table`] chains the rows. The
-//!   best of all starts is returned, with its label.
+//!   best of all starts is returned, with its label;
+//! - the path of a continuation row is sensitive to rounding-sized differences of its start
+//!   (`examples/pitch_robustness.rs` scales the warm starts' torque increments by 1 + δ sin k):
+//!   a row that ends unconverged or shorter than its start is solved once more from that start
+//!   with a small μ0 ([`continuation_row`]).
 
 #![allow(clippy::needless_range_loop)] // index loops mirror the equations
 
@@ -262,12 +266,7 @@ pub(super) fn best_of(
                 // beats a converged one that breaks them, which beats an unconverged one; then
                 // the farther throw. Exact mode: every iterate meets the limits (the method is
                 // feasible), the farther throw wins (converged or not, as reported)
-                let key = |s: &Solution| {
-                    let ok = violation_ratios(s).iter().all(|v| *v <= 1.0);
-                    let conv = s.converged || ocp.mode == Mode::Exact;
-                    (conv && ok, conv, s.distance_m)
-                };
-                let better = |b: &Solution| key(&sol) > key(b);
+                let better = |b: &Solution| rank(ocp.mode, &sol) > rank(ocp.mode, b);
                 if best.as_ref().is_none_or(better) {
                     best = Some(sol);
                 }
@@ -285,6 +284,68 @@ pub(super) fn best_of(
         }
         None => Err(last_err.unwrap_or_else(|| SolveError::Infeasible("no start".into()))),
     }
+}
+
+/// How [`best_of`] ranks results (larger is better).
+fn rank(mode: Mode, s: &Solution) -> (bool, bool, f64) {
+    let ok = violation_ratios(s).iter().all(|v| *v <= 1.0);
+    let conv = s.converged || mode == Mode::Exact;
+    (conv && ok, conv, s.distance_m)
+}
+
+/// Initial barrier parameter of a continuation row's retry (see [`continuation_row`]).
+pub(super) const RETRY_MU: f64 = 1e-3;
+
+/// One row of the continuation in Q_max (Lᵖ mode): the solve from the previous row's solution
+/// `prev` (controls and distance, at Q_max `prev_q`), which meets this row's looser limits, so
+/// the row's optimum throws at least as far. The run keeps μ0 = 0.1 (see `lp_row` in table.rs).
+/// A run that ends unconverged or shorter than its start has gone wrong: the path of a
+/// continuation is sensitive to rounding-sized differences of its start (measured with
+/// `examples/pitch_robustness.rs`: a relative change of 1e-12 in the torques left rows 6 and 7
+/// unconverged), so such a row is solved once more from the same start with the small μ0
+/// [`RETRY_MU`], and the better of the two results is kept ([`best_of`]'s ranking), with the
+/// work of both. A run that succeeds is returned as it is.
+pub fn continuation_row(
+    profile: &PitcherProfile,
+    limits: &Limits,
+    prev_q: f64,
+    prev: (&Controls, f64),
+    opts: &SolveOptions,
+    on_progress: &mut dyn FnMut(&Progress),
+) -> Result<Solution, SolveError> {
+    let label = format!("continuation from Q_max = {prev_q}");
+    let warm = vec![(label.clone(), prev.0.clone())];
+    let first = solve_with_starts(
+        profile,
+        limits,
+        Some(warm.clone()),
+        opts.clone(),
+        on_progress,
+    )?;
+    if first.converged && first.distance_m >= prev.1 || opts.cancelled() {
+        return Ok(first);
+    }
+    let retry_opts = SolveOptions {
+        initial_mu: opts.initial_mu.or(Some(RETRY_MU)),
+        ..opts.clone()
+    };
+    let warm = vec![(
+        format!("{label}, retried with μ0 = {RETRY_MU:e}"),
+        prev.0.clone(),
+    )];
+    let second = match solve_with_starts(profile, limits, Some(warm), retry_opts, on_progress) {
+        Ok(s) => s,
+        Err(_) => return Ok(first),
+    };
+    let (mut best, other) = if rank(Mode::Lp, &second) > rank(Mode::Lp, &first) {
+        (second, first)
+    } else {
+        (first, second)
+    };
+    best.iterations += other.iterations;
+    best.forward_passes += other.forward_passes;
+    best.adjoint_passes += other.adjoint_passes;
+    Ok(best)
 }
 
 /// Pointwise violation ratios (peak/limit) of q̇m and power.
@@ -371,8 +432,8 @@ pub fn solve_with_starts(
                         break;
                     }
                     lim.qm_dot_max_rad_s = q;
-                    let warm = vec![(format!("continuation from Q_max = {from}"), cur.controls)];
-                    cur = solve_with_starts(profile, &lim, Some(warm), opts.clone(), on_progress)?;
+                    let prev = (&cur.controls, cur.distance_m);
+                    cur = continuation_row(profile, &lim, from, prev, &opts, on_progress)?;
                     prior.add(&cur);
                     from = q;
                 }
@@ -498,7 +559,66 @@ pub(super) const REPAIR_MU: f64 = 1e-4;
 
 #[cfg(test)]
 mod tests {
-    use super::continuation_path;
+    use super::*;
+
+    fn dlr() -> PitcherProfile {
+        PitcherProfile::load(&crate::profile::resolve("dlr-pitcher", "pitchers")).unwrap()
+    }
+
+    /// Row 1 of Table 2 and the limits of row 2.
+    fn row1_and_row2_limits() -> (PitcherProfile, Solution, Limits) {
+        let p = dlr();
+        let row1 = solve(&p, &p.limits, None, SolveOptions::default(), &mut |_| {}).unwrap();
+        assert!(row1.converged);
+        let mut lim = p.limits.clone();
+        lim.qm_dot_max_rad_s = 4.0;
+        (p, row1, lim)
+    }
+
+    /// A continuation row that ends unconverged (here: an iteration cap far too small) is
+    /// solved once more from the same start with μ0 = RETRY_MU, and the work of both runs is
+    /// counted; one that succeeds is the plain warm-started solve.
+    #[test]
+    fn a_failed_continuation_row_is_retried_from_its_start_with_a_small_mu0() {
+        let (p, row1, lim) = row1_and_row2_limits();
+        let start = (&row1.controls, row1.distance_m);
+        let capped = SolveOptions {
+            max_iterations: 12,
+            pointwise_repairs: 0,
+            ..SolveOptions::default()
+        };
+        let mut firsts = Vec::new(); // (μ at each run's first iteration)
+        let r = continuation_row(&p, &lim, 3.787, start, &capped, &mut |pr: &Progress| {
+            if pr.iteration == 1 {
+                firsts.push(pr.mu);
+            }
+        })
+        .unwrap();
+        assert!(!r.converged);
+        assert_eq!(firsts.len(), 2, "two runs: {firsts:?}");
+        assert!(firsts[0] > 1e-2, "the first run keeps μ0 = 0.1: {firsts:?}");
+        assert!(
+            firsts[1] <= RETRY_MU,
+            "the retry starts at μ0 = 1e-3: {firsts:?}"
+        );
+        assert_eq!(r.iterations, 24, "both runs' iterations are counted");
+        // a row that converges the first time: exactly the warm-started solve
+        let ok = continuation_row(
+            &p,
+            &lim,
+            3.787,
+            start,
+            &SolveOptions::default(),
+            &mut |_| {},
+        )
+        .unwrap();
+        let warm = vec![("w".to_string(), row1.controls.clone())];
+        let plain =
+            solve_with_starts(&p, &lim, Some(warm), SolveOptions::default(), &mut |_| {}).unwrap();
+        assert!(ok.converged && ok.distance_m >= row1.distance_m);
+        assert_eq!(ok.iterations, plain.iterations);
+        assert_eq!(ok.distance_m.to_bits(), plain.distance_m.to_bits());
+    }
 
     #[test]
     fn continuation_passes_through_the_table_rows() {

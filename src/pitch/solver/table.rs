@@ -1,6 +1,8 @@
 //! Table 2 of the paper: its reference values, and every row solved by continuation in Q_max.
 
-use super::policy::{make_ocp, numbered_runs, solve_with_starts, standard_starts, with_deadline};
+use super::policy::{
+    continuation_row, make_ocp, numbered_runs, solve_with_starts, standard_starts, with_deadline,
+};
 use super::{Progress, Solution, SolveError, SolveOptions};
 use crate::pitch::profile::{Limits, PitcherProfile};
 use std::time::Instant;
@@ -135,14 +137,20 @@ fn lp_row(
     lim.qm_dot_max_rad_s = q;
     // a continuation row keeps μ0 = 0.1: a small μ0 (1e-3, 1e-4) for the warm start was
     // measured to end rows 7–8 in weaker optima (27.8 m, 29.6 m not converged)
-    let starts = match prev {
-        None => standard_starts(&make_ocp(profile, &lim, opts)),
-        Some((pq, s)) => vec![(
-            format!("continuation from Q_max = {pq}"),
-            s.controls.clone(),
-        )],
-    };
-    solve_with_starts(profile, &lim, Some(starts), opts.clone(), on_progress)
+    match prev {
+        None => {
+            let starts = standard_starts(&make_ocp(profile, &lim, opts));
+            solve_with_starts(profile, &lim, Some(starts), opts.clone(), on_progress)
+        }
+        Some((pq, s)) => continuation_row(
+            profile,
+            &lim,
+            pq,
+            (&s.controls, s.distance_m),
+            opts,
+            on_progress,
+        ),
+    }
 }
 
 /// Solves the Lᵖ row of a Q_max, reporting its progress.
