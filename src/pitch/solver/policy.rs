@@ -301,8 +301,8 @@ pub(super) const RETRY_MU: f64 = 1e-3;
 /// the row's optimum throws at least as far. The run keeps μ0 = 0.1 (see `lp_row` in table.rs).
 /// A run that ends unconverged or shorter than its start has gone wrong: the path of a
 /// continuation is sensitive to rounding-sized differences of its start (measured with
-/// `examples/pitch_robustness.rs`: a relative change of 1e-12 in the torques left rows 6 and 7
-/// unconverged), so such a row is solved once more from the same start with the small μ0
+/// `examples/pitch_robustness.rs`: a relative change of 1e-12 in the torques left the rows at
+/// Q_max 6 and 7 short and unconverged), so such a row is solved once more from the same start with the small μ0
 /// [`RETRY_MU`], and the better of the two results is kept ([`best_of`]'s ranking), with the
 /// work of both. A run that succeeds is returned as it is.
 pub fn continuation_row(
@@ -315,13 +315,7 @@ pub fn continuation_row(
 ) -> Result<Solution, SolveError> {
     let label = format!("continuation from Q_max = {prev_q}");
     let warm = vec![(label.clone(), prev.0.clone())];
-    let first = solve_with_starts(
-        profile,
-        limits,
-        Some(warm.clone()),
-        opts.clone(),
-        on_progress,
-    )?;
+    let first = solve_with_starts(profile, limits, Some(warm), opts.clone(), on_progress)?;
     if first.converged && first.distance_m >= prev.1 || opts.cancelled() {
         return Ok(first);
     }
