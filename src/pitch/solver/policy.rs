@@ -302,9 +302,9 @@ pub(super) const RETRY_MU: f64 = 1e-3;
 /// A run that ends unconverged or shorter than its start has gone wrong: the path of a
 /// continuation is sensitive to rounding-sized differences of its start (measured with
 /// `examples/pitch_robustness.rs`: a relative change of 1e-12 in the torques left the rows at
-/// Q_max 6 and 7 short and unconverged), so such a row is solved once more from the same start with the small μ0
-/// [`RETRY_MU`], and the better of the two results is kept ([`best_of`]'s ranking), with the
-/// work of both. A run that succeeds is returned as it is.
+/// Q_max 6 and 7 short and unconverged), so such a row is solved once more from the same
+/// start with the small μ0 [`RETRY_MU`], and the better of the two results is kept
+/// ([`best_of`]'s ranking), with the work of both. A run that succeeds is returned as it is.
 pub fn continuation_row(
     profile: &PitcherProfile,
     limits: &Limits,
@@ -327,18 +327,16 @@ pub fn continuation_row(
         format!("{label}, retried with μ0 = {RETRY_MU:e}"),
         prev.0.clone(),
     )];
-    let second = match solve_with_starts(profile, limits, Some(warm), retry_opts, on_progress) {
-        Ok(s) => s,
-        Err(_) => return Ok(first),
+    // a retry that cannot be evaluated leaves the first result
+    let Ok(second) = solve_with_starts(profile, limits, Some(warm), retry_opts, on_progress) else {
+        return Ok(first);
     };
     let (mut best, other) = if rank(Mode::Lp, &second) > rank(Mode::Lp, &first) {
         (second, first)
     } else {
         (first, second)
     };
-    best.iterations += other.iterations;
-    best.forward_passes += other.forward_passes;
-    best.adjoint_passes += other.adjoint_passes;
+    Work::of(&other).add_to(&mut best);
     Ok(best)
 }
 
@@ -484,20 +482,17 @@ pub fn solve_with_starts(
                 ..opts.clone()
             };
             let mut s2 = best_of(&ocp, st, &repair_opts, on_progress)?;
-            s2.iterations += sol.iterations;
-            s2.forward_passes += sol.forward_passes;
-            s2.adjoint_passes += sol.adjoint_passes;
+            Work::of(&sol).add_to(&mut s2);
             sol = s2;
         }
         sol.lp_tighten = ocp.lp_tighten;
     }
-    sol.iterations += prior.iterations;
-    sol.forward_passes += prior.forward_passes;
-    sol.adjoint_passes += prior.adjoint_passes;
+    prior.add_to(&mut sol);
     Ok(sol)
 }
 
-/// Iterations and passes of runs whose result only served as a start.
+/// Iterations and passes of runs whose result is not the one returned (starts, repaired and
+/// retried runs), added to the one that is.
 #[derive(Default)]
 struct Work {
     iterations: usize,
@@ -506,10 +501,20 @@ struct Work {
 }
 
 impl Work {
+    fn of(s: &Solution) -> Self {
+        let mut w = Self::default();
+        w.add(s);
+        w
+    }
     fn add(&mut self, s: &Solution) {
         self.iterations += s.iterations;
         self.forward_passes += s.forward_passes;
         self.adjoint_passes += s.adjoint_passes;
+    }
+    fn add_to(&self, s: &mut Solution) {
+        s.iterations += self.iterations;
+        s.forward_passes += self.forward_passes;
+        s.adjoint_passes += self.adjoint_passes;
     }
 }
 
@@ -555,26 +560,17 @@ pub(super) const REPAIR_MU: f64 = 1e-4;
 mod tests {
     use super::*;
 
-    fn dlr() -> PitcherProfile {
-        PitcherProfile::load(&crate::profile::resolve("dlr-pitcher", "pitchers")).unwrap()
-    }
-
-    /// Row 1 of Table 2 and the limits of row 2.
-    fn row1_and_row2_limits() -> (PitcherProfile, Solution, Limits) {
-        let p = dlr();
-        let row1 = solve(&p, &p.limits, None, SolveOptions::default(), &mut |_| {}).unwrap();
-        assert!(row1.converged);
-        let mut lim = p.limits.clone();
-        lim.qm_dot_max_rad_s = 4.0;
-        (p, row1, lim)
-    }
-
     /// A continuation row that ends unconverged (here: an iteration cap far too small) is
     /// solved once more from the same start with μ0 = RETRY_MU, and the work of both runs is
     /// counted; one that succeeds is the plain warm-started solve.
     #[test]
     fn a_failed_continuation_row_is_retried_from_its_start_with_a_small_mu0() {
-        let (p, row1, lim) = row1_and_row2_limits();
+        // row 1 of Table 2, and the limits of row 2
+        let p = PitcherProfile::load(&crate::profile::resolve("dlr-pitcher", "pitchers")).unwrap();
+        let row1 = solve(&p, &p.limits, None, SolveOptions::default(), &mut |_| {}).unwrap();
+        assert!(row1.converged);
+        let mut lim = p.limits.clone();
+        lim.qm_dot_max_rad_s = 4.0;
         let start = (&row1.controls, row1.distance_m);
         let capped = SolveOptions {
             max_iterations: 12,

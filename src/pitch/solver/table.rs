@@ -136,7 +136,8 @@ fn lp_row(
     let mut lim = limits.clone();
     lim.qm_dot_max_rad_s = q;
     // a continuation row keeps μ0 = 0.1: a small μ0 (1e-3, 1e-4) for the warm start was
-    // measured to end rows 7–8 in weaker optima (27.8 m, 29.6 m not converged)
+    // measured to end rows 7–8 in weaker optima (27.8 m, 29.6 m not converged); only a row that
+    // fails is retried with 1e-3 (`continuation_row`)
     match prev {
         None => {
             let starts = standard_starts(&make_ocp(profile, &lim, opts));
