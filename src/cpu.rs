@@ -7,7 +7,9 @@
 //! the 2-core Xeon (AVX-512) build machine, one 801×40 faer product made every later Lᵖ solve of
 //! Table 2 row 1 in the same process take 2.2 s instead of 1.1–1.3 s, and the whole table in
 //! `swinglab bench` (which runs after an exact solve) 19 s instead of 11 s. `vzeroupper` after
-//! each faer call clears it.
+//! each faer call clears it. swinglab's own AVX2 kernels (the t-major products of
+//! `pitch/solver/linalg.rs`) need no call: LLVM ends every function compiled for AVX with
+//! `vzeroupper` before it returns to SSE2 code.
 
 /// Clear the upper halves of the vector registers (`vzeroupper`) after a faer kernel, so the
 /// scalar code that follows runs at full speed (see the module docs). No-op on processors
@@ -17,7 +19,7 @@ pub fn after_vector_kernels() {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx") {
         // SAFETY: AVX is present, so the instruction exists; it changes only bits 128 and up of
-        // the vector registers, which SSE2 code (all of swinglab's own) never holds values in,
+        // the vector registers, which the SSE2 code that calls this never holds values in,
         // and the caller-saved registers are declared clobbered all the same.
         unsafe {
             std::arch::asm!(

@@ -12,8 +12,8 @@
 
 use super::SolveError;
 use super::lbfgs::{Lbfgs, m0_parts};
-use super::linalg::{SmallLu, Tridiag};
-use crate::pitch::ocp::{StructJac, dot, dots};
+use super::linalg::{SmallLu, Tridiag, gram_upper_t_major, sub_columns, t_major, t_major_dots};
+use crate::pitch::ocp::{StructJac, dot};
 use faer::linalg::solvers::Solve;
 use faer::{Mat, Side};
 
@@ -38,7 +38,8 @@ pub(super) enum Factor {
     /// Woodbury on tridiagonal + low rank: K⁻¹ r = T⁻¹r − T⁻¹U cap⁻¹ Uᵀ T⁻¹ r.
     LowRank {
         t: Tridiag,
-        u: Vec<Vec<f64>>,
+        /// U t-major (see [`t_major`]): Uᵀ T⁻¹ r in one pass.
+        u_t: Vec<f64>,
         tu: Vec<Vec<f64>>,
         cap: SmallLu,
     },
@@ -48,19 +49,14 @@ pub(super) enum Factor {
 impl Factor {
     pub(super) fn solve(&self, r: &[f64]) -> Result<Vec<f64>, SolveError> {
         let out = match self {
-            Factor::LowRank { t, u, tu, cap } => {
+            Factor::LowRank { t, u_t, tu, cap } => {
                 let tr = t.solve(r);
-                let k = u.len();
+                let k = tu.len();
                 let mut x = tr.clone();
                 if k > 0 {
-                    let rhs = dots(u, &tr);
+                    let rhs = t_major_dots(u_t, k, &tr);
                     let sol = cap.solve(&rhs);
-                    for (i, c) in tu.iter().enumerate() {
-                        let s = sol[i];
-                        for (xi, ci) in x.iter_mut().zip(c) {
-                            *xi -= s * ci;
-                        }
-                    }
+                    sub_columns(&mut x, &sol, tu);
                 }
                 x
             }
@@ -103,9 +99,11 @@ pub(super) fn factor_lowrank(
     let k = u.len();
     let tu = t.solve_many(&u);
     let mut cap = vec![0.0; k * k];
+    // u_i · T⁻¹u_jj for i ≤ jj
+    let n1 = sig_box.len();
+    let u_t = t_major(&u, n1);
+    let utu = gram_upper_t_major(&u_t, &t_major(&tu, n1), k);
     for jj in 0..k {
-        // u_i · T⁻¹u_jj for i ≤ jj, side by side
-        let utu = dots(&u[..=jj], &tu[jj]);
         for i in 0..=jj {
             let cinv = if i < mw && jj < mw {
                 -mid[i * mw + jj]
@@ -114,13 +112,13 @@ pub(super) fn factor_lowrank(
             } else {
                 0.0
             };
-            let v = cinv + utu[i];
+            let v = cinv + utu[i * k + jj];
             cap[i * k + jj] = v;
             cap[jj * k + i] = v;
         }
     }
     let cap = SmallLu::new(k, cap);
-    Ok(Factor::LowRank { t, u, tu, cap })
+    Ok(Factor::LowRank { t, u_t, tu, cap })
 }
 
 /// Woodbury on T + U C Uᵀ with U = [W, extra columns], C = blockdiag(−Mid⁻¹, diag(sign)).
@@ -167,7 +165,8 @@ pub(super) fn woodbury(
         }
     }
     let cap = SmallLu::new(k, cap);
-    Ok(Factor::LowRank { t, u, tu, cap })
+    let u_t = t_major(&u, n1);
+    Ok(Factor::LowRank { t, u_t, tu, cap })
 }
 
 /// Relative cut-off for the pointwise constraint rows kept in the low-rank part of exact mode's

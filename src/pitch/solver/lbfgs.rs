@@ -108,16 +108,20 @@ impl Lbfgs {
             w.push(y.clone());
         }
         let mut mid = Mat::<f64>::zeros(2 * m, 2 * m);
+        let ys: Vec<&[f64]> = self.y.iter().map(|y| y.as_slice()).collect();
         for i in 0..m {
+            // sᵢ·(B0 sₖ) for every k, and sᵢ·yₖ for k ≤ i, several dots side by side (the
+            // same numbers as one `dot` each: the products commute, the order of the sum is kept)
+            let sbs = dots(&w[..m], &self.s[i]);
+            let sy = dots(&ys[..=i], &self.s[i]);
             for k in 0..m {
-                mid[(i, k)] = dot(&self.s[i], &w[k]);
+                mid[(i, k)] = sbs[k];
                 if i > k {
-                    let l = dot(&self.s[i], &self.y[k]);
-                    mid[(i, m + k)] = l;
-                    mid[(m + k, i)] = l;
+                    mid[(i, m + k)] = sy[k];
+                    mid[(m + k, i)] = sy[k];
                 }
             }
-            mid[(m + i, m + i)] = -dot(&self.s[i], &self.y[i]);
+            mid[(m + i, m + i)] = -sy[i];
         }
         (w, mid)
     }

@@ -1,7 +1,28 @@
 //! The dense and banded kernels behind the Newton systems: a small dense LU with partial
-//! pivoting and a tridiagonal (Thomas) factorisation with a decoupled last entry (x_r).
+//! pivoting, a tridiagonal (Thomas) factorisation with a decoupled last entry (x_r), and the
+//! products of the Woodbury low-rank part over vectors stored t-major (AVX2 where present).
 
 #![allow(clippy::needless_range_loop)] // index loops mirror the equations
+
+/// Run `$body($args)` compiled for AVX2 when the processor has it, else as the default SSE2
+/// code. Only the width of the vector instructions differs: Rust never fuses a multiply and an
+/// add, and each kernel keeps every sum in its order, so both give the same numbers bit for bit
+/// (the tests compare the kernels with `dot`). LLVM clears the upper register halves
+/// (`vzeroupper`) when the AVX2 function returns (see `crate::cpu`).
+macro_rules! wide {
+    ($body:ident($($arg:ident: $ty:ty),*) -> $ret:ty) => {{
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            #[target_feature(enable = "avx2")]
+            unsafe fn avx2($($arg: $ty),*) -> $ret {
+                $body($($arg),*)
+            }
+            // SAFETY: the processor has AVX2 (checked above).
+            return unsafe { avx2($($arg),*) };
+        }
+        $body($($arg),*)
+    }};
+}
 
 /// Dense LU with partial pivoting for the small (≤ ~100) systems of the method; avoids the
 /// thread-pool overhead of a general library on matrices this size.
@@ -150,9 +171,129 @@ impl Tridiag {
     }
 }
 
+/// Columns per t-major row: the vector count rounded up to a multiple of [`LANES`].
+pub(super) fn padded(k: usize) -> usize {
+    k.div_ceil(LANES) * LANES
+}
+
+/// Entries per block of the t-major kernels: eight f64, two AVX2 registers.
+const LANES: usize = 8;
+
+/// `k` vectors of length `n` stored entry-major ("t-major"), padded with zero vectors to
+/// [`padded`]`(k)`: `out[t * padded(k) + i] = cols[i][t]`, so that the entries of one grid
+/// point are contiguous and a kernel over t vectorises across the vectors.
+pub(super) fn t_major(cols: &[Vec<f64>], n: usize) -> Vec<f64> {
+    let kp = padded(cols.len());
+    let mut out = vec![0.0; n * kp];
+    let cols: Vec<&[f64]> = cols.iter().map(|c| &c[..n]).collect();
+    // row by row: contiguous writes, one sequential read stream per vector
+    for (t, row) in out.chunks_exact_mut(kp.max(1)).enumerate().take(n) {
+        for (o, c) in row.iter_mut().zip(&cols) {
+            *o = c[t];
+        }
+    }
+    out
+}
+
+/// `g[i * k + j] = Σ_t a[t][i] b[t][j]` for every `i ≤ j < k` (the rest 0), `a` and `b`
+/// t-major ([`t_major`]) with `k` vectors each: every entry summed over t in order from −0, as
+/// [`dot`](crate::pitch::ocp::dot) sums one pair (the same numbers), in blocks of 4×8 entries
+/// whose sums stay in registers over the whole pass.
+pub(super) fn gram_upper_t_major(a: &[f64], b: &[f64], k: usize) -> Vec<f64> {
+    wide!(gram_upper_body(a: &[f64], b: &[f64], k: usize) -> Vec<f64>)
+}
+
+#[inline(always)]
+fn gram_upper_body(a: &[f64], b: &[f64], k: usize) -> Vec<f64> {
+    let kp = padded(k);
+    let mut g = vec![0.0; k * k];
+    if k == 0 {
+        return g;
+    }
+    for j0 in (0..kp).step_by(LANES) {
+        for i0 in (0..(j0 + LANES).min(k)).step_by(4) {
+            let mut acc = [[-0.0f64; LANES]; 4];
+            for (at, bt) in a.chunks_exact(kp).zip(b.chunks_exact(kp)) {
+                let bj: &[f64; LANES] = bt[j0..j0 + LANES].try_into().expect("padded row");
+                for p in 0..4 {
+                    let x = at[i0 + p];
+                    for q in 0..LANES {
+                        acc[p][q] += x * bj[q];
+                    }
+                }
+            }
+            for p in 0..4 {
+                for q in 0..LANES {
+                    let (i, j) = (i0 + p, j0 + q);
+                    if i <= j && j < k {
+                        g[i * k + j] = acc[p][q];
+                    }
+                }
+            }
+        }
+    }
+    g
+}
+
+/// `out[i] = Σ_t a[t][i] v[t]`, `a` t-major ([`t_major`]) with `k` vectors: per entry the sum
+/// of `dot(a_i, v)` in its order (the same numbers), all entries in one pass over t.
+pub(super) fn t_major_dots(a: &[f64], k: usize, v: &[f64]) -> Vec<f64> {
+    wide!(t_major_dots_body(a: &[f64], k: usize, v: &[f64]) -> Vec<f64>)
+}
+
+#[inline(always)]
+fn t_major_dots_body(a: &[f64], k: usize, v: &[f64]) -> Vec<f64> {
+    let kp = padded(k);
+    let mut out = vec![-0.0; kp];
+    let mut c0 = 0;
+    // 32 sums side by side where there are as many vectors, then 8 (sums in registers)
+    while c0 + 4 * LANES <= kp {
+        out[c0..c0 + 4 * LANES].copy_from_slice(&t_major_dots_block::<{ 4 * LANES }>(a, kp, c0, v));
+        c0 += 4 * LANES;
+    }
+    while c0 < kp {
+        out[c0..c0 + LANES].copy_from_slice(&t_major_dots_block::<LANES>(a, kp, c0, v));
+        c0 += LANES;
+    }
+    out.truncate(k);
+    out
+}
+
+/// Entries `c0..c0 + W` of [`t_major_dots`].
+#[inline(always)]
+fn t_major_dots_block<const W: usize>(a: &[f64], kp: usize, c0: usize, v: &[f64]) -> [f64; W] {
+    let mut acc = [-0.0f64; W];
+    for (at, vt) in a.chunks_exact(kp).zip(v) {
+        let x: &[f64; W] = at[c0..c0 + W].try_into().expect("padded row");
+        for q in 0..W {
+            acc[q] += x[q] * vt;
+        }
+    }
+    acc
+}
+
+/// x −= Σ_i c_i col_i, the columns in order (per entry the same operations in the same order
+/// as one column after the other).
+pub(super) fn sub_columns(x: &mut [f64], c: &[f64], cols: &[Vec<f64>]) {
+    wide!(sub_columns_body(x: &mut [f64], c: &[f64], cols: &[Vec<f64>]) -> ())
+}
+
+#[inline(always)]
+fn sub_columns_body(x: &mut [f64], c: &[f64], cols: &[Vec<f64>]) {
+    for (ci, col) in c.iter().zip(cols) {
+        for (xi, v) in x.iter_mut().zip(col) {
+            *xi -= ci * v;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
-    use super::Tridiag;
+    use super::{
+        Tridiag, gram_upper_body, gram_upper_t_major, sub_columns, sub_columns_body, t_major,
+        t_major_dots, t_major_dots_body,
+    };
+    use crate::pitch::ocp::dot;
 
     /// Four columns side by side are the single solves, bit for bit.
     #[test]
@@ -171,6 +312,57 @@ mod tests {
         for (c, m) in cols.iter().zip(&many) {
             let one = t.solve(c);
             assert!(one.iter().zip(m).all(|(a, b)| a.to_bits() == b.to_bits()));
+        }
+    }
+
+    /// The t-major kernels give `dot`'s numbers, bit for bit.
+    #[test]
+    fn t_major_kernels_match_dot() {
+        let f = |i: usize, a: f64| ((i as f64) * a).sin() * 1e3f64.powf(((i * 7) % 5) as f64 - 2.0);
+        let n = 801;
+        for k in [0, 1, 5, 29] {
+            let a: Vec<Vec<f64>> = (0..k)
+                .map(|r| (0..n).map(|i| f(i + r, 0.11 * r as f64 + 0.3)).collect())
+                .collect();
+            let b: Vec<Vec<f64>> = (0..k)
+                .map(|r| {
+                    (0..n)
+                        .map(|i| f(i + 2 * r, 0.07 * r as f64 + 0.2))
+                        .collect()
+                })
+                .collect();
+            let v: Vec<f64> = (0..n).map(|i| f(i, 0.37)).collect();
+            let (at, bt) = (t_major(&a, n), t_major(&b, n));
+            // the dispatched kernels (AVX2 on a processor that has it) and the plain code
+            for (g, d) in [
+                (gram_upper_t_major(&at, &bt, k), t_major_dots(&at, k, &v)),
+                (gram_upper_body(&at, &bt, k), t_major_dots_body(&at, k, &v)),
+            ] {
+                for i in 0..k {
+                    assert_eq!(d[i].to_bits(), dot(&a[i], &v).to_bits(), "k {k} dots[{i}]");
+                    for j in 0..k {
+                        let want = if i <= j { dot(&a[i], &b[j]) } else { 0.0 };
+                        assert_eq!(g[i * k + j].to_bits(), want.to_bits(), "k {k} g[{i}][{j}]");
+                    }
+                }
+            }
+            // x −= Σ c_i b_i: column after column
+            let c: Vec<f64> = (0..k).map(|i| f(i, 0.9)).collect();
+            let mut want = v.clone();
+            for (ci, col) in c.iter().zip(&b) {
+                for (x, y) in want.iter_mut().zip(col) {
+                    *x -= ci * y;
+                }
+            }
+            let (mut x1, mut x2) = (v.clone(), v.clone());
+            sub_columns(&mut x1, &c, &b);
+            sub_columns_body(&mut x2, &c, &b);
+            for x in [x1, x2] {
+                assert!(
+                    x.iter().zip(&want).all(|(p, q)| p.to_bits() == q.to_bits()),
+                    "k {k}"
+                );
+            }
         }
     }
 }
