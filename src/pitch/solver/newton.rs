@@ -50,16 +50,7 @@ impl Optimizer {
             let mut out: Vec<f64> = g1.iter().zip(&g0).map(|(a, b)| (a - b) / eps).collect();
             // barrier terms of the linear constraints (tridiagonal) and of the nonlinear ones
             let nt = n1 - 1;
-            for k in 0..nt {
-                let mut t = td[k] * v[k];
-                if k > 0 {
-                    t += toff[k] * v[k - 1];
-                }
-                if k + 1 < nt {
-                    t += toff[k + 1] * v[k + 1];
-                }
-                out[k] += t;
-            }
+            tridiag_mul_add(&td[..nt], &toff[..nt], &v[..nt], &mut out[..nt]);
             out[nt] += td[nt] * v[nt];
             let jv: Vec<f64> = me
                 .pt
@@ -104,5 +95,60 @@ impl Optimizer {
             }
         }
         Ok(if moved { x } else { z0 })
+    }
+}
+
+/// out += T v for the tridiagonal T (diagonal `d`, off-diagonal `e`, e[k] couples k − 1 and
+/// k): per entry d_k v_k + e_k v_{k−1} + e_{k+1} v_{k+1} in that order; the interior without
+/// branches, so that it vectorises.
+fn tridiag_mul_add(d: &[f64], e: &[f64], v: &[f64], out: &mut [f64]) {
+    let n = d.len();
+    if n == 0 {
+        return;
+    }
+    if n == 1 {
+        out[0] += d[0] * v[0];
+        return;
+    }
+    out[0] += d[0] * v[0] + e[1] * v[1];
+    for k in 1..n - 1 {
+        out[k] += d[k] * v[k] + e[k] * v[k - 1] + e[k + 1] * v[k + 1];
+    }
+    out[n - 1] += d[n - 1] * v[n - 1] + e[n - 1] * v[n - 2];
+}
+
+#[cfg(test)]
+mod tests {
+    use super::tridiag_mul_add;
+
+    /// The branch-free product is the entry-by-entry loop with its branches, bit for bit.
+    #[test]
+    fn tridiag_mul_add_matches_the_loop() {
+        let f = |i: usize, a: f64| ((i as f64) * a).sin() * 1e3f64.powf(((i * 7) % 5) as f64 - 2.0);
+        for n in [0, 1, 2, 3, 800] {
+            let d: Vec<f64> = (0..n).map(|i| f(i, 0.3)).collect();
+            let e: Vec<f64> = (0..n).map(|i| f(i, 0.7)).collect();
+            let v: Vec<f64> = (0..n).map(|i| f(i, 1.1)).collect();
+            let base: Vec<f64> = (0..n).map(|i| f(i, 0.2)).collect();
+            let mut want = base.clone();
+            for k in 0..n {
+                let mut t = d[k] * v[k];
+                if k > 0 {
+                    t += e[k] * v[k - 1];
+                }
+                if k + 1 < n {
+                    t += e[k + 1] * v[k + 1];
+                }
+                want[k] += t;
+            }
+            let mut got = base;
+            tridiag_mul_add(&d, &e, &v, &mut got);
+            assert!(
+                got.iter()
+                    .zip(&want)
+                    .all(|(a, b)| a.to_bits() == b.to_bits()),
+                "n {n}"
+            );
+        }
     }
 }
