@@ -172,7 +172,7 @@ impl Tridiag {
 }
 
 /// Columns per t-major row: the vector count rounded up to a multiple of [`LANES`].
-pub(super) fn padded(k: usize) -> usize {
+fn padded(k: usize) -> usize {
     k.div_ceil(LANES) * LANES
 }
 
