@@ -386,11 +386,21 @@ impl StructJac {
             coef[r] += a * vc;
             out[i] += b * vc;
         }
-        for (row, c) in self.rows.iter().zip(coef) {
-            if c != 0.0 {
-                for (o, x) in out.iter_mut().zip(row) {
-                    *o += c * x;
-                }
+        add_rows(out, &coef, &self.rows);
+    }
+}
+
+/// out += Σ_r c_r row_r over the rows with c_r ≠ 0, in order (rows may be shorter than `out`).
+fn add_rows(out: &mut [f64], coef: &[f64], rows: &[Vec<f64>]) {
+    crate::cpu::wide!(add_rows_body(out: &mut [f64], coef: &[f64], rows: &[Vec<f64>]) -> ())
+}
+
+#[inline(always)]
+fn add_rows_body(out: &mut [f64], coef: &[f64], rows: &[Vec<f64>]) {
+    for (row, &c) in rows.iter().zip(coef) {
+        if c != 0.0 {
+            for (o, x) in out.iter_mut().zip(row) {
+                *o += c * x;
             }
         }
     }
@@ -1326,6 +1336,42 @@ mod tests {
         assert_eq!(d.len(), rows.len());
         for (r, x) in rows.iter().zip(&d) {
             assert_eq!(dot(r, &v).to_bits(), x.to_bits());
+        }
+    }
+
+    /// Jᵀv's row sum (AVX2 where present, and the plain code) is the row-by-row loop, bit for
+    /// bit, with rows shorter than the output and zero weights skipped.
+    #[test]
+    fn add_rows_match_the_loop() {
+        let f = |i: usize, a: f64| ((i as f64) * a).sin() * 1e3f64.powf(((i * 7) % 5) as f64 - 2.0);
+        let rows: Vec<Vec<f64>> = (0..13)
+            .map(|r| {
+                (0..801 - 57 * r)
+                    .map(|i| f(i + r, 0.11 * r as f64 + 0.3))
+                    .collect()
+            })
+            .collect();
+        let coef: Vec<f64> = (0..13)
+            .map(|r| if r % 4 == 1 { 0.0 } else { f(r, 0.9) })
+            .collect();
+        let base: Vec<f64> = (0..801).map(|i| f(i, 0.37)).collect();
+        let mut want = base.clone();
+        for (row, &c) in rows.iter().zip(&coef) {
+            if c != 0.0 {
+                for (o, x) in want.iter_mut().zip(row) {
+                    *o += c * x;
+                }
+            }
+        }
+        let (mut a, mut b) = (base.clone(), base);
+        add_rows(&mut a, &coef, &rows);
+        add_rows_body(&mut b, &coef, &rows);
+        for got in [a, b] {
+            assert!(
+                got.iter()
+                    .zip(&want)
+                    .all(|(p, q)| p.to_bits() == q.to_bits())
+            );
         }
     }
 

@@ -4,25 +4,7 @@
 
 #![allow(clippy::needless_range_loop)] // index loops mirror the equations
 
-/// Run `$body($args)` compiled for AVX2 when the processor has it, else as the default SSE2
-/// code. Only the width of the vector instructions differs: Rust never fuses a multiply and an
-/// add, and each kernel keeps every sum in its order, so both give the same numbers bit for bit
-/// (the tests compare the kernels with `dot`). LLVM clears the upper register halves
-/// (`vzeroupper`) when the AVX2 function returns (see `crate::cpu`).
-macro_rules! wide {
-    ($body:ident($($arg:ident: $ty:ty),*) -> $ret:ty) => {{
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            #[target_feature(enable = "avx2")]
-            unsafe fn avx2($($arg: $ty),*) -> $ret {
-                $body($($arg),*)
-            }
-            // SAFETY: the processor has AVX2 (checked above).
-            return unsafe { avx2($($arg),*) };
-        }
-        $body($($arg),*)
-    }};
-}
+use crate::cpu::wide;
 
 /// Dense LU with partial pivoting for the small (≤ ~100) systems of the method; avoids the
 /// thread-pool overhead of a general library on matrices this size.
