@@ -248,3 +248,46 @@ fn exact_mode_meets_the_pointwise_limits_and_throws_at_least_as_far_as_lp() {
     let q = ex.margins.iter().find(|m| m.name == "qm_dot").unwrap();
     assert!(q.peak > 0.995 * 3.787, "exact mode q̇m peak {}", q.peak);
 }
+
+/// Exact mode converges where its plain L-BFGS steps stalled (Q_max = 7: stationarity ~9 at
+/// μ = 1e-4, stopped by the objective-stall test): from the Lᵖ optimum of the row, the
+/// truncated-Newton run reaches the convergence test, meets every limit pointwise and throws
+/// at least as far as its start (the method is feasible: the start meets the limits, and the
+/// run keeps them).
+#[test]
+fn exact_mode_converges_at_q_max_7_from_its_lp_optimum() {
+    let p = profile();
+    let mut lim = p.limits.clone();
+    lim.qm_dot_max_rad_s = 7.0;
+    let lp = swinglab::pitch::solve(&p, &lim, None, SolveOptions::default(), &mut |_| {}).unwrap();
+    let start = swinglab::pitch::simulate(&p, &lp.controls, &lim).unwrap();
+    assert!(
+        start.margins.iter().all(|m| m.margin >= -1e-9 * m.limit),
+        "the Lᵖ optimum (repaired) meets the pointwise limits"
+    );
+    let opts = SolveOptions {
+        exact: true,
+        ..SolveOptions::default()
+    };
+    let ex = swinglab::pitch::solve(&p, &lim, Some(&lp.controls), opts, &mut |_| {}).unwrap();
+    eprintln!(
+        "Q_max 7: Lᵖ optimum {:.3} m, exact {:.3} m in {} iterations ({})",
+        start.distance_m, ex.distance_m, ex.iterations, ex.stop_reason
+    );
+    assert!(ex.converged, "not converged: {}", ex.stop_reason);
+    for m in &ex.margins {
+        assert!(
+            m.margin >= -1e-9 * m.limit,
+            "{} peaks at {} > {}",
+            m.name,
+            m.peak,
+            m.limit
+        );
+    }
+    assert!(
+        ex.distance_m >= start.distance_m - 1e-6,
+        "exact {} < its start {}",
+        ex.distance_m,
+        start.distance_m
+    );
+}

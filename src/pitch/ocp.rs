@@ -882,6 +882,60 @@ impl Ocp {
     /// as a Hessian–vector product needs it, at the cost of one lane instead of
     /// [`ADJOINT_LANES`]; the same gradient as Σ_f w_f [`Ocp::gradients`]`[f]` up to rounding.
     pub fn gradient_of_sum(&self, ev: &Eval, tau: &[f64], w: &[f64]) -> Gradient {
+        let sum = self.combined_seed(ev, tau, w);
+        self.adjoint_sweep::<1>(&ev.fwd, tau, std::slice::from_ref(&sum))
+            .pop()
+            .expect("one lane")
+    }
+
+    /// Exact mode: the gradient of Σ_i z_i c_i over the pointwise constraints of
+    /// [`Ocp::pointwise`] (`z` in that order) plus Σ_f w_f F_f over the functionals of
+    /// [`Ocp::gradients`], by one adjoint sweep of the combined seed. A pointwise constraint
+    /// is α v + β τ_i with v the motor speed or spring deflection at a grid point (or at the
+    /// release): its share of the seed is α z on that state's entry (through the release
+    /// interpolation (28) for the release) and β z on τ_i directly. The Lagrangian's gradient
+    /// for a Hessian–vector product without the forward sensitivities the Jacobian needs
+    /// (O(j²)): the same as `Jᵀ z + Σ_f w_f ∇F_f` of [`Ocp::pointwise`] with its Jacobian, up
+    /// to rounding.
+    /// `pw` is [`Ocp::pointwise`] of `ev` (its first `z.len()` entries are used; the Jacobian's
+    /// rows are not).
+    pub fn pointwise_lagrangian_gradient(
+        &self,
+        ev: &Eval,
+        tau: &[f64],
+        pw: &Pointwise,
+        z: &[f64],
+        w: &[f64],
+    ) -> Gradient {
+        let mut sum = self.combined_seed(ev, tau, w);
+        assert!(
+            z.len() <= pw.jac.entries.len(),
+            "one dual per pointwise constraint"
+        );
+        // rows 0..nv: q̇m at Θ_1..Θ_j, then at the release; rows nv..2nv: the spring
+        // deflection θ_0 − θ_1 at the same points (see `pointwise`)
+        let nv = ev.j + 1;
+        let mut w_row = vec![0.0; 2 * nv];
+        for (&(r, a, i, b), &zi) in pw.jac.entries.iter().zip(z) {
+            w_row[r] += a * zi;
+            sum.dtau[i] += b * zi;
+        }
+        let mut dthr = [0.0; NX];
+        for r in 0..nv {
+            let (wv, wd) = (w_row[r], w_row[nv + r]);
+            let th = if r + 1 < nv { sum.th(r + 1) } else { &mut dthr };
+            th[QM_DOT] += wv;
+            th[0] += wd;
+            th[1] -= wd;
+        }
+        self.add_release(&ev.fwd, &mut sum, &dthr, 0.0);
+        self.adjoint_sweep::<1>(&ev.fwd, tau, std::slice::from_ref(&sum))
+            .pop()
+            .expect("one lane")
+    }
+
+    /// Σ_f w_f ∂F_f/∂Θ (and ∂/∂τ, ∂/∂x_r) of the functionals of [`Ocp::gradients`].
+    fn combined_seed(&self, ev: &Eval, tau: &[f64], w: &[f64]) -> Seed {
         assert!(
             ev.has_seeds,
             "gradients of an Eval without seeds (see Ocp::with_seeds)"
@@ -900,9 +954,7 @@ impl Ocp {
             }
             sum.dxr += wf * s.dxr;
         }
-        self.adjoint_sweep::<1>(&ev.fwd, tau, std::slice::from_ref(&sum))
-            .pop()
-            .expect("one lane")
+        sum
     }
 
     /// One backward sweep (36)-(37), (39)-(40) for up to `L` seeds side by side (lanes past

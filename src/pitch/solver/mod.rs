@@ -17,12 +17,14 @@
 //! damping), dz from the linearised complementarity, fraction-to-the-boundary, and a backtracking
 //! Armijo search on the barrier φ_μ = f − μ Σ log s_i. μ decreases (Fiacco–McCormick, as in
 //! IPOPT's monotone mode) when the barrier problem is solved to κ_ε μ.
-//! Steps (Lᵖ mode): truncated Newton — a few preconditioned CG iterations on the barrier Newton
+//! Steps: truncated Newton — a few preconditioned CG iterations on the barrier Newton
 //! system with exact Hessian–vector products (forward differences of the adjoint gradient),
 //! preconditioned by the L-BFGS Newton matrix. Plain L-BFGS crawled (Table 2 row 1: 300
 //! iterations to 13.26 m, 2000 to 13.45 m, the barrier problem for μ = 1.5e-4 never solved to
 //! κ_ε μ; memory 30/60 no better): the reduced Hessian of the 800 torques is too spread for a
-//! dozen secant pairs. With truncated Newton row 1 reaches 13.45 m in 100 iterations.
+//! dozen secant pairs. With truncated Newton row 1 reaches 13.45 m in 100 iterations. Exact
+//! mode the same (its plain L-BFGS steps left Q_max 7–9 of the exact table stalled), the
+//! product's gradient by one sweep of the pointwise constraints' combined seed.
 //!
 //! The files follow the algorithm (the layout of clarabel's solver core):
 //!

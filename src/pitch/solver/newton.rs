@@ -7,8 +7,8 @@
 use super::SolveError;
 use super::ipm::Optimizer;
 use super::kkt::{Factor, tridiag_parts};
-use super::problem::lagrangian_gradient_lp;
-use crate::pitch::ocp::dot;
+use super::problem::lagrangian_gradient;
+use crate::pitch::ocp::{Mode, dot};
 
 pub(super) const CG_REL_TOL: f64 = 0.1; // truncated Newton: relative (preconditioned) residual
 
@@ -43,7 +43,7 @@ impl Optimizer {
             me.forward_passes += 1;
             me.adjoint_passes += 1;
             // ∇L at the perturbed point: one adjoint sweep of the Lagrangian's combined seed
-            let (g1, j1) = lagrangian_gradient_lp(&me.ocp, &xt, &me.z_n).ok()?;
+            let (g1, j1) = lagrangian_gradient(&me.ocp, &xt, &me.z_n).ok()?;
             if j1 != j0 {
                 return None; // the release index moved: the derivative kinks there
             }
@@ -71,7 +71,11 @@ impl Optimizer {
         let mut rz = dot(&r, &z);
         let rz0 = rz;
         let mut moved = false;
-        for _ in 0..self.opts.newton_cg_iterations {
+        let cap = match self.ocp.mode {
+            Mode::Lp => self.opts.newton_cg_iterations,
+            Mode::Exact => self.opts.exact_newton_cg_iterations,
+        };
+        for _ in 0..cap {
             let Some(kp) = kv(self, &p) else { break };
             let pkp = dot(&p, &kp);
             if pkp <= 0.0 || !pkp.is_finite() {

@@ -23,7 +23,7 @@
 //!   fails; without the margin they found throws the grid calls clear but a finer integration
 //!   of the same torques releases early (Table 2 row 6: 27.1 m by Heun, −0.2 m by RK4 at Δt/8).
 
-use crate::pitch::ocp::{Eval, EvalError, Gradient, Mode, Ocp, StructJac};
+use crate::pitch::ocp::{Eval, EvalError, Gradient, Mode, Ocp, Pointwise, StructJac};
 
 // ---------------------------------------------------------------------------------------------
 
@@ -196,23 +196,7 @@ fn point_from(ocp: &Ocp, x: &[f64], ev: Eval, with_grad: bool) -> Result<Point, 
             }
         }
         Mode::Exact => {
-            let mut pw = ocp.pointwise(&ev, tau, with_grad);
-            let nrow0 = pw.jac.rows.len();
-            pw.values.push(-ev.rise_m_per_s / RISE_SCALE_M_PER_S);
-            pw.jac.entries.push((nrow0, 1.0, 0, 0.0));
-            if ground {
-                pw.values.push(-ev.release_height_m / HEIGHT_SCALE_M);
-                pw.jac.entries.push((nrow0 + 1, 1.0, 0, 0.0));
-            }
-            let nrow_p = nrow0 + 1 + usize::from(ground);
-            pw.values.push(-ev.crossing_gap_m / GAP_SCALE_M);
-            pw.jac.entries.push((nrow_p, 1.0, 0, 0.0));
-            let nrow_b = nrow_p + 1;
-            let sb = segment_constraints(ocp, ev.beta);
-            pw.values.extend(sb);
-            let on = if ocp.pin_release.is_some() { 1.0 } else { 0.0 };
-            pw.jac.entries.push((nrow_b, -on, 0, 0.0));
-            pw.jac.entries.push((nrow_b, on, 0, 0.0));
+            let mut pw = exact_constraints(ocp, &ev, tau, with_grad);
             let gf = if with_grad {
                 let grads = ocp.gradients(&ev, tau);
                 let nf = grads.len();
@@ -249,6 +233,31 @@ fn point_from(ocp: &Ocp, x: &[f64], ev: Eval, with_grad: bool) -> Result<Point, 
         release: (ev.j, ev.beta, ev.t_r),
         eval: (!with_grad).then(|| Box::new(ev)),
     })
+}
+
+/// Exact mode: the constraints c of [`Point::c`] (the pointwise ones of [`Ocp::pointwise`], then
+/// the rise, (height), crossing gap and segment constraints) and their gradients' structure;
+/// with `with_jac` the pointwise rows (the rows of the functionals are added by `point_from`).
+fn exact_constraints(ocp: &Ocp, ev: &Eval, tau: &[f64], with_jac: bool) -> Pointwise {
+    let ground = ocp.release_above_ground;
+    let mut pw = ocp.pointwise(ev, tau, with_jac);
+    let nrow0 = pw.jac.rows.len();
+    pw.values.push(-ev.rise_m_per_s / RISE_SCALE_M_PER_S);
+    pw.jac.entries.push((nrow0, 1.0, 0, 0.0));
+    if ground {
+        pw.values.push(-ev.release_height_m / HEIGHT_SCALE_M);
+        pw.jac.entries.push((nrow0 + 1, 1.0, 0, 0.0));
+    }
+    let nrow_p = nrow0 + 1 + usize::from(ground);
+    pw.values.push(-ev.crossing_gap_m / GAP_SCALE_M);
+    pw.jac.entries.push((nrow_p, 1.0, 0, 0.0));
+    let nrow_b = nrow_p + 1;
+    let sb = segment_constraints(ocp, ev.beta);
+    pw.values.extend(sb);
+    let on = if ocp.pin_release.is_some() { 1.0 } else { 0.0 };
+    pw.jac.entries.push((nrow_b, -on, 0, 0.0));
+    pw.jac.entries.push((nrow_b, on, 0, 0.0));
+    pw
 }
 
 /// Lᵖ mode: each nonlinear constraint c_i of [`Point::c`] as a multiple of one functional of
@@ -294,6 +303,52 @@ pub(super) fn lagrangian_gradient_lp(
     }
     let g = ocp.gradient_of_sum(&ev, &x[..n], &w);
     Ok((flat(&g), ev.j))
+}
+
+/// Exact mode: [`lagrangian_gradient_lp`] for the pointwise constraints, one adjoint sweep of
+/// the combined seed ([`Ocp::pointwise_lagrangian_gradient`]) instead of the forward
+/// sensitivities of the Jacobian (O(j²)): the same numbers as
+/// `grad_lagrangian(&evaluate_point(ocp, x, true)?, z)` up to rounding.
+pub(super) fn lagrangian_gradient_exact(
+    ocp: &Ocp,
+    x: &[f64],
+    z: &[f64],
+) -> Result<(Vec<f64>, usize), EvalError> {
+    debug_assert_eq!(ocp.mode, Mode::Exact);
+    let n = ocp.n;
+    let ev = ocp.evaluate(&x[..n], x[n])?;
+    let pw = exact_constraints(ocp, &ev, &x[..n], false);
+    // z: the pointwise constraints, then rise, (height), crossing gap, β ≥ 0, β ≤ 1; the
+    // functionals of `Ocp::gradients`: [J, G.., rise, height, crossing gap, β]
+    let nf = ocp.num_lp() + 5;
+    let ground = ocp.release_above_ground;
+    let n_tail = 4 + usize::from(ground);
+    let (z_pw, tail) = z.split_at(z.len() - n_tail);
+    let mut w = vec![0.0; nf];
+    w[0] = 1.0;
+    let i_rise = nf - 4;
+    w[i_rise] = -tail[0] / RISE_SCALE_M_PER_S;
+    if ground {
+        w[i_rise + 1] = -tail[1] / HEIGHT_SCALE_M;
+    }
+    w[i_rise + 2] = -tail[n_tail - 3] / GAP_SCALE_M;
+    let on = if ocp.pin_release.is_some() { 1.0 } else { 0.0 };
+    w[nf - 1] = -on * tail[n_tail - 2] + on * tail[n_tail - 1];
+    let g = ocp.pointwise_lagrangian_gradient(&ev, &x[..n], &pw, z_pw, &w);
+    Ok((flat(&g), ev.j))
+}
+
+/// ∇_x (f + Σ_i z_i c_i)(x) of either mode ([`lagrangian_gradient_lp`],
+/// [`lagrangian_gradient_exact`]) and the release index j of x.
+pub(super) fn lagrangian_gradient(
+    ocp: &Ocp,
+    x: &[f64],
+    z: &[f64],
+) -> Result<(Vec<f64>, usize), EvalError> {
+    match ocp.mode {
+        Mode::Lp => lagrangian_gradient_lp(ocp, x, z),
+        Mode::Exact => lagrangian_gradient_exact(ocp, x, z),
+    }
 }
 
 /// The segment constraints −β ≤ 0, β − 1 ≤ 0 of a release pinned to one segment of (28)
@@ -350,6 +405,55 @@ mod tests {
             for (a, b) in g.iter().zip(&expect) {
                 assert!((a - b).abs() <= 1e-12 * scale, "{a} vs {b}");
             }
+        }
+    }
+
+    /// Exact mode: the Lagrangian's gradient by one sweep of the combined seed is ∇f + Jᵀ z
+    /// with the Jacobian of the forward sensitivities (to rounding), free and pinned release,
+    /// with the spring range and without, at a start whose release is late (most constraints
+    /// on grid points before it) and one released early.
+    #[test]
+    fn exact_lagrangian_gradient_by_combined_seed() {
+        let p = PitcherProfile::load(&crate::profile::resolve("dlr-pitcher", "pitchers")).unwrap();
+        for range in [p.limits.spring_range_rad, None] {
+            let mut lim = p.limits.clone();
+            lim.spring_range_rad = range;
+            let mut ocp = Ocp::new(&p, &lim, Mode::Exact);
+            let st = paper_start(&ocp, 1.0);
+            let mut releases = Vec::new();
+            for dx_r in [0.0, -0.1, 0.1, 0.2] {
+                let mut x = tau_from_eta(ocp.tau0, &st.eta);
+                x.push(st.x_r_m + dx_r);
+                ocp.pin_release = None;
+                let Ok(pt) = evaluate_point(&ocp, &x, false) else {
+                    continue; // no release on this line
+                };
+                let j = pt.release.0;
+                releases.push(j);
+                for pin in [None, Some(j)] {
+                    ocp.pin_release = pin;
+                    let pt = evaluate_point(&ocp, &x, true).unwrap();
+                    // duals of every size, the tail (rise, height, gap, β) included
+                    let z: Vec<f64> = (0..pt.c.len())
+                        .map(|i| 0.5 + ((i * 37) % 11) as f64 * 0.3)
+                        .collect();
+                    let mut expect = pt.grad_f.clone();
+                    pt.jac.mul_t_add(&z, &mut expect);
+                    let (g, j1) = lagrangian_gradient(&ocp, &x, &z).unwrap();
+                    assert_eq!(j1, pt.release.0);
+                    let scale = expect.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+                    let err = g
+                        .iter()
+                        .zip(&expect)
+                        .fold(0.0f64, |a, (u, v)| a.max((u - v).abs()));
+                    assert!(
+                        err <= 1e-11 * scale,
+                        "range {range:?} j {j} pin {pin:?}: error {err:e}, scale {scale:e}"
+                    );
+                }
+            }
+            releases.dedup();
+            assert!(releases.len() >= 2, "releases tried: {releases:?}");
         }
     }
 }

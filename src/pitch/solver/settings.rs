@@ -6,12 +6,12 @@ use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 /// Wall-clock budget of `pitch solve` unless `--max-seconds` says otherwise, s (issue 12: no
-/// input makes a command run for minutes). A cold solve of any Table 2 row takes about a
-/// second, an exact one a few, on one core of a 2020s laptop: the budget stops only a run that
-/// has gone wrong, or a machine 10× slower.
+/// input makes a command run for minutes). A cold solve of a Table 2 row takes 1–11 s, an
+/// exact one 5–30 s, on one core of a 2 GHz machine: the budget stops only a run that has
+/// gone wrong, or a machine several times slower.
 pub const DEFAULT_SOLVE_BUDGET_S: f64 = 60.0;
 /// Wall-clock budget of `pitch table` unless `--max-seconds` says otherwise, s: the exact table
-/// takes about a minute (issue 13: 63 s, 145 s on a busy machine).
+/// takes about two minutes on two cores of a 2 GHz machine (its truncated-Newton steps).
 pub const DEFAULT_TABLE_BUDGET_S: f64 = 300.0;
 
 /// Options of one solve.
@@ -68,8 +68,13 @@ pub struct SolveOptions {
     /// Truncated-Newton steps (Lᵖ mode): at most this many preconditioned conjugate-gradient
     /// iterations on the barrier Newton system with exact Hessian–vector products (finite
     /// differences of the adjoint gradient), the L-BFGS system as the preconditioner; 0 = plain
-    /// L-BFGS steps. Exact mode always takes L-BFGS steps.
+    /// L-BFGS steps.
     pub newton_cg_iterations: usize,
+    /// The same in exact mode, whose system the barrier terms of thousands of pointwise
+    /// constraints make harder to solve: with 20 the Q_max = 7 row of `pitch table --exact`
+    /// crawled at the cap (stationarity 0.1–0.5 after 800 iterations); 40 and 80 converge
+    /// every row, 40 in less time (167 s against 224 s for the table on one thread).
+    pub exact_newton_cg_iterations: usize,
 }
 
 impl SolveOptions {
@@ -100,6 +105,7 @@ impl Default for SolveOptions {
             release_above_ground: true,
             pointwise_repairs: 2,
             newton_cg_iterations: 20,
+            exact_newton_cg_iterations: 40,
         }
     }
 }
