@@ -827,3 +827,39 @@ fn ascii_mode_of_a_live_session_stays_ascii() {
         }
     }
 }
+
+/// A recording asked for on the command line opens its file with the session's first piece of
+/// work: until then the header says `rec pending`, not `not recording`; then the file's name.
+#[test]
+fn the_header_shows_a_pending_recording_then_its_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("header.mcap");
+    let (mut live, mut app) = session(Some(&path));
+    live.sync(&mut app);
+    let screen = render(&app, 160, 48);
+    let top = screen.lines().next().unwrap_or_default();
+    assert!(
+        top.contains("rec pending"),
+        "header before any command: {top}"
+    );
+    type_line(&mut app, &mut live, "profile bats/wood-rod");
+    press(key('s'), &mut app, &mut live);
+    let screen = render(&app, 160, 48);
+    let top = screen.lines().next().unwrap_or_default();
+    assert!(
+        top.contains("rec header.mcap"),
+        "header after a swing: {top}"
+    );
+    assert!(path.exists(), "the file exists once the header names it");
+    // without a recording: `not recording`
+    let (mut live, mut app) = session(None);
+    live.sync(&mut app);
+    let screen = render(&app, 160, 48);
+    assert!(
+        screen
+            .lines()
+            .next()
+            .unwrap_or_default()
+            .contains("not recording")
+    );
+}

@@ -24,6 +24,10 @@ use std::sync::mpsc::Sender;
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
+/// What the header shows (`rec pending`) for a recording whose file opens with the session's
+/// first piece of work (see [`Live::sync`]).
+const RECORDING_PENDING: &str = "pending";
+
 /// What the subscriber collects between two syncs.
 #[derive(Default)]
 struct Inbox {
@@ -225,11 +229,13 @@ impl Live {
         for (level, text) in notes {
             app.say(level, text);
         }
-        app.recording = self
-            .recording
-            .as_ref()
-            .and_then(|h| h.path())
-            .map(|p| p.display().to_string());
+        // the file opens with the session's first piece of work (its default name carries the
+        // profile): until then the header says the recording is pending, not absent
+        app.recording = self.recording.as_ref().and_then(|h| match h.path() {
+            Some(p) => Some(p.display().to_string()),
+            None if h.failure().is_none() => Some(RECORDING_PENDING.to_string()),
+            None => None,
+        });
         app.live = self.foxglove.as_ref().map(|h| h.status().label());
         app.profile_path = match self.engine.active() {
             Some(Experiment::Hitter) => self.engine.hitter().map(|h| h.profile.path.clone()),
