@@ -214,6 +214,19 @@ fn table2_rows_reproduced_with_limits_met_and_row1_shape() {
     assert!(rows[6].1.distance_m >= rows[5].1.distance_m - 1e-9);
 }
 
+/// Every limit met pointwise (to 1e-9 of the limit) by the solution's own simulation.
+fn assert_meets_limits(s: &Solution) {
+    for m in &s.margins {
+        assert!(
+            m.margin >= -1e-9 * m.limit,
+            "{} peaks at {} > {}",
+            m.name,
+            m.peak,
+            m.limit
+        );
+    }
+}
+
 #[test]
 fn exact_mode_meets_the_pointwise_limits_and_throws_at_least_as_far_as_lp() {
     let p = profile();
@@ -229,15 +242,7 @@ fn exact_mode_meets_the_pointwise_limits_and_throws_at_least_as_far_as_lp() {
         "row 1: Lᵖ {:.3} m, exact (60 iterations) {:.3} m",
         lp.distance_m, ex.distance_m
     );
-    for m in &ex.margins {
-        assert!(
-            m.margin >= -1e-9 * m.limit,
-            "{} peaks at {} > {}",
-            m.name,
-            m.peak,
-            m.limit
-        );
-    }
+    assert_meets_limits(&ex);
     assert!(
         ex.distance_m >= lp.distance_m - 1e-6,
         "exact {} < Lᵖ {}",
@@ -275,15 +280,7 @@ fn exact_mode_converges_at_q_max_7_from_its_lp_optimum() {
         start.distance_m, ex.distance_m, ex.iterations, ex.stop_reason
     );
     assert!(ex.converged, "not converged: {}", ex.stop_reason);
-    for m in &ex.margins {
-        assert!(
-            m.margin >= -1e-9 * m.limit,
-            "{} peaks at {} > {}",
-            m.name,
-            m.peak,
-            m.limit
-        );
-    }
+    assert_meets_limits(&ex);
     assert!(
         ex.distance_m >= start.distance_m - 1e-6,
         "exact {} < its start {}",

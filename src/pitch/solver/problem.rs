@@ -177,12 +177,7 @@ fn point_from(ocp: &Ocp, x: &[f64], ev: Eval, with_grad: bool) -> Result<Point, 
         Mode::Lp => {
             let scales = ocp.lp_scales();
             let mut c: Vec<f64> = ev.g_raw.iter().zip(&scales).map(|(g, s)| g / s).collect();
-            c.push(-ev.rise_m_per_s / RISE_SCALE_M_PER_S);
-            if ground {
-                c.push(-ev.release_height_m / HEIGHT_SCALE_M);
-            }
-            c.push(-ev.crossing_gap_m / GAP_SCALE_M);
-            c.extend(segment_constraints(ocp, ev.beta));
+            c.extend(tail_values(ocp, &ev));
             if with_grad {
                 let grads = ocp.gradients(&ev, tau);
                 let rows: Vec<Vec<f64>> = lp_constraint_functionals(ocp)
@@ -241,23 +236,28 @@ fn point_from(ocp: &Ocp, x: &[f64], ev: Eval, with_grad: bool) -> Result<Point, 
 fn exact_constraints(ocp: &Ocp, ev: &Eval, tau: &[f64], with_jac: bool) -> Pointwise {
     let ground = ocp.release_above_ground;
     let mut pw = ocp.pointwise(ev, tau, with_jac);
+    pw.values.extend(tail_values(ocp, ev));
+    // the rows of the rise, (height) and crossing gap, then β's row for both segment bounds
     let nrow0 = pw.jac.rows.len();
-    pw.values.push(-ev.rise_m_per_s / RISE_SCALE_M_PER_S);
-    pw.jac.entries.push((nrow0, 1.0, 0, 0.0));
-    if ground {
-        pw.values.push(-ev.release_height_m / HEIGHT_SCALE_M);
-        pw.jac.entries.push((nrow0 + 1, 1.0, 0, 0.0));
-    }
-    let nrow_p = nrow0 + 1 + usize::from(ground);
-    pw.values.push(-ev.crossing_gap_m / GAP_SCALE_M);
-    pw.jac.entries.push((nrow_p, 1.0, 0, 0.0));
-    let nrow_b = nrow_p + 1;
-    let sb = segment_constraints(ocp, ev.beta);
-    pw.values.extend(sb);
+    let nrow_b = nrow0 + 2 + usize::from(ground);
+    pw.jac
+        .entries
+        .extend((nrow0..nrow_b).map(|r| (r, 1.0, 0, 0.0)));
     let on = if ocp.pin_release.is_some() { 1.0 } else { 0.0 };
     pw.jac.entries.push((nrow_b, -on, 0, 0.0));
     pw.jac.entries.push((nrow_b, on, 0, 0.0));
     pw
+}
+
+/// The values of the constraints of [`tail_functionals`], normalised, c ≤ 0 feasible.
+fn tail_values(ocp: &Ocp, ev: &Eval) -> Vec<f64> {
+    let mut c = vec![-ev.rise_m_per_s / RISE_SCALE_M_PER_S];
+    if ocp.release_above_ground {
+        c.push(-ev.release_height_m / HEIGHT_SCALE_M);
+    }
+    c.push(-ev.crossing_gap_m / GAP_SCALE_M);
+    c.extend(segment_constraints(ocp, ev.beta));
+    c
 }
 
 /// Lᵖ mode: each nonlinear constraint c_i of [`Point::c`] as a multiple of one functional of
@@ -265,13 +265,21 @@ fn exact_constraints(ocp: &Ocp, ev: &Eval, tau: &[f64], with_jac: bool) -> Point
 /// order of the constraints.
 fn lp_constraint_functionals(ocp: &Ocp) -> Vec<(usize, f64)> {
     let scales = ocp.lp_scales();
-    let ng = scales.len();
     let mut sc: Vec<(usize, f64)> = scales
         .iter()
         .enumerate()
         .map(|(i, s)| (1 + i, 1.0 / s))
         .collect();
-    sc.push((ng + 1, -1.0 / RISE_SCALE_M_PER_S));
+    sc.extend(tail_functionals(ocp));
+    sc
+}
+
+/// Both modes: the constraints after the Lᵖ or pointwise ones — the rise, (the release
+/// height), the crossing gap and the segment bounds β ≥ 0, β ≤ 1 — each as (index, factor) of
+/// a functional of [`Ocp::gradients`], in the order of [`Point::c`].
+fn tail_functionals(ocp: &Ocp) -> Vec<(usize, f64)> {
+    let ng = ocp.num_lp();
+    let mut sc = vec![(ng + 1, -1.0 / RISE_SCALE_M_PER_S)];
     if ocp.release_above_ground {
         sc.push((ng + 2, -1.0 / HEIGHT_SCALE_M));
     }
@@ -318,22 +326,15 @@ pub(super) fn lagrangian_gradient_exact(
     let n = ocp.n;
     let ev = ocp.evaluate(&x[..n], x[n])?;
     let pw = exact_constraints(ocp, &ev, &x[..n], false);
-    // z: the pointwise constraints, then rise, (height), crossing gap, β ≥ 0, β ≤ 1; the
-    // functionals of `Ocp::gradients`: [J, G.., rise, height, crossing gap, β]
-    let nf = ocp.num_lp() + 5;
-    let ground = ocp.release_above_ground;
-    let n_tail = 4 + usize::from(ground);
-    let (z_pw, tail) = z.split_at(z.len() - n_tail);
-    let mut w = vec![0.0; nf];
+    // z: the pointwise constraints, then the tail (rise, (height), crossing gap, β ≥ 0,
+    // β ≤ 1) as weights of the functionals [J, G.., rise, height, crossing gap, β]
+    let tail = tail_functionals(ocp);
+    let (z_pw, z_tail) = z.split_at(z.len() - tail.len());
+    let mut w = vec![0.0; ocp.num_lp() + 5];
     w[0] = 1.0;
-    let i_rise = nf - 4;
-    w[i_rise] = -tail[0] / RISE_SCALE_M_PER_S;
-    if ground {
-        w[i_rise + 1] = -tail[1] / HEIGHT_SCALE_M;
+    for (&(f, s), zi) in tail.iter().zip(z_tail) {
+        w[f] += zi * s;
     }
-    w[i_rise + 2] = -tail[n_tail - 3] / GAP_SCALE_M;
-    let on = if ocp.pin_release.is_some() { 1.0 } else { 0.0 };
-    w[nf - 1] = -on * tail[n_tail - 2] + on * tail[n_tail - 1];
     let g = ocp.pointwise_lagrangian_gradient(&ev, &x[..n], &pw, z_pw, &w);
     Ok((flat(&g), ev.j))
 }
