@@ -266,10 +266,7 @@ fn exact_mode_converges_at_q_max_7_from_its_lp_optimum() {
     lim.qm_dot_max_rad_s = 7.0;
     let lp = swinglab::pitch::solve(&p, &lim, None, SolveOptions::default(), &mut |_| {}).unwrap();
     let start = swinglab::pitch::simulate(&p, &lp.controls, &lim).unwrap();
-    assert!(
-        start.margins.iter().all(|m| m.margin >= -1e-9 * m.limit),
-        "the Lᵖ optimum (repaired) meets the pointwise limits"
-    );
+    assert_meets_limits(&start); // the Lᵖ optimum (repaired) is a feasible start
     let opts = SolveOptions {
         exact: true,
         ..SolveOptions::default()
