@@ -359,12 +359,153 @@ pub struct StructJac {
     pub rows: Vec<Vec<f64>>,
     /// Per constraint: (row, α, direct index, β).
     pub entries: Vec<(usize, f64, usize, f64)>,
+    /// Exact mode: the step matrices the first rows (the sensitivity rows of
+    /// [`Ocp::pointwise`]) were made of, so that products with them run along the trajectory
+    /// (O(j)) instead of over the rows (O(j²)); the same numbers up to rounding.
+    pub sens: Option<std::sync::Arc<Sensitivities>>,
+}
+
+/// The recursion behind exact mode's sensitivity rows: Θ_{k+1} = Φ_k Θ_k + c_k τ_k linearised
+/// along the trajectory, k = 0..=j, and the release interpolation (28) on segment j.
+#[derive(Debug)]
+pub struct Sensitivities {
+    /// Φ_k = ∂Θ_{k+1}/∂Θ_k and c_k = ∂Θ_{k+1}/∂τ_k, k = 0..=j.
+    phi: Vec<[[f64; NX]; NX]>,
+    col: Vec<State>,
+    /// Θ_j, Θ_{j+1}, ∇x_ball at both, β and x_{j+1} − x_j of the release.
+    th_j: State,
+    th_j1: State,
+    gx_j: State,
+    gx_j1: State,
+    beta: f64,
+    dx_m: f64,
+    /// Rows: q̇m at Θ_1..Θ_j and the release (nv = j + 1), then, with the spring range, the
+    /// deflection θ_0 − θ_1 at the same points.
+    with_deflection: bool,
+}
+
+impl Sensitivities {
+    fn nv(&self) -> usize {
+        self.phi.len()
+    }
+
+    /// The number of rows it stands for.
+    fn rows(&self) -> usize {
+        self.nv() * if self.with_deflection { 2 } else { 1 }
+    }
+
+    /// The rows times d: the tangent of the trajectory for the direction d (τ then x_r).
+    fn mul(&self, d: &[f64]) -> Vec<f64> {
+        let nv = self.nv();
+        let j = nv - 1;
+        let mut out = vec![0.0; self.rows()];
+        let mut t = [0.0; NX];
+        let mut t_j = t;
+        for k in 0..=j {
+            if k == j {
+                t_j = t;
+            }
+            t = add_scaled(mat_vec(&self.phi[k], &t), &self.col[k], d[k]);
+            if k < j {
+                out[k] = t[QM_DOT];
+                if self.with_deflection {
+                    out[nv + k] = t[0] - t[1];
+                }
+            }
+        }
+        let n = d.len() - 1;
+        let (b, dx) = (self.beta, self.dx_m);
+        let dbeta =
+            (b - 1.0) / dx * dot(&self.gx_j, &t_j) - b / dx * dot(&self.gx_j1, &t) + d[n] / dx;
+        let mut tr = [0.0; NX];
+        for i in 0..NX {
+            tr[i] = (1.0 - b) * t_j[i] + b * t[i] + (self.th_j1[i] - self.th_j[i]) * dbeta;
+        }
+        out[j] = tr[QM_DOT];
+        if self.with_deflection {
+            out[nv + j] = tr[0] - tr[1];
+        }
+        out
+    }
+
+    /// out += Σ_r c_r row_r: the adjoint of [`Sensitivities::mul`].
+    fn mul_t_add(&self, c: &[f64], out: &mut [f64]) {
+        let nv = self.nv();
+        let j = nv - 1;
+        let n = out.len() - 1;
+        let seed = |r: usize| {
+            let mut s = [0.0; NX];
+            s[QM_DOT] = c[r];
+            if self.with_deflection {
+                s[0] += c[nv + r];
+                s[1] -= c[nv + r];
+            }
+            s
+        };
+        // the release: θ_r = (1 − β)Θ_j + βΘ_{j+1} + (Θ_{j+1} − Θ_j) δβ
+        let wr = seed(j);
+        let (b, dx) = (self.beta, self.dx_m);
+        let mut db = 0.0;
+        for i in 0..NX {
+            db += wr[i] * (self.th_j1[i] - self.th_j[i]);
+        }
+        out[n] += db / dx;
+        let mut lam = [0.0; NX];
+        let mut at_j = [0.0; NX];
+        for i in 0..NX {
+            lam[i] = b * wr[i] - db * b / dx * self.gx_j1[i];
+            at_j[i] = (1.0 - b) * wr[i] + db * (b - 1.0) / dx * self.gx_j[i];
+        }
+        for k in (0..=j).rev() {
+            // λ_{k+1} is the adjoint of Θ_{k+1}: τ_k's share, then λ_k
+            out[k] += dot(&self.col[k], &lam);
+            lam = jac_t_vec_full(&self.phi[k], &lam);
+            if k == j {
+                lam = add_scaled(lam, &at_j, 1.0);
+            }
+            if k >= 1 {
+                lam = add_scaled(lam, &seed(k - 1), 1.0);
+            }
+        }
+    }
+}
+
+/// a + f b.
+fn add_scaled(mut a: State, b: &State, f: f64) -> State {
+    for i in 0..NX {
+        a[i] += f * b[i];
+    }
+    a
+}
+
+/// Aᵀ v for a full matrix.
+fn jac_t_vec_full(a: &[[f64; NX]; NX], v: &State) -> State {
+    let mut out = [0.0; NX];
+    for r in 0..NX {
+        for i in 0..NX {
+            out[i] += a[r][i] * v[r];
+        }
+    }
+    out
 }
 
 impl StructJac {
+    /// Products with the distinct rows: by the recursion for the sensitivity rows, by dots for
+    /// the rest.
+    fn row_dots(&self, d: &[f64]) -> Vec<f64> {
+        match &self.sens {
+            Some(s) => {
+                let mut vd = s.mul(d);
+                vd.extend(dots(&self.rows[s.rows()..], d));
+                vd
+            }
+            None => dots(&self.rows, d),
+        }
+    }
+
     /// J d.
     pub fn mul(&self, d: &[f64]) -> Vec<f64> {
-        let vd = dots(&self.rows, d);
+        let vd = self.row_dots(d);
         self.entries
             .iter()
             .map(|&(r, a, i, b)| a * vd[r] + b * d[i])
@@ -386,7 +527,14 @@ impl StructJac {
             coef[r] += a * vc;
             out[i] += b * vc;
         }
-        add_rows(out, &coef, &self.rows);
+        match &self.sens {
+            Some(s) => {
+                let m = s.rows();
+                s.mul_t_add(&coef[..m], out);
+                add_rows(out, &coef[m..], &self.rows[m..]);
+            }
+            None => add_rows(out, &coef, &self.rows),
+        }
     }
 }
 
@@ -1100,6 +1248,9 @@ impl Ocp {
         let mut rows_v: Vec<Vec<f64>> = Vec::with_capacity(j + 2);
         let mut rows_d: Vec<Vec<f64>> = Vec::with_capacity(j + 2);
         let mut full_j: Vec<State> = Vec::new();
+        let mut phis = Vec::with_capacity(if with_jac { j + 1 } else { 0 });
+        let mut cols = Vec::with_capacity(phis.capacity());
+        let mut recursion = None;
         for k in 0..=j {
             if !with_jac {
                 break;
@@ -1122,6 +1273,8 @@ impl Ocp {
                 col[i] = dt * b[i] + 0.5 * dt * dt * a2[i][QM_DOT] * b[QM_DOT];
             }
             sens.push(col);
+            phis.push(phi);
+            cols.push(col);
             if k < j {
                 // causal: Θ_{k+1} depends on τ_0..τ_k only, so the row is stored up to its
                 // support (consumers treat missing entries as zeros)
@@ -1168,6 +1321,17 @@ impl Ocp {
             }
             rows_v.push(grad_r.iter().map(|g| g[QM_DOT]).collect());
             rows_d.push(grad_r.iter().map(|g| g[0] - g[1]).collect());
+            recursion = Some(std::sync::Arc::new(Sensitivities {
+                phi: phis,
+                col: cols,
+                th_j: a,
+                th_j1: bb,
+                gx_j: gj,
+                gx_j1: gj1,
+                beta,
+                dx_m: dx,
+                with_deflection: self.limits.spring_range_rad.is_some(),
+            }));
         }
         let nv = j + 1; // rows for k = 1..j, then the release
         let lim = &self.limits;
@@ -1209,7 +1373,11 @@ impl Ocp {
         }
         Pointwise {
             values,
-            jac: StructJac { rows, entries },
+            jac: StructJac {
+                rows,
+                entries,
+                sens: recursion,
+            },
             labels,
         }
     }
@@ -1388,6 +1556,44 @@ mod tests {
         assert_eq!(d.len(), rows.len());
         for (r, x) in rows.iter().zip(&d) {
             assert_eq!(dot(r, &v).to_bits(), x.to_bits());
+        }
+    }
+
+    /// Exact mode: the products with the pointwise Jacobian along the trajectory (the step
+    /// matrices) are the products with its dense sensitivity rows, to rounding: J d and Jᵀ u,
+    /// free and pinned release, with and without the spring-range rows.
+    #[test]
+    fn sensitivity_recursion_matches_the_rows() {
+        for range in [true, false] {
+            at_paper_start_free_and_pinned(|ocp, ev, tau, _| {
+                let mut ocp = ocp.clone();
+                if !range {
+                    ocp.limits.spring_range_rad = None;
+                }
+                let jac = ocp.pointwise(ev, tau, true).jac;
+                assert!(jac.sens.is_some());
+                let dense = StructJac {
+                    sens: None,
+                    ..jac.clone()
+                };
+                let n1 = tau.len() + 1;
+                let d: Vec<f64> = (0..n1).map(|i| (0.37 * i as f64).sin()).collect();
+                let (a, b) = (jac.mul(&d), dense.mul(&d));
+                let scale = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                for (x, y) in a.iter().zip(&b) {
+                    assert!((x - y).abs() <= 1e-12 * scale, "J d: {x} vs {y}");
+                }
+                let u: Vec<f64> = (0..jac.entries.len())
+                    .map(|i| (0.11 * i as f64).cos())
+                    .collect();
+                let (mut a, mut b) = (vec![0.0; n1], vec![0.0; n1]);
+                jac.mul_t_add(&u, &mut a);
+                dense.mul_t_add(&u, &mut b);
+                let scale = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                for (x, y) in a.iter().zip(&b) {
+                    assert!((x - y).abs() <= 1e-12 * scale, "Jᵀ u: {x} vs {y}");
+                }
+            });
         }
     }
 

@@ -420,7 +420,11 @@ mod tests {
         for k in 11..n {
             entries.push((10, 0.6, k, 0.2 + 0.01 * k as f64));
         }
-        let jac = StructJac { rows, entries };
+        let jac = StructJac {
+            rows,
+            entries,
+            sens: None,
+        };
         let sig_n: Vec<f64> = (0..jac.entries.len())
             .map(|c| 0.3 + f(c, 2.1).abs())
             .collect();

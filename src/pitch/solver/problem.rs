@@ -185,7 +185,15 @@ fn point_from(ocp: &Ocp, x: &[f64], ev: Eval, with_grad: bool) -> Result<Point, 
                     .map(|&(i, s)| flat(&grads[i]).iter().map(|v| v * s).collect())
                     .collect();
                 let entries = (0..rows.len()).map(|i| (i, 1.0, 0, 0.0)).collect();
-                (c, StructJac { rows, entries }, flat(&grads[0]))
+                (
+                    c,
+                    StructJac {
+                        rows,
+                        entries,
+                        sens: None,
+                    },
+                    flat(&grads[0]),
+                )
             } else {
                 (c, StructJac::default(), Vec::new())
             }
