@@ -73,7 +73,8 @@ pub struct SolveOptions {
     /// The same in exact mode, whose system the barrier terms of thousands of pointwise
     /// constraints make harder to solve: with 20 the Q_max = 7 row of `pitch table --exact`
     /// crawled at the cap (stationarity 0.1–0.5 after 800 iterations); 40 and 80 converge
-    /// every row, 40 in less time (167 s against 224 s for the table on one thread).
+    /// every row, 40 in less time (167 s against 224 s for the table on one thread, with the
+    /// Jacobian's dense products of that time).
     pub exact_newton_cg_iterations: usize,
 }
 
