@@ -293,13 +293,9 @@ impl Optimizer {
         // truncated Newton in both modes. Exact mode's Hessian–vector product takes the
         // Lagrangian's gradient by one adjoint sweep of the pointwise constraints' combined seed
         // (`lagrangian_gradient_exact`); with the pointwise Jacobian rebuilt per product it cost
-        // more than it saved (7.8 s vs 4.7 s for row 1), and without truncated Newton rows 7–9
+        // more than it saved (7.8 s vs 4.7 s for row 1), and without truncated Newton Q_max 7–9
         // of `pitch table --exact` stalled (stationarity ~9 at μ = 1e-4)
-        let cg_cap = match self.ocp.mode {
-            Mode::Lp => self.opts.newton_cg_iterations,
-            Mode::Exact => self.opts.exact_newton_cg_iterations,
-        };
-        let use_cg = cg_cap > 0;
+        let use_cg = self.cg_cap() > 0;
         let dx = if use_cg && self.iteration > self.cg_off_until {
             self.newton_cg(&factor, &rhs, &sig_box, &sig_rate, &sig_n)?
         } else {

@@ -13,6 +13,14 @@ use crate::pitch::ocp::{Mode, dot};
 pub(super) const CG_REL_TOL: f64 = 0.1; // truncated Newton: relative (preconditioned) residual
 
 impl Optimizer {
+    /// The CG iterations a truncated-Newton step may take in this mode (0: plain L-BFGS steps).
+    pub(super) fn cg_cap(&self) -> usize {
+        match self.ocp.mode {
+            Mode::Lp => self.opts.newton_cg_iterations,
+            Mode::Exact => self.opts.exact_newton_cg_iterations,
+        }
+    }
+
     /// Truncated Newton: solve K dx = rhs with K = ∇²L + Σ-terms by preconditioned CG, ∇²L v
     /// by a forward difference of the adjoint gradient of the Lagrangian (one forward and one
     /// adjoint pass per product), the L-BFGS Newton matrix as preconditioner. Stops at
@@ -71,11 +79,7 @@ impl Optimizer {
         let mut rz = dot(&r, &z);
         let rz0 = rz;
         let mut moved = false;
-        let cap = match self.ocp.mode {
-            Mode::Lp => self.opts.newton_cg_iterations,
-            Mode::Exact => self.opts.exact_newton_cg_iterations,
-        };
-        for _ in 0..cap {
+        for _ in 0..self.cg_cap() {
             let Some(kp) = kv(self, &p) else { break };
             let pkp = dot(&p, &kp);
             if pkp <= 0.0 || !pkp.is_finite() {
