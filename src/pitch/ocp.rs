@@ -459,7 +459,7 @@ impl Sensitivities {
         for k in (0..=j).rev() {
             // λ_{k+1} is the adjoint of Θ_{k+1}: τ_k's share, then λ_k
             out[k] += dot(&self.col[k], &lam);
-            lam = jac_t_vec_full(&self.phi[k], &lam);
+            lam = mat_t_vec(&self.phi[k], &lam);
             if k == j {
                 lam = add_scaled(lam, &at_j, 1.0);
             }
@@ -478,8 +478,8 @@ fn add_scaled(mut a: State, b: &State, f: f64) -> State {
     a
 }
 
-/// Aᵀ v for a full matrix.
-fn jac_t_vec_full(a: &[[f64; NX]; NX], v: &State) -> State {
+/// Aᵀ v (the transpose of [`mat_vec`]).
+fn mat_t_vec(a: &[[f64; NX]; NX], v: &State) -> State {
     let mut out = [0.0; NX];
     for r in 0..NX {
         for i in 0..NX {
@@ -1045,6 +1045,7 @@ impl Ocp {
     /// for a Hessian–vector product without the forward sensitivities the Jacobian needs
     /// (O(j²)): the same as `Jᵀ z + Σ_f w_f ∇F_f` of [`Ocp::pointwise`] with its Jacobian, up
     /// to rounding.
+    ///
     /// `pw` is [`Ocp::pointwise`] of `ev` (its first `z.len()` entries are used; the Jacobian's
     /// rows are not).
     pub fn pointwise_lagrangian_gradient(

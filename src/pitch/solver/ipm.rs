@@ -292,7 +292,7 @@ impl Optimizer {
         };
         // truncated Newton in both modes. Exact mode's Hessian–vector product takes the
         // Lagrangian's gradient by one adjoint sweep of the pointwise constraints' combined seed
-        // (`lagrangian_gradient_exact`); with the pointwise Jacobian rebuilt per product it cost
+        // (`problem::lagrangian_gradient`); with the pointwise Jacobian rebuilt per product it cost
         // more than it saved (7.8 s vs 4.7 s for row 1), and without truncated Newton Q_max 7–9
         // of `pitch table --exact` stalled (stationarity ~9 at μ = 1e-4)
         let use_cg = self.cg_cap() > 0;

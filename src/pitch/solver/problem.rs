@@ -299,65 +299,44 @@ fn tail_functionals(ocp: &Ocp) -> Vec<(usize, f64)> {
     sc
 }
 
-/// Lᵖ mode: ∇_x (f + Σ_i z_i c_i)(x), the gradient of the Lagrangian's nonlinear part
+/// ∇_x (f + Σ_i z_i c_i)(x), the gradient of the Lagrangian's nonlinear part
 /// ([`Optimizer::grad_lagrangian`](super::Optimizer) without the linear constraints) by one
-/// adjoint sweep of the combined seed ([`Ocp::gradient_of_sum`]), and the release index j of
-/// x. The same numbers as `grad_lagrangian(&evaluate_point(ocp, x, true)?, z)` up to rounding,
-/// at about a third of the cost: what a Hessian–vector product needs.
-pub(super) fn lagrangian_gradient_lp(
-    ocp: &Ocp,
-    x: &[f64],
-    z: &[f64],
-) -> Result<(Vec<f64>, usize), EvalError> {
-    debug_assert_eq!(ocp.mode, Mode::Lp);
-    let n = ocp.n;
-    let ev = ocp.evaluate(&x[..n], x[n])?;
-    let mut w = vec![0.0; ocp.num_lp() + 5];
-    w[0] = 1.0;
-    for (&(f, s), zi) in lp_constraint_functionals(ocp).iter().zip(z) {
-        w[f] += zi * s;
-    }
-    let g = ocp.gradient_of_sum(&ev, &x[..n], &w);
-    Ok((flat(&g), ev.j))
-}
-
-/// Exact mode: [`lagrangian_gradient_lp`] for the pointwise constraints, one adjoint sweep of
-/// the combined seed ([`Ocp::pointwise_lagrangian_gradient`]) instead of the forward
-/// sensitivities of the Jacobian (O(j²)): the same numbers as
-/// `grad_lagrangian(&evaluate_point(ocp, x, true)?, z)` up to rounding.
-pub(super) fn lagrangian_gradient_exact(
-    ocp: &Ocp,
-    x: &[f64],
-    z: &[f64],
-) -> Result<(Vec<f64>, usize), EvalError> {
-    debug_assert_eq!(ocp.mode, Mode::Exact);
-    let n = ocp.n;
-    let ev = ocp.evaluate(&x[..n], x[n])?;
-    let pw = exact_constraints(ocp, &ev, &x[..n], false);
-    // z: the pointwise constraints, then the tail (rise, (height), crossing gap, β ≥ 0,
-    // β ≤ 1) as weights of the functionals [J, G.., rise, height, crossing gap, β]
-    let tail = tail_functionals(ocp);
-    let (z_pw, z_tail) = z.split_at(z.len() - tail.len());
-    let mut w = vec![0.0; ocp.num_lp() + 5];
-    w[0] = 1.0;
-    for (&(f, s), zi) in tail.iter().zip(z_tail) {
-        w[f] += zi * s;
-    }
-    let g = ocp.pointwise_lagrangian_gradient(&ev, &x[..n], &pw, z_pw, &w);
-    Ok((flat(&g), ev.j))
-}
-
-/// ∇_x (f + Σ_i z_i c_i)(x) of either mode ([`lagrangian_gradient_lp`],
-/// [`lagrangian_gradient_exact`]) and the release index j of x.
+/// adjoint sweep of the combined seed, and the release index j of x: Lᵖ mode
+/// [`Ocp::gradient_of_sum`]; exact mode [`Ocp::pointwise_lagrangian_gradient`], the pointwise
+/// constraints folded into the seed instead of the forward sensitivities of their Jacobian
+/// (O(j²)). The same numbers as `grad_lagrangian(&evaluate_point(ocp, x, true)?, z)` up to
+/// rounding, at a fraction of the cost: what a Hessian–vector product needs.
 pub(super) fn lagrangian_gradient(
     ocp: &Ocp,
     x: &[f64],
     z: &[f64],
 ) -> Result<(Vec<f64>, usize), EvalError> {
-    match ocp.mode {
-        Mode::Lp => lagrangian_gradient_lp(ocp, x, z),
-        Mode::Exact => lagrangian_gradient_exact(ocp, x, z),
-    }
+    let n = ocp.n;
+    let tau = &x[..n];
+    let ev = ocp.evaluate(tau, x[n])?;
+    // weights of the functionals [J, G.., rise, height, crossing gap, β]
+    let mut w = vec![0.0; ocp.num_lp() + 5];
+    w[0] = 1.0;
+    let g = match ocp.mode {
+        Mode::Lp => {
+            for (&(f, s), zi) in lp_constraint_functionals(ocp).iter().zip(z) {
+                w[f] += zi * s;
+            }
+            ocp.gradient_of_sum(&ev, tau, &w)
+        }
+        Mode::Exact => {
+            // z: the pointwise constraints, then the tail (rise, (height), crossing gap,
+            // β ≥ 0, β ≤ 1)
+            let tail = tail_functionals(ocp);
+            let (z_pw, z_tail) = z.split_at(z.len() - tail.len());
+            for (&(f, s), zi) in tail.iter().zip(z_tail) {
+                w[f] += zi * s;
+            }
+            let pw = ocp.pointwise(&ev, tau, false);
+            ocp.pointwise_lagrangian_gradient(&ev, tau, &pw, z_pw, &w)
+        }
+    };
+    Ok((flat(&g), ev.j))
 }
 
 /// The segment constraints −β ≤ 0, β − 1 ≤ 0 of a release pinned to one segment of (28)
@@ -408,7 +387,7 @@ mod tests {
             let z: Vec<f64> = (0..pt.c.len()).map(|i| 0.5 + 0.25 * i as f64).collect();
             let mut expect = pt.grad_f.clone();
             pt.jac.mul_t_add(&z, &mut expect);
-            let (g, j1) = lagrangian_gradient_lp(&ocp, &x, &z).unwrap();
+            let (g, j1) = lagrangian_gradient(&ocp, &x, &z).unwrap();
             assert_eq!(j1, pt.release.0);
             let scale = expect.iter().fold(0.0f64, |a, v| a.max(v.abs()));
             for (a, b) in g.iter().zip(&expect) {
