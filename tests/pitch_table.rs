@@ -285,3 +285,50 @@ fn exact_mode_converges_at_q_max_7_from_its_lp_optimum() {
         start.distance_m
     );
 }
+
+/// Exact mode without a start above the profile's Q_max starts from the farther of two Lᵖ
+/// optima, the continuation's and the standard starts' at that limit. At Q_max 5 they are
+/// different families (20.04 m and 20.23 m); from the continuation's the exact run ended at
+/// 20.92 m, from the standard starts' it reaches 21.17 m (an independent IPOPT solve of the
+/// same exact problem found 21.7 m).
+#[test]
+fn exact_mode_at_q_max_5_starts_from_the_farther_lp_optimum() {
+    let p = profile();
+    let mut lim = p.limits.clone();
+    lim.qm_dot_max_rad_s = 5.0;
+    let lp_chain =
+        swinglab::pitch::solve(&p, &lim, None, SolveOptions::default(), &mut |_| {}).unwrap();
+    let cold = swinglab::pitch::solver::solve_with_starts(
+        &p,
+        &lim,
+        Some(swinglab::pitch::solver::standard_starts(
+            &swinglab::pitch::ocp::Ocp::new(&p, &lim, swinglab::pitch::ocp::Mode::Lp),
+        )),
+        SolveOptions::default(),
+        &mut |_| {},
+    )
+    .unwrap();
+    assert!(lp_chain.converged && cold.converged);
+    eprintln!(
+        "Q_max 5 Lᵖ: continuation {:.3} m, standard starts {:.3} m",
+        lp_chain.distance_m, cold.distance_m
+    );
+    let opts = SolveOptions {
+        exact: true,
+        ..SolveOptions::default()
+    };
+    let ex = swinglab::pitch::solve(&p, &lim, None, opts, &mut |_| {}).unwrap();
+    eprintln!(
+        "Q_max 5 exact: {:.3} m in {} iterations from {} ({})",
+        ex.distance_m, ex.iterations, ex.start_label, ex.stop_reason
+    );
+    let farther = lp_chain.distance_m.max(cold.distance_m);
+    assert!(ex.converged, "not converged: {}", ex.stop_reason);
+    assert_meets_limits(&ex);
+    assert!(
+        ex.distance_m >= farther - 1e-6,
+        "exact {} < the farther Lᵖ optimum {farther}",
+        ex.distance_m
+    );
+    assert!(ex.distance_m >= 21.1, "exact {} m", ex.distance_m);
+}

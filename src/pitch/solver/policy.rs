@@ -262,11 +262,11 @@ pub(super) fn best_of(
                 fp += sol.forward_passes;
                 ap += sol.adjoint_passes;
                 it += sol.iterations;
-                // Lᵖ mode: a converged result meeting the pointwise limits (no repair needed)
+                // a converged result meeting the pointwise limits (Lᵖ: no repair needed)
                 // beats a converged one that breaks them, which beats an unconverged one; then
-                // the farther throw. Exact mode: every iterate meets the limits (the method is
-                // feasible), the farther throw wins (converged or not, as reported)
-                let better = |b: &Solution| rank(ocp.mode, &sol) > rank(ocp.mode, b);
+                // the farther throw (exact mode: every iterate meets the limits, the method is
+                // feasible, so a converged run beats a farther unconverged one)
+                let better = |b: &Solution| rank(&sol) > rank(b);
                 if best.as_ref().is_none_or(better) {
                     best = Some(sol);
                 }
@@ -286,11 +286,71 @@ pub(super) fn best_of(
     }
 }
 
-/// How [`best_of`] ranks results (larger is better).
-fn rank(mode: Mode, s: &Solution) -> (bool, bool, f64) {
+/// Exact mode's start at `limits` when none is given: the Lᵖ optimum. At the profile's own
+/// Q_max that is the Lᵖ multi-start; above it, the continuation in Q_max (the Lᵖ path) *and* the
+/// standard starts at `limits` are solved, and the better by [`rank`] is the start (the work of
+/// both counted). The two reach different families, and the farther Lᵖ optimum leads the exact
+/// run farther: at Table 2's Q_max = 5 the continuation ends at 20.04 m (backswing, then the
+/// throw), the forward ramp at 20.23 m (backswing + over-the-top), and exact mode reaches
+/// 21.17 m from the latter against 20.92 m from the former. Above Q_max 5 the continuation wins
+/// (measured for every row of Table 2). With `opts.threads` ≥ 2 the standard starts run on a
+/// second thread beside the continuation; the result does not depend on it.
+fn exact_mode_lp_start(
+    profile: &PitcherProfile,
+    limits: &Limits,
+    lp_opts: &SolveOptions,
+    on_progress: &mut dyn FnMut(&Progress),
+) -> Result<Solution, SolveError> {
+    let above_base = limits.qm_dot_max_rad_s > profile.limits.qm_dot_max_rad_s + 1e-9;
+    if !above_base || !lp_opts.multistart {
+        return solve_with_starts(profile, limits, None, lp_opts.clone(), on_progress);
+    }
+    let cold = || {
+        let starts = standard_starts(&make_ocp(profile, limits, lp_opts));
+        let opts = SolveOptions {
+            threads: 1,
+            ..lp_opts.clone()
+        };
+        let mut seen = Vec::new();
+        let r = solve_with_starts(profile, limits, Some(starts), opts, &mut |p: &Progress| {
+            seen.push(p.clone())
+        });
+        (r, seen)
+    };
+    let (chain, (cold, seen)) = if lp_opts.threads >= 2 {
+        std::thread::scope(|scope| {
+            let h = scope.spawn(cold);
+            let chain = solve_with_starts(profile, limits, None, lp_opts.clone(), on_progress);
+            let other = h.join().unwrap_or_else(|_| {
+                let e = SolveError::Numerical("the standard starts' thread panicked".into());
+                (Err(e), Vec::new())
+            });
+            (chain, other)
+        })
+    } else {
+        let chain = solve_with_starts(profile, limits, None, lp_opts.clone(), on_progress);
+        (chain, cold())
+    };
+    seen.iter().for_each(&mut *on_progress);
+    match (chain, cold) {
+        (Ok(a), Ok(b)) => Ok(better_of(a, b)),
+        (Ok(a), Err(_)) | (Err(_), Ok(a)) => Ok(a),
+        (Err(e), Err(_)) => Err(e),
+    }
+}
+
+/// The better of two results by [`rank`] (the first on a tie), with the work of both.
+pub(super) fn better_of(a: Solution, b: Solution) -> Solution {
+    let (mut best, other) = if rank(&b) > rank(&a) { (b, a) } else { (a, b) };
+    Work::of(&other).add_to(&mut best);
+    best
+}
+
+/// How [`best_of`] and [`continuation_row`] rank results (larger is better): converged and
+/// within the pointwise limits, then converged, then the distance. The same in both modes.
+fn rank(s: &Solution) -> (bool, bool, f64) {
     let ok = violation_ratios(s).iter().all(|v| *v <= 1.0);
-    let conv = s.converged || mode == Mode::Exact;
-    (conv && ok, conv, s.distance_m)
+    (s.converged && ok, s.converged, s.distance_m)
 }
 
 /// Initial barrier parameter of a continuation row's retry (see [`continuation_row`]).
@@ -331,13 +391,7 @@ pub fn continuation_row(
     let Ok(second) = solve_with_starts(profile, limits, Some(warm), retry_opts, on_progress) else {
         return Ok(first);
     };
-    let (mut best, other) = if rank(Mode::Lp, &second) > rank(Mode::Lp, &first) {
-        (second, first)
-    } else {
-        (first, second)
-    };
-    Work::of(&other).add_to(&mut best);
-    Ok(best)
+    Ok(better_of(first, second))
 }
 
 /// Pointwise violation ratios (peak/limit) of q̇m and power.
@@ -395,7 +449,7 @@ pub fn solve_with_starts(
                 exact: false,
                 ..opts.clone()
             };
-            let lp = solve_with_starts(profile, limits, None, lp_opts, on_progress)?;
+            let lp = exact_mode_lp_start(profile, limits, &lp_opts, on_progress)?;
             prior.add(&lp);
             vec![(format!("Lᵖ optimum ({})", lp.start_label), lp.controls)]
         }
@@ -608,6 +662,32 @@ mod tests {
         assert!(ok.converged && ok.distance_m >= row1.distance_m);
         assert_eq!(ok.iterations, plain.iterations);
         assert_eq!(ok.distance_m.to_bits(), plain.distance_m.to_bits());
+    }
+
+    /// A converged result beats a farther unconverged one, in either mode (exact runs are
+    /// feasible at every iterate, but an unconverged one is not an optimum); among converged
+    /// ones the farther throw wins.
+    #[test]
+    fn a_converged_result_outranks_a_farther_unconverged_one() {
+        let p = PitcherProfile::load(&crate::profile::resolve("dlr-pitcher", "pitchers")).unwrap();
+        let ocp = make_ocp(&p, &p.limits, &SolveOptions::default());
+        let start = paper_start(&ocp, 1.0);
+        let base = crate::pitch::solver::simulate(&p, &start, &p.limits).unwrap();
+        let converged = Solution {
+            converged: true,
+            ..base.clone()
+        };
+        let farther_unconverged = Solution {
+            converged: false,
+            distance_m: base.distance_m + 5.0,
+            ..base.clone()
+        };
+        assert!(rank(&converged) > rank(&farther_unconverged));
+        let farther_converged = Solution {
+            distance_m: base.distance_m + 1.0,
+            ..converged.clone()
+        };
+        assert!(rank(&farther_converged) > rank(&converged));
     }
 
     #[test]

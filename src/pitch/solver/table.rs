@@ -1,7 +1,8 @@
 //! Table 2 of the paper: its reference values, and every row solved by continuation in Q_max.
 
 use super::policy::{
-    continuation_row, make_ocp, numbered_runs, solve_with_starts, standard_starts, with_deadline,
+    better_of, continuation_row, make_ocp, numbered_runs, solve_with_starts, standard_starts,
+    with_deadline,
 };
 use super::{Progress, Solution, SolveError, SolveOptions};
 use crate::pitch::profile::{Limits, PitcherProfile};
@@ -21,9 +22,9 @@ pub const PAPER_TABLE2: [[f64; 7]; 7] = [
 /// Table 2 by continuation in Q_max. Lᵖ rows: the first from the standard starts, each later
 /// one warm-started from the previous row's solution only (feasible for the looser limit; cold
 /// starts end in weaker optima there, see `policy.rs`). Exact rows: from that row's Lᵖ optimum
-/// and from the previous exact row, the farther throw wins. With `opts.threads` ≥ 2 the exact
-/// table runs the Lᵖ chain on a second thread, one row ahead of the exact rows (the numbers do
-/// not depend on it). Returns (Q_max, solution, seconds) per row; `on_row(q)` is called when a
+/// and from the previous exact row, the better wins (converged, then farther). With
+/// `opts.threads` ≥ 2 the exact table runs the Lᵖ chain on a second thread, one row ahead of
+/// the exact rows (the numbers do not depend on it). Returns (Q_max, solution, seconds) per row; `on_row(q)` is called when a
 /// row starts, `on_done(row)` when it is solved (in the order of `qmax`). Cancelled
 /// (`opts.cancel`), it returns the rows up to the one that was running (that one stopped, not
 /// converged).
@@ -80,10 +81,23 @@ pub fn solve_table(
                         &mut |p: &Progress| seen.push(p.clone()),
                     );
                     let ok = r.is_ok();
-                    if let Ok(s) = &r {
-                        prev = Some((q, s.clone()));
-                    }
-                    if tx.send((r, seen)).is_err() || !ok {
+                    let start = match r {
+                        Ok(s) => {
+                            let had_prev = prev.is_some();
+                            prev = Some((q, s.clone()));
+                            Ok(exact_row_start(
+                                profile,
+                                limits,
+                                q,
+                                s,
+                                had_prev,
+                                lp_opts,
+                                &mut |p| seen.push(p.clone()),
+                            ))
+                        }
+                        Err(e) => Err(e),
+                    };
+                    if tx.send((start, seen)).is_err() || !ok {
                         break;
                     }
                 }
@@ -117,8 +131,17 @@ pub fn solve_table(
         &mut |q, on_progress| {
             let prev = prev_lp.as_ref().map(|(pq, s)| (*pq, s));
             let s = lp_row(profile, limits, q, prev, &lp_opts, on_progress)?;
+            let had_prev = prev_lp.is_some();
             prev_lp = Some((q, s.clone()));
-            Ok(s)
+            Ok(exact_row_start(
+                profile,
+                limits,
+                q,
+                s,
+                had_prev,
+                &lp_opts,
+                on_progress,
+            ))
         },
     )
 }
@@ -151,6 +174,29 @@ fn lp_row(
             opts,
             on_progress,
         ),
+    }
+}
+
+/// The Lᵖ start of an exact row: the Lᵖ table's row `chain` and, after the first row (whose Lᵖ
+/// row is the standard starts already), the row solved from the standard starts; the better
+/// (policy's `better_of`), as exact mode's own start (`exact_mode_lp_start` in policy.rs, which
+/// says why). The Lᵖ chain goes on from `chain` whichever wins. A cold row that fails leaves
+/// `chain`.
+fn exact_row_start(
+    profile: &PitcherProfile,
+    limits: &Limits,
+    q: f64,
+    chain: Solution,
+    after_first: bool,
+    lp_opts: &SolveOptions,
+    on_progress: &mut dyn FnMut(&Progress),
+) -> Solution {
+    if !after_first || lp_opts.cancelled() {
+        return chain;
+    }
+    match lp_row(profile, limits, q, None, lp_opts, on_progress) {
+        Ok(cold) => better_of(chain, cold),
+        Err(_) => chain,
     }
 }
 
