@@ -288,7 +288,7 @@ fn exact_mode_converges_at_q_max_7_from_its_lp_optimum() {
 
 /// Exact mode without a start above the profile's Q_max starts from the farther of two Lᵖ
 /// optima, the continuation's and the standard starts' at that limit. At Q_max 5 they are
-/// different families (20.04 m and 20.23 m); from the continuation's the exact run ended at
+/// different optima (20.04 m and 20.23 m); from the continuation's the exact run ended at
 /// 20.92 m, from the standard starts' it reaches 21.17 m (an independent IPOPT solve of the
 /// same exact problem found 21.7 m).
 #[test]

@@ -738,8 +738,9 @@ fn item9_a_closed_stdout_ends_quietly_with_141() {
 }
 
 /// `swinglab pitch table dlr-pitcher | head -3`: the header and the first row come as soon as
-/// row 1 is solved, and when the reader has gone the table stops at the next row instead of
-/// solving all seven (its progress on stderr names the rows it started).
+/// row 1 is solved, and when the reader has gone the table stops at once (a watcher sees the
+/// pipe's reader gone), at the latest in the row after the first, instead of solving all seven
+/// (its progress on stderr names the rows it started).
 #[test]
 fn item9_pitch_table_into_head_gets_row_one_and_stops() {
     use std::io::{BufRead, BufReader};
@@ -762,8 +763,18 @@ fn item9_pitch_table_into_head_gets_row_one_and_stops() {
     assert_eq!(row1.last(), Some(&"yes"), "{head:?}");
     assert_eq!(out.status.code(), Some(141), "{err}");
     let started = err.matches("Q_max = ").count();
-    assert!((2..=3).contains(&started), "rows started: {started}\n{err}");
-    assert!(!err.contains("Q_max = 9 rad/s"), "{err}");
+    assert!((1..=2).contains(&started), "rows started: {started}\n{err}");
+    assert!(!err.contains("Q_max = 5 rad/s"), "{err}");
+    // row 2 was stopped, not solved to its end (217 iterations by continuation) before a
+    // write found the pipe closed
+    let row2 = err.split("Q_max = 4 rad/s").nth(1).unwrap_or("");
+    let last_it = row2
+        .split("iteration")
+        .skip(1)
+        .filter_map(|t| t.split_whitespace().next()?.parse::<usize>().ok())
+        .max()
+        .unwrap_or(0);
+    assert!(last_it < 150, "row 2 ran to iteration {last_it}\n{err}");
 }
 
 /// `swinglab run SCRIPT 2>&1 | head -1`: stderr a pipe whose reader is gone. The messages are

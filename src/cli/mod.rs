@@ -11,6 +11,7 @@
 pub mod bat;
 pub mod bench;
 pub mod pitch;
+pub mod reader;
 pub mod record;
 pub mod rig;
 pub mod run;

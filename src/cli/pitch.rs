@@ -4,6 +4,7 @@
 //! that cannot be met are refused before any work (exit 1); a result that is not one (not
 //! converged) is printed and exits 2.
 use crate::cli::outln;
+use crate::cli::reader::ReaderWatch;
 use crate::pitch::profile::ranges;
 use crate::pitch::solver::{
     DEFAULT_SOLVE_BUDGET_S, DEFAULT_TABLE_BUDGET_S, PAPER_TABLE2, SolveOptions, TABLE2_QMAX,
@@ -310,6 +311,8 @@ fn run_table(a: TableArgs) -> anyhow::Result<ExitCode> {
     if stream {
         print_table_header(a.exact, a.wide)?;
     }
+    // a pipe whose reader has gone stops the solve at once, not at the next row's write
+    let watch = (!std::io::stdout().is_terminal()).then(|| ReaderWatch::start(cancel.clone()));
     let mut write_error: Option<std::io::Error> = None;
     let mut done = 0;
     let t0 = Instant::now();
@@ -337,6 +340,10 @@ fn run_table(a: TableArgs) -> anyhow::Result<ExitCode> {
     if let Some(e) = write_error {
         return Err(e.into());
     }
+    if watch.as_ref().is_some_and(|w| w.gone()) {
+        return Err(std::io::Error::from(std::io::ErrorKind::BrokenPipe).into());
+    }
+    drop(watch);
     let rows = rows?;
     errln!();
     let total = t0.elapsed().as_secs_f64();

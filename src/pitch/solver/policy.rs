@@ -7,8 +7,11 @@
 //!   forward swing); the method leaves it and for Q_max = 3.787 ends in the paper's
 //!   backswing-then-throw family (13.45 m, x_r 0.52 m, t_r 0.86 s);
 //! - from the same start Q_max = 4 ends in a weaker backswing optimum (12.2 m, x_r 0.36 m, 32°),
-//!   Q_max = 5…8 in a "backswing + over-the-top" family (q1 up to 2.0–2.4 rad, released near
-//!   x_r ≈ 0.07–0.17 m at 30°, 16.9–20.1 m) and Q_max = 9 in a short backswing (18.5 m);
+//!   Q_max = 5 in a deeper-backswing optimum that beats the continuation's (20.23 m against
+//!   20.04 m, q1 down to −0.56 rad; exact mode starts there, see [`exact_mode_lp_start`]),
+//!   Q_max = 6–7 in a "backswing + over-the-top" family (q1 up to 2.3–2.4 rad, released near
+//!   x_r ≈ 0.07–0.09 m at 30°, 18.4–19.4 m) and Q_max = 8–9 in backswings short of the
+//!   continuation's (29.3 m, 31.0 m) (measured 2026-12-17);
 //! - the mirrored start (η = −1/6, "no a priori preference on the starting direction") spins the
 //!   arm backwards: with the ground constraint it has no admissible release at all; without it
 //!   it finds an "underhand" family releasing below the ground line (y_r ≈ −0.63 m, x_r ≈ −0.54
@@ -289,9 +292,9 @@ pub(super) fn best_of(
 /// Exact mode's start at `limits` when none is given: the Lᵖ optimum. At the profile's own
 /// Q_max that is the Lᵖ multi-start; above it, the continuation in Q_max (the Lᵖ path) *and* the
 /// standard starts at `limits` are solved, and the better by [`rank`] is the start (the work of
-/// both counted). The two reach different families, and the farther Lᵖ optimum leads the exact
-/// run farther: at Table 2's Q_max = 5 the continuation ends at 20.04 m (backswing, then the
-/// throw), the forward ramp at 20.23 m (backswing + over-the-top), and exact mode reaches
+/// both counted). The two can end in different optima, and the farther Lᵖ optimum leads the
+/// exact run farther: at Table 2's Q_max = 5 the continuation ends at 20.04 m, the forward ramp
+/// at 20.23 m (a deeper backswing, q1 down to −0.56 rad against −0.63), and exact mode reaches
 /// 21.17 m from the latter against 20.92 m from the former. Above Q_max 5 the continuation wins
 /// (measured for every row of Table 2). With `opts.threads` ≥ 2 the standard starts run on a
 /// second thread beside the continuation; the result does not depend on it.
