@@ -194,7 +194,12 @@ fn exact_row_start(
     if !after_first || lp_opts.cancelled() {
         return chain;
     }
-    match lp_row(profile, limits, q, None, lp_opts, on_progress) {
+    // one thread: beside the exact rows, which use the others (the result does not depend on it)
+    let one = SolveOptions {
+        threads: 1,
+        ..lp_opts.clone()
+    };
+    match lp_row(profile, limits, q, None, &one, on_progress) {
         Ok(cold) => better_of(chain, cold),
         Err(_) => chain,
     }
