@@ -1337,9 +1337,11 @@ impl Ocp {
         let nv = j + 1; // rows for k = 1..j, then the release
         let lim = &self.limits;
         let (q, p) = (lim.qm_dot_max_rad_s, lim.power_max_w);
-        let mut values = Vec::new();
-        let mut entries = Vec::new();
-        let mut labels = Vec::new();
+        // per grid point and sign: q̇m, one or two power entries, the spring range
+        let per_point = 2 * (3 + usize::from(lim.spring_range_rad.is_some()));
+        let mut values = Vec::with_capacity(per_point * n);
+        let mut entries = Vec::with_capacity(per_point * n);
+        let mut labels = Vec::with_capacity(per_point * n);
         let th_r = ev.theta_r;
         for k in 1..=n {
             let (row, v, d) = if k <= j {

@@ -13,6 +13,9 @@ pub(super) struct SmallLu {
     pub(super) n: usize,
     pub(super) a: Vec<f64>,
     pub(super) piv: Vec<usize>,
+    /// The unit lower factor by columns, below the diagonal (column j: rows j+1..n, packed),
+    /// so that the forward substitution runs down contiguous columns.
+    lower_cols: Vec<f64>,
 }
 
 impl SmallLu {
@@ -47,14 +50,31 @@ impl SmallLu {
                 }
             }
         }
-        Self { n, a, piv }
+        let mut lower_cols = Vec::with_capacity(n * n.saturating_sub(1) / 2);
+        for j in 0..n {
+            lower_cols.extend((j + 1..n).map(|i| a[i * n + j]));
+        }
+        Self {
+            n,
+            a,
+            piv,
+            lower_cols,
+        }
     }
     pub(super) fn solve(&self, b: &[f64]) -> Vec<f64> {
         let n = self.n;
         let mut x: Vec<f64> = self.piv.iter().map(|&p| b[p]).collect();
-        for i in 0..n {
-            for j in 0..i {
-                x[i] -= self.a[i * n + j] * x[j];
+        // forward substitution by columns: x_i −= l_ij x_j for j = 0, 1, … as by rows (each x_i
+        // gets the same subtractions in the same order, so the same numbers), but the update
+        // of a column vectorises where a row's sum is one chain of dependent subtractions
+        let mut col = self.lower_cols.as_slice();
+        for j in 0..n {
+            let (lj, rest) = col.split_at(n - j - 1);
+            col = rest;
+            let (head, tail) = x.split_at_mut(j + 1);
+            let xj = head[j];
+            for (xi, l) in tail.iter_mut().zip(lj) {
+                *xi -= l * xj;
             }
         }
         for i in (0..n).rev() {
@@ -272,9 +292,56 @@ fn sub_columns_body(x: &mut [f64], c: &[f64], cols: &[Vec<f64>]) {
 #[cfg(test)]
 mod tests {
     use super::{
-        Tridiag, gram_upper_body, gram_upper_t_major, sub_columns, sub_columns_body, t_major,
-        t_major_dots, t_major_dots_body,
+        SmallLu, Tridiag, gram_upper_body, gram_upper_t_major, sub_columns, sub_columns_body,
+        t_major, t_major_dots, t_major_dots_body,
     };
+
+    /// The forward substitution by columns gives the row-by-row substitution's numbers bit for
+    /// bit, and the solve solves the system.
+    #[test]
+    fn lu_solve_by_columns_matches_the_rows() {
+        let f = |i: usize, a: f64| ((i as f64) * a).sin() + if i % 7 == 0 { 3.0 } else { 0.0 };
+        for n in [0, 1, 2, 5, 64, 231] {
+            // pivoting needed (small diagonal entries), well conditioned (a dominant diagonal
+            // after the row swaps)
+            let a: Vec<f64> = (0..n * n)
+                .map(|i| {
+                    f(i, 0.37)
+                        + if i % n == (i / n + 1) % n {
+                            n as f64
+                        } else {
+                            0.0
+                        }
+                })
+                .collect();
+            let b: Vec<f64> = (0..n).map(|i| f(i, 1.3)).collect();
+            let lu = SmallLu::new(n, a.clone());
+            // the substitution as it was written before, row by row
+            let mut want: Vec<f64> = lu.piv.iter().map(|&p| b[p]).collect();
+            for i in 0..n {
+                for j in 0..i {
+                    want[i] -= lu.a[i * n + j] * want[j];
+                }
+            }
+            for i in (0..n).rev() {
+                for j in i + 1..n {
+                    want[i] -= lu.a[i * n + j] * want[j];
+                }
+                want[i] /= lu.a[i * n + i];
+            }
+            let got = lu.solve(&b);
+            assert!(
+                got.iter()
+                    .zip(&want)
+                    .all(|(x, y)| x.to_bits() == y.to_bits()),
+                "n {n}"
+            );
+            for i in 0..n {
+                let r: f64 = (0..n).map(|j| a[i * n + j] * got[j]).sum::<f64>() - b[i];
+                assert!(r.abs() < 1e-8, "n {n}, row {i}: residual {r}");
+            }
+        }
+    }
     use crate::pitch::ocp::dot;
 
     /// Four columns side by side are the single solves, bit for bit.
