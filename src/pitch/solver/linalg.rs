@@ -300,7 +300,8 @@ mod tests {
     /// bit, and the solve solves the system.
     #[test]
     fn lu_solve_by_columns_matches_the_rows() {
-        let f = |i: usize, a: f64| ((i as f64) * a).sin() + if i % 7 == 0 { 3.0 } else { 0.0 };
+        let f =
+            |i: usize, a: f64| ((i as f64) * a).sin() + if i.is_multiple_of(7) { 3.0 } else { 0.0 };
         for n in [0, 1, 2, 5, 64, 231] {
             // pivoting needed (small diagonal entries), well conditioned (a dominant diagonal
             // after the row swaps)
