@@ -295,8 +295,8 @@ pub(super) fn best_of(
 /// both counted). The two can end in different optima, and the farther Lᵖ optimum leads the
 /// exact run farther: at Table 2's Q_max = 5 the continuation ends at 20.04 m, the forward ramp
 /// at 20.23 m (a deeper backswing, q1 down to −0.56 rad against −0.63), and exact mode reaches
-/// 21.17 m from the latter against 20.92 m from the former. Above Q_max 5 the continuation wins
-/// (measured for every row of Table 2). With `opts.threads` ≥ 2 the standard starts run on a
+/// 21.17 m from the latter against 20.92 m from the former. At Table 2's other rows the
+/// continuation wins (measured). With `opts.threads` ≥ 2 the standard starts run on a
 /// second thread beside the continuation; the result does not depend on it.
 fn exact_mode_lp_start(
     profile: &PitcherProfile,
