@@ -22,7 +22,7 @@ pub const PAPER_TABLE2: [[f64; 7]; 7] = [
 /// Table 2 by continuation in Q_max. Lᵖ rows: the first from the standard starts, each later
 /// one warm-started from the previous row's solution only (feasible for the looser limit; cold
 /// starts end in weaker optima there, see `policy.rs`). Exact rows: from that row's farther Lᵖ
-/// optimum (the chain's or the standard starts', [`exact_row_start`]) and from the previous
+/// optimum (the chain's or the standard starts', `exact_row_start`) and from the previous
 /// exact row, the better wins (converged, then farther). With `opts.threads` ≥ 2 the exact
 /// table runs the Lᵖ rows on a second thread, one row ahead of the exact rows (the numbers do
 /// not depend on it). Returns (Q_max, solution, seconds) per row; `on_row(q)` is called when a
