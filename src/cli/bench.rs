@@ -8,7 +8,8 @@ use std::process::ExitCode;
 pub enum Group {
     /// Modes and a 201-point sweep per shipped bat profile.
     Bat,
-    /// Pitcher: forward/adjoint passes, Table 2 rows and the whole table (one thread).
+    /// Pitcher: forward/adjoint passes, Table 2 rows and the whole table (one thread), and row 1
+    /// through the session engine (the console's path) against the direct solve.
     Pitch,
     /// Recording: writing and opening a 10 000-hit session.
     Record,
@@ -31,12 +32,19 @@ type BenchFn = fn(&mut dyn FnMut(&str, f64, &str));
 
 const GROUPS: &[(Group, BenchFn)] = &[
     (Group::Bat, crate::bat::bench),
-    (Group::Pitch, crate::pitch::solver::bench),
+    (Group::Pitch, pitch_group),
     (Group::Record, crate::record::bench),
     (Group::Tui, crate::tui::bench),
     (Group::Session, crate::session::bench),
     (Group::Rig, crate::rig::bench),
 ];
+
+/// The solver's own benchmarks, then the same row-1 solve through the session engine (the
+/// console's path), which the pitch module cannot see.
+fn pitch_group(report: &mut dyn FnMut(&str, f64, &str)) {
+    crate::pitch::solver::bench(report);
+    crate::session::bench_pitch_solve(report);
+}
 
 pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
     if cfg!(debug_assertions) {

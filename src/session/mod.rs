@@ -1662,3 +1662,56 @@ pub fn bench(report: &mut dyn FnMut(&str, f64, &str)) {
         }
     }
 }
+
+/// Issue 13's "console solve of row 1 vs headless": Table 2's row 1 solved through the engine
+/// (the path of the console and of `run`: the optimiser on its worker thread, every iteration
+/// an event) against the solver called directly with the same options, one thread each. Part of
+/// `swinglab bench --only pitch` (the issue's benchmarks), run by the bench shell.
+pub fn bench_pitch_solve(report: &mut dyn FnMut(&str, f64, &str)) {
+    use std::time::Instant;
+    let name = "pitch: row 1 (cold)";
+    let profile = match PitcherProfile::load(&crate::profile::resolve("dlr-pitcher", "pitchers")) {
+        Ok(p) => Arc::new(p),
+        Err(e) => return report(name, f64::NAN, &format!("skipped: {e}")),
+    };
+    let mut engine = Engine::new(Box::new({
+        let p = profile.clone();
+        move |_: &str| Ok(LoadedProfile::Pitcher(p.clone()))
+    }));
+    if let Err(e) = engine.handle(&Command::Profile("pitchers/dlr-pitcher".into())) {
+        return report(name, f64::NAN, &format!("skipped: {}", e.0));
+    }
+    let t = Instant::now();
+    let through_engine = engine
+        .handle(&Command::Solve)
+        .and_then(|_| engine.wait())
+        .map(|_| t.elapsed().as_secs_f64());
+    let t = Instant::now();
+    let direct = crate::pitch::solve(
+        &profile,
+        &profile.limits,
+        None,
+        crate::pitch::SolveOptions::default(),
+        &mut |_| {},
+    );
+    let direct_s = t.elapsed().as_secs_f64();
+    match (through_engine, direct) {
+        (Ok(e), Ok(sol)) => {
+            report(
+                &format!("{name} via the session engine"),
+                e,
+                &format!(
+                    "{:+.1} % against the direct solve [issue 13: was 5×, target within 10 %]",
+                    100.0 * (e / direct_s - 1.0)
+                ),
+            );
+            report(
+                &format!("{name} direct, same options"),
+                direct_s,
+                &format!("D = {:.2} m, {} iterations", sol.distance_m, sol.iterations),
+            );
+        }
+        (Err(e), _) => report(name, f64::NAN, &format!("failed: {}", e.0)),
+        (_, Err(e)) => report(name, f64::NAN, &format!("failed: {e}")),
+    }
+}
