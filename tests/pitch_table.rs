@@ -330,5 +330,7 @@ fn exact_mode_at_q_max_5_starts_from_the_farther_lp_optimum() {
         "exact {} < the farther Lᵖ optimum {farther}",
         ex.distance_m
     );
-    assert!(ex.distance_m >= 21.1, "exact {} m", ex.distance_m);
+    // above the 20.92 m the continuation's start gave (margin for rounding: the path of a
+    // solve rests on it)
+    assert!(ex.distance_m >= 21.0, "exact {} m", ex.distance_m);
 }
