@@ -22,7 +22,7 @@ pub const PAPER_TABLE2: [[f64; 7]; 7] = [
 /// Table 2 by continuation in Q_max. Lᵖ rows: the first from the standard starts, each later
 /// one warm-started from the previous row's solution only (feasible for the looser limit; cold
 /// starts end in weaker optima there, see `policy.rs`). Exact rows: from that row's farther Lᵖ
-/// optimum (the chain's or the standard starts', `exact_row_start`) and from the previous
+/// optimum (the chain's or the standard starts', `lp_chain_step`) and from the previous
 /// exact row, the better wins (converged, then farther). With `opts.threads` ≥ 2 the exact
 /// table runs the Lᵖ rows on a second thread, one row ahead of the exact rows (the numbers do
 /// not depend on it). Returns (Q_max, solution, seconds) per row; `on_row(q)` is called when a
@@ -73,31 +73,10 @@ pub fn solve_table(
                         break;
                     }
                     let mut seen = Vec::new();
-                    let r = lp_row(
-                        profile,
-                        limits,
-                        q,
-                        prev.as_ref().map(|(pq, s)| (*pq, s)),
-                        lp_opts,
-                        &mut |p: &Progress| seen.push(p.clone()),
-                    );
-                    let ok = r.is_ok();
-                    let start = match r {
-                        Ok(s) => {
-                            let had_prev = prev.is_some();
-                            prev = Some((q, s.clone()));
-                            Ok(exact_row_start(
-                                profile,
-                                limits,
-                                q,
-                                s,
-                                had_prev,
-                                lp_opts,
-                                &mut |p| seen.push(p.clone()),
-                            ))
-                        }
-                        Err(e) => Err(e),
-                    };
+                    let start = lp_chain_step(profile, limits, q, &mut prev, lp_opts, &mut |p| {
+                        seen.push(p.clone())
+                    });
+                    let ok = start.is_ok();
                     if tx.send((start, seen)).is_err() || !ok {
                         break;
                     }
@@ -130,19 +109,7 @@ pub fn solve_table(
         (on_row, on_done),
         &mut *on_progress,
         &mut |q, on_progress| {
-            let prev = prev_lp.as_ref().map(|(pq, s)| (*pq, s));
-            let s = lp_row(profile, limits, q, prev, &lp_opts, on_progress)?;
-            let had_prev = prev_lp.is_some();
-            prev_lp = Some((q, s.clone()));
-            Ok(exact_row_start(
-                profile,
-                limits,
-                q,
-                s,
-                had_prev,
-                &lp_opts,
-                on_progress,
-            ))
+            lp_chain_step(profile, limits, q, &mut prev_lp, &lp_opts, on_progress)
         },
     )
 }
@@ -178,32 +145,35 @@ fn lp_row(
     }
 }
 
-/// The Lᵖ start of an exact row: the Lᵖ table's row `chain` and, after the first row (whose Lᵖ
-/// row is the standard starts already), the row solved from the standard starts; the better
-/// (policy's `better_of`), as exact mode's own start (`exact_mode_lp_start` in policy.rs, which
-/// says why). The Lᵖ chain goes on from `chain` whichever wins. A cold row that fails leaves
-/// `chain`.
-fn exact_row_start(
+/// One step of the exact table's Lᵖ chain: the Lᵖ row at `q` from `prev` (the chain's last
+/// row, which it becomes), and the exact row's Lᵖ start. After the first row (whose Lᵖ row is
+/// the standard starts already) the row is also solved from the standard starts and the better
+/// is the start (policy's `better_of`, as exact mode's own start, `exact_mode_lp_start` in
+/// policy.rs, which says why); the chain goes on from its own row whichever wins. A cold row
+/// that fails leaves the chain's.
+fn lp_chain_step(
     profile: &PitcherProfile,
     limits: &Limits,
     q: f64,
-    chain: Solution,
-    after_first: bool,
+    prev: &mut Option<(f64, Solution)>,
     lp_opts: &SolveOptions,
     on_progress: &mut dyn FnMut(&Progress),
-) -> Solution {
+) -> Result<Solution, SolveError> {
+    let from = prev.as_ref().map(|(pq, s)| (*pq, s));
+    let chain = lp_row(profile, limits, q, from, lp_opts, on_progress)?;
+    let after_first = prev.replace((q, chain.clone())).is_some();
     if !after_first || lp_opts.cancelled() {
-        return chain;
+        return Ok(chain);
     }
     // one thread: beside the exact rows, which use the others (the result does not depend on it)
     let one = SolveOptions {
         threads: 1,
         ..lp_opts.clone()
     };
-    match lp_row(profile, limits, q, None, &one, on_progress) {
+    Ok(match lp_row(profile, limits, q, None, &one, on_progress) {
         Ok(cold) => better_of(chain, cold),
         Err(_) => chain,
-    }
+    })
 }
 
 /// Solves the Lᵖ row of a Q_max, reporting its progress.
