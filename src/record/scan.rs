@@ -1067,9 +1067,13 @@ pub fn scan(
                 }
             },
             op::CHUNK => {
-                // A chunk after the data end record: not where data lives.
-                rep.damage
-                    .push(format!("byte {pos}: a chunk record in the summary section"));
+                // A chunk after the data end record (e.g. a damaged opcode made a record look
+                // like the data end): not where data lives, so its messages are not read —
+                // data skipped, not only damage
+                rep.losses.push(format!(
+                    "byte {pos}: a chunk record in the summary section (after the data end \
+                     record); its messages are not read"
+                ));
             }
             op::MESSAGE_INDEX => {
                 if let (Some(ci), Some(n)) = (last_chunk, message_index_entries(&body)) {
