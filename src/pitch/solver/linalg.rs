@@ -295,6 +295,7 @@ mod tests {
         SmallLu, Tridiag, gram_upper_body, gram_upper_t_major, sub_columns, sub_columns_body,
         t_major, t_major_dots, t_major_dots_body,
     };
+    use crate::pitch::ocp::dot;
 
     /// The forward substitution by columns gives the row-by-row substitution's numbers bit for
     /// bit, and the solve solves the system.
@@ -343,7 +344,6 @@ mod tests {
             }
         }
     }
-    use crate::pitch::ocp::dot;
 
     /// Four columns side by side are the single solves, bit for bit.
     #[test]
