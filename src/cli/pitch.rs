@@ -8,7 +8,7 @@ use crate::cli::reader::ReaderWatch;
 use crate::pitch::profile::ranges;
 use crate::pitch::solver::{
     DEFAULT_SOLVE_BUDGET_S, DEFAULT_TABLE_BUDGET_S, PAPER_TABLE2, SolveOptions, TABLE2_QMAX,
-    solve_table,
+    default_threads, solve_table,
 };
 use crate::pitch::{Limits, PitcherProfile, Progress, Solution, solve};
 use crate::profile::Range;
@@ -87,12 +87,6 @@ pub struct TableArgs {
     /// row ahead of the exact ones); the result does not depend on it.
     #[arg(long, default_value_t = default_threads())]
     pub threads: usize,
-}
-
-/// Two threads where the machine has them: the solver's independent runs come in pairs (two
-/// starts; the Lᵖ and the exact chain), more do not help.
-fn default_threads() -> usize {
-    std::thread::available_parallelism().map_or(1, |n| n.get().min(2))
 }
 
 /// Exit code of a command whose result is not a result (a row not converged): the output is

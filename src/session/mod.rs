@@ -1691,7 +1691,10 @@ pub fn bench_pitch_solve(report: &mut dyn FnMut(&str, f64, &str)) {
         &profile,
         &profile.limits,
         None,
-        crate::pitch::SolveOptions::default(),
+        crate::pitch::SolveOptions {
+            threads: crate::pitch::solver::default_threads(),
+            ..crate::pitch::SolveOptions::default()
+        },
         &mut |_| {},
     );
     let direct_s = t.elapsed().as_secs_f64();

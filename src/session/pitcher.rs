@@ -216,6 +216,8 @@ impl PitcherState {
             exact: self.exact,
             wall_clock_limit_s: None,
             cancel: Some(self.cancel.clone()),
+            // the two forward ramps of a first solve side by side, as `pitch solve` runs them
+            threads: crate::pitch::solver::default_threads(),
             ..SolveOptions::default()
         }
     }

@@ -12,6 +12,9 @@
 //!   Q_max = 6–7 in a "backswing + over-the-top" family (q1 up to 2.3–2.4 rad, released near
 //!   x_r ≈ 0.07–0.09 m at 30°, 18.4–19.4 m) and Q_max = 8–9 in backswings short of the
 //!   continuation's (29.3 m, 31.0 m) (measured 2026-12-17);
+//! - from (46) a rounding-sized change of the iteration can end Q_max = 3.787 in that weaker
+//!   32° optimum too (11.54 m), so the multi-start adds (46) perturbed by 10⁻³ as a second draw
+//!   ([`standard_starts`]);
 //! - the mirrored start (η = −1/6, "no a priori preference on the starting direction") spins the
 //!   arm backwards: with the ground constraint it has no admissible release at all; without it
 //!   it finds an "underhand" family releasing below the ground line (y_r ≈ −0.63 m, x_r ≈ −0.54
@@ -26,7 +29,8 @@
 //! - the path of a continuation row is sensitive to rounding-sized differences of its start
 //!   (`examples/pitch_robustness.rs` scales the warm starts' torque increments by 1 + δ sin k):
 //!   a row that ends unconverged or shorter than its start is solved once more from that start
-//!   with a small μ0 ([`continuation_row`]).
+//!   with a small μ0 ([`continuation_row`]), a row still shorter returns its start, and the
+//!   chain goes on from the best row so far ([`advance_chain`]).
 
 #![allow(clippy::needless_range_loop)] // index loops mirror the equations
 
@@ -127,13 +131,31 @@ pub(super) fn make_ocp(profile: &PitcherProfile, limits: &Limits, opts: &SolveOp
     ocp
 }
 
+/// Relative size of the perturbation of the second forward ramp of [`standard_starts`].
+pub const RAMP_PERTURBATION: f64 = 1e-3;
+
 /// The multi-start of ERRATA 9 (documented in the module docs and the report): the start (46),
-/// forward ramp η = +1/6 Nm for k = 10..80, and its mirror image η = −1/6 Nm ("no a priori
-/// preference on the starting direction"), each with the release line that throws farthest for
-/// that torque.
+/// forward ramp η = +1/6 Nm for k = 10..80; the same ramp with each increment scaled by
+/// 1 + [`RAMP_PERTURBATION`]·sin k; and the mirror image η = −1/6 Nm of (46) ("no a priori
+/// preference on the starting direction"); each with the release line that throws farthest
+/// for the unperturbed torque. In this order: on 2 threads the two forward ramps run side by
+/// side (the mirrored one fails at once with the ground constraint, see the module docs).
+///
+/// Why the perturbed ramp: which optimum a run from (46) ends in is decided by rounding-sized
+/// details of its first iterations. Of 15 runs at Q_max 3.787 from (46) with its increments
+/// scaled by 1 + δ sin k (δ from 2e-15 to 1e-6), 3 ended in a weaker optimum released at 32°
+/// (11.54 m) and 2 more below 13.45 m; a table from such a first row stays 20–35 % short in
+/// every row. The perturbed ramp is a second, nearly independent draw: with it, the best of
+/// the two was 13.45–13.48 m in all 15 (`examples/pitch_robustness.rs --row1 --rows 1`).
 pub fn standard_starts(ocp: &Ocp) -> Vec<(String, Controls)> {
+    let forward = paper_start(ocp, 1.0);
+    let mut perturbed = forward.clone();
+    for (k, e) in perturbed.eta.iter_mut().enumerate() {
+        *e *= 1.0 + RAMP_PERTURBATION * (k as f64).sin();
+    }
     vec![
-        ("forward ramp (46)".into(), paper_start(ocp, 1.0)),
+        ("forward ramp (46)".into(), forward),
+        ("forward ramp (46), perturbed".into(), perturbed),
         ("backward ramp (46 mirrored)".into(), paper_start(ocp, -1.0)),
     ]
 }
@@ -356,6 +378,19 @@ fn rank(s: &Solution) -> (bool, bool, f64) {
     (s.converged && ok, s.converged, s.distance_m)
 }
 
+/// Where a continuation in Q_max goes on from once the row at `q` is solved: that row, unless
+/// the row it went on from (`base`) ranks higher by [`rank`] (converged within the pointwise
+/// limits, then converged, then farther). A row's solution meets the limits of every later,
+/// looser row, so the best row so far is always a feasible warm start. A row that ended
+/// unconverged (in a farther family it could not finish) or converged shorter than its start
+/// is a poor one: the next row from it fell to 2.98 m at Q_max 8 (from 35.6 m unconverged at
+/// Q_max 7) and to 18.4 m (from 37.1 m), in chains of `examples/pitch_robustness.rs`.
+pub fn advance_chain(base: &mut Option<(f64, Solution)>, q: f64, row: &Solution) {
+    if base.as_ref().is_none_or(|(_, b)| rank(row) >= rank(b)) {
+        *base = Some((q, row.clone()));
+    }
+}
+
 /// Initial barrier parameter of a continuation row's retry (see [`continuation_row`]).
 pub(super) const RETRY_MU: f64 = 1e-3;
 
@@ -367,7 +402,9 @@ pub(super) const RETRY_MU: f64 = 1e-3;
 /// `examples/pitch_robustness.rs`: a relative change of 1e-12 in the torques left the rows at
 /// Q_max 6 and 7 short and unconverged), so such a row is solved once more from the same
 /// start with the small μ0 [`RETRY_MU`], and the better of the two results is kept
-/// ([`best_of`]'s ranking), with the work of both. A run that succeeds is returned as it is.
+/// ([`best_of`]'s ranking), with the work of both; if that is still shorter than the start,
+/// the start is returned, not converged ([`not_shorter_than_start`]). A run that succeeds is
+/// returned as it is.
 pub fn continuation_row(
     profile: &PitcherProfile,
     limits: &Limits,
@@ -391,10 +428,48 @@ pub fn continuation_row(
         prev.0.clone(),
     )];
     // a retry that cannot be evaluated leaves the first result
-    let Ok(second) = solve_with_starts(profile, limits, Some(warm), retry_opts, on_progress) else {
-        return Ok(first);
+    let best = match solve_with_starts(profile, limits, Some(warm), retry_opts, on_progress) {
+        Ok(second) => better_of(first, second),
+        Err(_) => first,
     };
-    Ok(better_of(first, second))
+    Ok(not_shorter_than_start(profile, limits, prev, best, &label))
+}
+
+/// A continuation row whose runs all ended shorter than their start: the start itself, within
+/// this row's (looser) limits, reported as not converged with the runs' work, instead of a throw
+/// shorter than the previous row's. Measured in chains of `examples/pitch_robustness.rs`: a
+/// row warm-started from a far optimum of an earlier row (18.1 m at Q_max 4) ended at 3.0 m
+/// after both runs, and the table would have printed it. A start that breaks this row's
+/// pointwise limits (it cannot, coming from a row with tighter ones, but the check is cheap)
+/// leaves the row's own result.
+fn not_shorter_than_start(
+    profile: &PitcherProfile,
+    limits: &Limits,
+    (start, start_m): (&Controls, f64),
+    row: Solution,
+    label: &str,
+) -> Solution {
+    if row.distance_m >= start_m {
+        return row;
+    }
+    let Ok(s0) = super::simulate(profile, start, limits) else {
+        return row;
+    };
+    if !s0.margins.iter().all(|m| m.margin >= -1e-9 * m.limit) {
+        return row;
+    }
+    Solution {
+        stop_reason: format!(
+            "the runs from the start ended shorter ({:.3} m, {}); the start is returned",
+            row.distance_m, row.stop_reason
+        ),
+        converged: false,
+        iterations: row.iterations,
+        forward_passes: row.forward_passes,
+        adjoint_passes: row.adjoint_passes,
+        start_label: label.to_string(),
+        ..s0
+    }
 }
 
 /// Pointwise violation ratios (peak/limit) of q̇m and power.
@@ -467,28 +542,30 @@ pub fn solve_with_starts(
                 let mut lim = limits.clone();
                 lim.qm_dot_max_rad_s = q_base;
                 let base_ocp = make_ocp(profile, &lim, &opts);
-                let mut cur = solve_with_starts(
+                let first = solve_with_starts(
                     profile,
                     &lim,
                     Some(standard_starts(&base_ocp)),
                     opts.clone(),
                     on_progress,
                 )?;
-                prior.add(&cur);
-                let mut from = q_base;
+                prior.add(&first);
+                let mut base = Some((q_base, first));
                 for q in continuation_path(q_base, q_goal) {
                     if q >= q_goal - 1e-9 {
                         break;
                     }
+                    let Some((from, b)) = &base else { break };
                     lim.qm_dot_max_rad_s = q;
-                    let prev = (&cur.controls, cur.distance_m);
-                    cur = continuation_row(profile, &lim, from, prev, &opts, on_progress)?;
-                    prior.add(&cur);
-                    from = q;
+                    let prev = (&b.controls, b.distance_m);
+                    let row = continuation_row(profile, &lim, *from, prev, &opts, on_progress)?;
+                    prior.add(&row);
+                    advance_chain(&mut base, q, &row);
                 }
+                let (from, b) = base.expect("the first row is the chain's base");
                 vec![(
                     format!("continuation from Q_max = {from} (path from {q_base})"),
-                    cur.controls,
+                    b.controls,
                 )]
             } else {
                 standard_starts(&ocp)
@@ -691,6 +768,40 @@ mod tests {
             ..converged.clone()
         };
         assert!(rank(&farther_converged) > rank(&converged));
+    }
+
+    /// The chain goes on from the row just solved unless it ranks below its base: an
+    /// unconverged row (however far) or a converged one shorter than the base leaves the base;
+    /// a converged row at least as far replaces it, with its own Q_max.
+    #[test]
+    fn the_chain_goes_on_from_the_best_row_so_far() {
+        let p = PitcherProfile::load(&crate::profile::resolve("dlr-pitcher", "pitchers")).unwrap();
+        let ocp = make_ocp(&p, &p.limits, &SolveOptions::default());
+        let start = paper_start(&ocp, 1.0);
+        let sim = crate::pitch::solver::simulate(&p, &start, &p.limits).unwrap();
+        let at = |d: f64, converged: bool| Solution {
+            converged,
+            distance_m: d,
+            ..sim.clone()
+        };
+        let mut base = None;
+        advance_chain(&mut base, 6.0, &at(24.4, true));
+        let base_of = |b: &Option<(f64, Solution)>| b.as_ref().map(|(q, s)| (*q, s.distance_m));
+        assert_eq!(base_of(&base), Some((6.0, 24.4)));
+        advance_chain(&mut base, 7.0, &at(35.6, false));
+        assert_eq!(
+            base_of(&base),
+            Some((6.0, 24.4)),
+            "an unconverged row is no base"
+        );
+        advance_chain(&mut base, 8.0, &at(3.0, true));
+        assert_eq!(base_of(&base), Some((6.0, 24.4)), "nor a shorter one");
+        advance_chain(&mut base, 9.0, &at(30.8, true));
+        assert_eq!(base_of(&base), Some((9.0, 30.8)));
+        // the first row is the base whatever it is
+        let mut first = None;
+        advance_chain(&mut first, 3.787, &at(11.5, false));
+        assert_eq!(base_of(&first), Some((3.787, 11.5)));
     }
 
     #[test]

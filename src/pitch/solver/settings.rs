@@ -14,6 +14,13 @@ pub const DEFAULT_SOLVE_BUDGET_S: f64 = 60.0;
 /// takes about two minutes on two cores of a 2 GHz machine (its truncated-Newton steps).
 pub const DEFAULT_TABLE_BUDGET_S: f64 = 300.0;
 
+/// Two threads where the machine has them: the solver's independent runs come in pairs (the
+/// two forward ramps of the multi-start; the Lᵖ and the exact chain), more do not help. The
+/// default of `pitch solve`/`pitch table --threads` and of the session engine's solves.
+pub fn default_threads() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get().min(2))
+}
+
 /// Options of one solve.
 #[derive(Clone, Debug)]
 pub struct SolveOptions {

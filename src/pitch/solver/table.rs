@@ -1,8 +1,8 @@
 //! Table 2 of the paper: its reference values, and every row solved by continuation in Q_max.
 
 use super::policy::{
-    better_of, continuation_row, make_ocp, numbered_runs, solve_with_starts, standard_starts,
-    with_deadline,
+    advance_chain, better_of, continuation_row, make_ocp, numbered_runs, solve_with_starts,
+    standard_starts, with_deadline,
 };
 use super::{Progress, Solution, SolveError, SolveOptions};
 use crate::pitch::profile::{Limits, PitcherProfile};
@@ -20,8 +20,9 @@ pub const PAPER_TABLE2: [[f64; 7]; 7] = [
 ];
 
 /// Table 2 by continuation in Q_max. Lᵖ rows: the first from the standard starts, each later
-/// one warm-started from the previous row's solution only (feasible for the looser limit; cold
-/// starts end in weaker optima there, see `policy.rs`). Exact rows: from that row's farther Lᵖ
+/// one warm-started from one earlier row's solution only, the previous row unless an earlier
+/// one ranks higher (`advance_chain`: converged, then farther; any earlier row is feasible for
+/// the looser limit; cold starts end in weaker optima there, see `policy.rs`). Exact rows: from that row's farther Lᵖ
 /// optimum (the chain's or the standard starts', `lp_chain_step`) and from the previous
 /// exact row, the better wins (converged, then farther). With `opts.threads` ≥ 2 the exact
 /// table runs the Lᵖ rows on a second thread, one row ahead of the exact rows (the numbers do
@@ -47,14 +48,17 @@ pub fn solve_table(
     };
     if !opts.exact {
         let mut out: Vec<(f64, Solution, f64)> = Vec::new();
+        // the row the chain goes on from (`advance_chain`: the best so far)
+        let mut base: Option<(f64, Solution)> = None;
         for &q in qmax {
             if opts.cancelled() {
                 break;
             }
             on_row(q);
             let t = Instant::now();
-            let prev = out.last().map(|(pq, s, _)| (*pq, s));
+            let prev = base.as_ref().map(|(pq, s)| (*pq, s));
             let sol = lp_row(profile, limits, q, prev, &lp_opts, on_progress)?;
+            advance_chain(&mut base, q, &sol);
             out.push((q, sol, t.elapsed().as_secs_f64()));
             on_done(out.last().expect("just pushed"));
         }
@@ -114,8 +118,8 @@ pub fn solve_table(
     )
 }
 
-/// One Lᵖ row of the table: from the standard starts (the first row) or from the previous
-/// row's solution only.
+/// One Lᵖ row of the table: from the standard starts (the first row) or from the chain's base
+/// (`advance_chain`) only.
 fn lp_row(
     profile: &PitcherProfile,
     limits: &Limits,
@@ -145,8 +149,9 @@ fn lp_row(
     }
 }
 
-/// One step of the exact table's Lᵖ chain: the Lᵖ row at `q` from `prev` (the chain's last
-/// row, which it becomes), and the exact row's Lᵖ start. After the first row (whose Lᵖ row is
+/// One step of the exact table's Lᵖ chain: the Lᵖ row at `q` from `prev` (the chain's base,
+/// which the row becomes unless the base ranks higher, `advance_chain`), and the exact row's
+/// Lᵖ start. After the first row (whose Lᵖ row is
 /// the standard starts already) the row is also solved from the standard starts and the better
 /// is the start (policy's `better_of`, as exact mode's own start, `exact_mode_lp_start` in
 /// policy.rs, which says why); the chain goes on from its own row whichever wins. A cold row
@@ -161,7 +166,8 @@ fn lp_chain_step(
 ) -> Result<Solution, SolveError> {
     let from = prev.as_ref().map(|(pq, s)| (*pq, s));
     let chain = lp_row(profile, limits, q, from, lp_opts, on_progress)?;
-    let after_first = prev.replace((q, chain.clone())).is_some();
+    let after_first = prev.is_some();
+    advance_chain(prev, q, &chain);
     if !after_first || lp_opts.cancelled() {
         return Ok(chain);
     }
