@@ -1,16 +1,24 @@
 //! How much the Lᵖ continuation of Table 2 depends on rounding-sized differences: the chain of
 //! `pitch table` (each row warm-started from the previous row's solution), once as shipped and
-//! once with every warm start's torque increments scaled by (1 + δ·sin k), δ tiny.
-//! `cargo run --release --example pitch_robustness [δ ...]` (default δ = 1e-12 1e-9).
+//! once per δ with every warm start's torque increments scaled by (1 + δ·sin k), δ tiny.
+//! `cargo run --release --example pitch_robustness [--row1] [--rows N] [δ ...]`
+//! (default δ = 1e-12 1e-9). `--row1` perturbs row 1's standard starts too (without it row 1
+//! is the shipped solve in every chain); `--rows N` stops each chain after N rows.
 //!
 //! A robust method would give the same rows (within the tolerance) for any δ this small; the
 //! rows that change, or end unconverged, show how far the shipped results rest on the exact
-//! numbers of the path that produced them.
-use swinglab::pitch::solver::{Solution, TABLE2_QMAX, continuation_row, solve};
-use swinglab::pitch::{Controls, PitcherProfile, SolveOptions};
+//! numbers of the path that produced them. The summary after the chains gives each row's
+//! median and smallest distance and how many chains end it below issue 13's floor: a change to
+//! the solver is judged on these, not on the one unperturbed path.
+use swinglab::pitch::ocp::Ocp;
+use swinglab::pitch::solver::{
+    Solution, TABLE2_QMAX, advance_chain, continuation_row, solve, solve_with_starts,
+    standard_starts,
+};
+use swinglab::pitch::{Controls, Mode, PitcherProfile, SolveOptions};
 
-/// Smallest distance each row must reach (issue 13: the shipped result minus 0.3 %), m.
-const ALLOWED_M: [f64; 7] = [13.41, 14.66, 19.95, 24.36, 29.40, 30.73, 31.47];
+/// Issue 13's floor for each row (the distances of the issue's day minus 0.3 %), m.
+const FLOOR_M: [f64; 7] = [13.45, 14.70, 20.01, 24.43, 29.49, 30.82, 31.56];
 
 fn perturbed(c: &Controls, delta: f64) -> Controls {
     let eta = c
@@ -25,50 +33,95 @@ fn perturbed(c: &Controls, delta: f64) -> Controls {
     }
 }
 
-fn chain(p: &PitcherProfile, delta: f64) -> Vec<Solution> {
+fn chain(p: &PitcherProfile, delta: f64, row1: bool, rows: usize) -> Vec<Solution> {
     let opts = SolveOptions::default();
     let mut out: Vec<Solution> = Vec::new();
-    for (i, &q) in TABLE2_QMAX.iter().enumerate() {
+    // the row the chain goes on from, as in `pitch table` (`advance_chain`)
+    let mut base: Option<(f64, Solution)> = None;
+    for &q in TABLE2_QMAX.iter().take(rows) {
         let mut lim = p.limits.clone();
         lim.qm_dot_max_rad_s = q;
         // the path of `pitch table`: the first row from the standard starts, then each row
         // from the previous one (perturbed)
-        let sol = match out.last() {
+        let sol = match &base {
+            None if row1 => {
+                let ocp = Ocp::new(p, &lim, Mode::Lp);
+                let starts = standard_starts(&ocp)
+                    .into_iter()
+                    .map(|(label, c)| (label, perturbed(&c, delta)))
+                    .collect();
+                solve_with_starts(p, &lim, Some(starts), opts.clone(), &mut |_| {})
+            }
             None => solve(p, &lim, None, opts.clone(), &mut |_| {}),
-            Some(s) => continuation_row(
+            Some((from, s)) => continuation_row(
                 p,
                 &lim,
-                TABLE2_QMAX[i - 1],
+                *from,
                 (&perturbed(&s.controls, delta), s.distance_m),
                 &opts,
                 &mut |_| {},
             ),
         }
         .unwrap();
+        advance_chain(&mut base, q, &sol);
         out.push(sol);
     }
     out
 }
 
-fn main() {
-    let deltas: Vec<f64> = std::env::args()
-        .skip(1)
-        .filter_map(|a| a.parse().ok())
-        .collect();
-    let deltas = if deltas.is_empty() {
-        vec![0.0, 1e-12, 1e-9]
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
     } else {
-        std::iter::once(0.0).chain(deltas).collect()
-    };
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+fn main() {
+    let mut row1 = false;
+    let mut rows = TABLE2_QMAX.len();
+    let mut deltas = Vec::new();
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--row1" => row1 = true,
+            "--rows" => {
+                rows = args
+                    .next()
+                    .and_then(|n| n.parse().ok())
+                    .filter(|n| (1..=TABLE2_QMAX.len()).contains(n))
+                    .unwrap_or_else(|| {
+                        eprintln!("--rows: expected a number of rows from 1 to 7");
+                        std::process::exit(2)
+                    })
+            }
+            d => match d.parse::<f64>() {
+                Ok(d) => deltas.push(d),
+                Err(_) => {
+                    eprintln!("{d}: expected --row1, --rows N or a relative perturbation δ");
+                    std::process::exit(2)
+                }
+            },
+        }
+    }
+    if deltas.is_empty() {
+        deltas = vec![1e-12, 1e-9];
+    }
+    let deltas: Vec<f64> = std::iter::once(0.0).chain(deltas).collect();
     let p = PitcherProfile::load(&swinglab::profile::resolve("dlr-pitcher", "pitchers")).unwrap();
-    for delta in deltas {
+    let mut all: Vec<Vec<Solution>> = Vec::new();
+    let mut times = Vec::new();
+    for &delta in &deltas {
         let t = std::time::Instant::now();
-        let rows = chain(&p, delta);
+        let sols = chain(&p, delta, row1, rows);
+        times.push(t.elapsed().as_secs_f64());
         let mut line = format!("δ = {delta:<8.0e}");
         let mut bad = 0;
         let mut its = 0;
-        for (i, s) in rows.iter().enumerate() {
-            let ok = s.converged && s.distance_m >= ALLOWED_M[i];
+        for (i, s) in sols.iter().enumerate() {
+            let ok = s.converged && s.distance_m >= FLOOR_M[i];
             bad += usize::from(!ok);
             its += s.iterations;
             line += &format!(
@@ -80,12 +133,46 @@ fn main() {
         }
         println!(
             "{line}  ({its} iterations, {:.1} s){}",
-            t.elapsed().as_secs_f64(),
+            times.last().unwrap(),
             if bad > 0 {
-                format!(", {bad} rows unconverged or short")
+                format!(", {bad} rows unconverged or below the floor")
             } else {
                 String::new()
             }
         );
+        all.push(sols);
     }
+    // the distribution over the chains (the unperturbed one included)
+    let n = all.len();
+    println!(
+        "summary over {n} chains{}:",
+        if row1 { " (row 1 perturbed)" } else { "" }
+    );
+    for i in 0..rows {
+        let d: Vec<f64> = all.iter().map(|c| c[i].distance_m).collect();
+        let low = d.iter().fold(f64::INFINITY, |a, &v| a.min(v));
+        let below = all
+            .iter()
+            .filter(|c| !c[i].converged || c[i].distance_m < FLOOR_M[i])
+            .count();
+        let its = median(all.iter().map(|c| c[i].iterations as f64).collect());
+        println!(
+            "  Q_max {:5}: median {:6.2} m, lowest {:6.2} m, {below}/{n} unconverged or below \
+             {:.2} m, median {its:.0} iterations",
+            TABLE2_QMAX[i],
+            median(d),
+            low,
+            FLOOR_M[i]
+        );
+    }
+    let its: Vec<f64> = all
+        .iter()
+        .map(|c| c.iter().map(|s| s.iterations as f64).sum())
+        .collect();
+    println!(
+        "  chain: mean {:.0} iterations (largest {:.0}), mean {:.1} s",
+        its.iter().sum::<f64>() / n as f64,
+        its.iter().fold(0.0f64, |a, &v| a.max(v)),
+        times.iter().sum::<f64>() / n as f64
+    );
 }
