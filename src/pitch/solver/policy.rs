@@ -744,15 +744,19 @@ mod tests {
         assert_eq!(ok.distance_m.to_bits(), plain.distance_m.to_bits());
     }
 
+    /// The start (46) simulated at the profile's limits: a [`Solution`] to vary.
+    fn simulated_paper_start() -> Solution {
+        let p = PitcherProfile::load(&crate::profile::resolve("dlr-pitcher", "pitchers")).unwrap();
+        let ocp = make_ocp(&p, &p.limits, &SolveOptions::default());
+        crate::pitch::solver::simulate(&p, &paper_start(&ocp, 1.0), &p.limits).unwrap()
+    }
+
     /// A converged result beats a farther unconverged one, in either mode (exact runs are
     /// feasible at every iterate, but an unconverged one is not an optimum); among converged
     /// ones the farther throw wins.
     #[test]
     fn a_converged_result_outranks_a_farther_unconverged_one() {
-        let p = PitcherProfile::load(&crate::profile::resolve("dlr-pitcher", "pitchers")).unwrap();
-        let ocp = make_ocp(&p, &p.limits, &SolveOptions::default());
-        let start = paper_start(&ocp, 1.0);
-        let base = crate::pitch::solver::simulate(&p, &start, &p.limits).unwrap();
+        let base = simulated_paper_start();
         let converged = Solution {
             converged: true,
             ..base.clone()
@@ -775,10 +779,7 @@ mod tests {
     /// a converged row at least as far replaces it, with its own Q_max.
     #[test]
     fn the_chain_goes_on_from_the_best_row_so_far() {
-        let p = PitcherProfile::load(&crate::profile::resolve("dlr-pitcher", "pitchers")).unwrap();
-        let ocp = make_ocp(&p, &p.limits, &SolveOptions::default());
-        let start = paper_start(&ocp, 1.0);
-        let sim = crate::pitch::solver::simulate(&p, &start, &p.limits).unwrap();
+        let sim = simulated_paper_start();
         let at = |d: f64, converged: bool| Solution {
             converged,
             distance_m: d,
