@@ -805,6 +805,46 @@ mod tests {
         assert_eq!(base_of(&first), Some((3.787, 11.5)));
     }
 
+    /// A continuation row whose runs ended shorter than their start returns the start (its
+    /// simulation at the row's limits), not converged, with the runs' work and the reason; a
+    /// row at least as far as its start is returned as it is.
+    #[test]
+    fn a_row_shorter_than_its_start_returns_the_start() {
+        let p = PitcherProfile::load(&crate::profile::resolve("dlr-pitcher", "pitchers")).unwrap();
+        let ocp = make_ocp(&p, &p.limits, &SolveOptions::default());
+        let start = paper_start(&ocp, 1.0);
+        let sim = simulated_paper_start();
+        let mut lim = p.limits.clone();
+        lim.qm_dot_max_rad_s = 5.0; // a looser row than the start's
+        let short = Solution {
+            converged: true,
+            distance_m: sim.distance_m - 0.5,
+            iterations: 1234,
+            forward_passes: 5678,
+            stop_reason: "converged: test".into(),
+            ..sim.clone()
+        };
+        let out = not_shorter_than_start(&p, &lim, (&start, sim.distance_m), short, "from (46)");
+        assert!(!out.converged);
+        assert_eq!(out.distance_m.to_bits(), sim.distance_m.to_bits());
+        assert_eq!(out.controls.eta, start.eta);
+        assert_eq!((out.iterations, out.forward_passes), (1234, 5678));
+        assert_eq!(out.start_label, "from (46)");
+        assert!(
+            out.stop_reason.contains("ended shorter"),
+            "{}",
+            out.stop_reason
+        );
+        let farther = Solution {
+            converged: true,
+            distance_m: sim.distance_m + 0.5,
+            ..sim.clone()
+        };
+        let kept = not_shorter_than_start(&p, &lim, (&start, sim.distance_m), farther, "x");
+        assert!(kept.converged);
+        assert_eq!(kept.distance_m, sim.distance_m + 0.5);
+    }
+
     #[test]
     fn continuation_passes_through_the_table_rows() {
         // `solve --qmax 9` from the DLR profile's 3.787 rad/s takes the rows of Table 2

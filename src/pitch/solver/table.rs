@@ -22,9 +22,9 @@ pub const PAPER_TABLE2: [[f64; 7]; 7] = [
 /// Table 2 by continuation in Q_max. Lᵖ rows: the first from the standard starts, each later
 /// one warm-started from one earlier row's solution only, the previous row unless an earlier
 /// one ranks higher (`advance_chain`: converged, then farther; any earlier row is feasible for
-/// the looser limit; cold starts end in weaker optima there, see `policy.rs`). Exact rows: from that row's farther Lᵖ
-/// optimum (the chain's or the standard starts', `lp_chain_step`) and from the previous
-/// exact row, the better wins (converged, then farther). With `opts.threads` ≥ 2 the exact
+/// the looser limit; cold starts end in weaker optima there, see `policy.rs`). Exact rows:
+/// from that row's farther Lᵖ optimum (the chain's or the standard starts', `lp_chain_step`)
+/// and from the previous exact row, the better wins (converged, then farther). With `opts.threads` ≥ 2 the exact
 /// table runs the Lᵖ rows on a second thread, one row ahead of the exact rows (the numbers do
 /// not depend on it). Returns (Q_max, solution, seconds) per row; `on_row(q)` is called when a
 /// row starts, `on_done(row)` when it is solved (in the order of `qmax`). Cancelled
@@ -151,11 +151,10 @@ fn lp_row(
 
 /// One step of the exact table's Lᵖ chain: the Lᵖ row at `q` from `prev` (the chain's base,
 /// which the row becomes unless the base ranks higher, `advance_chain`), and the exact row's
-/// Lᵖ start. After the first row (whose Lᵖ row is
-/// the standard starts already) the row is also solved from the standard starts and the better
-/// is the start (policy's `better_of`, as exact mode's own start, `exact_mode_lp_start` in
-/// policy.rs, which says why); the chain goes on from its own row whichever wins. A cold row
-/// that fails leaves the chain's.
+/// Lᵖ start. After the first row (whose Lᵖ row is the standard starts already) the row is also
+/// solved from the standard starts and the better is the start (policy's `better_of`, as
+/// exact mode's own start, `exact_mode_lp_start` in policy.rs, which says why); the chain goes
+/// on from its own row (or its base) whichever wins. A cold row that fails leaves the chain's.
 fn lp_chain_step(
     profile: &PitcherProfile,
     limits: &Limits,
