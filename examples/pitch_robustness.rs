@@ -1,7 +1,7 @@
 //! How much the Lᵖ continuation of Table 2 depends on rounding-sized differences: the chain of
 //! `pitch table` (each row warm-started from the previous row's solution), once as shipped and
 //! once per δ with every warm start's torque increments scaled by (1 + δ·sin k), δ tiny.
-//! `cargo run --release --example pitch_robustness [--row1] [--rows N] [δ ...]`
+//! `cargo run --release --example pitch_robustness -- [--row1] [--rows N] [δ ...]`
 //! (default δ = 1e-12 1e-9). `--row1` perturbs row 1's standard starts too (without it row 1
 //! is the shipped solve in every chain); `--rows N` stops each chain after N rows.
 //!
