@@ -174,27 +174,37 @@ fn run_start(
     let start_sol = (ocp.mode == Mode::Exact)
         .then(|| simulate_ocp(ocp, &st).ok())
         .flatten()
-        .filter(|s| s.margins.iter().all(|m| m.margin >= -1e-9 * m.limit));
+        .filter(within_limits);
     let opt = Optimizer::from_start(ocp.clone(), st, opts.clone())?;
     let (mut sol, _) = run_one(opt, on_progress)?;
     if let Some(s0) = start_sol
         && s0.distance_m > sol.distance_m
     {
-        let reason = format!(
-            "the run from this start ended shorter ({:.3} m, {}); the start is returned",
-            sol.distance_m, sol.stop_reason
-        );
-        sol = Solution {
-            stop_reason: reason,
-            converged: false,
-            iterations: sol.iterations,
-            forward_passes: sol.forward_passes,
-            adjoint_passes: sol.adjoint_passes,
-            ..s0
-        };
+        sol = start_returned(s0, sol, "run from this start");
     }
     sol.start_label = label;
     Ok(sol)
+}
+
+/// Does `s` meet every limit pointwise (to rounding)?
+fn within_limits(s: &Solution) -> bool {
+    s.margins.iter().all(|m| m.margin >= -1e-9 * m.limit)
+}
+
+/// The start's own simulation `s0` in place of `run` (the `what`, e.g. "run from this start"),
+/// which ended shorter: not converged, with the run's work and the reason.
+fn start_returned(s0: Solution, run: Solution, what: &str) -> Solution {
+    Solution {
+        stop_reason: format!(
+            "the {what} ended shorter ({:.3} m, {}); the start is returned",
+            run.distance_m, run.stop_reason
+        ),
+        converged: false,
+        iterations: run.iterations,
+        forward_passes: run.forward_passes,
+        adjoint_passes: run.adjoint_passes,
+        ..s0
+    }
 }
 
 /// The runs of `starts`, in their order. With `opts.threads` ≥ 2 they run side by side on
@@ -452,23 +462,12 @@ fn not_shorter_than_start(
     if row.distance_m >= start_m {
         return row;
     }
-    let Ok(s0) = super::simulate(profile, start, limits) else {
-        return row;
-    };
-    if !s0.margins.iter().all(|m| m.margin >= -1e-9 * m.limit) {
-        return row;
-    }
-    Solution {
-        stop_reason: format!(
-            "the runs from the start ended shorter ({:.3} m, {}); the start is returned",
-            row.distance_m, row.stop_reason
-        ),
-        converged: false,
-        iterations: row.iterations,
-        forward_passes: row.forward_passes,
-        adjoint_passes: row.adjoint_passes,
-        start_label: label.to_string(),
-        ..s0
+    match super::simulate(profile, start, limits) {
+        Ok(s0) if within_limits(&s0) => Solution {
+            start_label: label.to_string(),
+            ..start_returned(s0, row, "runs from the start")
+        },
+        _ => row,
     }
 }
 
@@ -555,7 +554,7 @@ pub fn solve_with_starts(
                     if q >= q_goal - 1e-9 {
                         break;
                     }
-                    let Some((from, b)) = &base else { break };
+                    let (from, b) = base.as_ref().expect("the first row is the chain's base");
                     lim.qm_dot_max_rad_s = q;
                     let prev = (&b.controls, b.distance_m);
                     let row = continuation_row(profile, &lim, *from, prev, &opts, on_progress)?;
