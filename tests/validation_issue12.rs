@@ -707,16 +707,18 @@ fn item9_a_name_resolved_in_the_build_tree_says_which_file() {
     );
 }
 
-/// Run with stdout a pipe whose reader is gone before the first write.
+/// Run with stdout a pipe whose reader is gone before the first write: the read end is closed
+/// before the child starts (closing it after `spawn` raced the child's first write, which then
+/// went into the pipe's buffer and the run exited 0).
 fn closed_stdout(args: &[&str]) -> (Option<i32>, String) {
-    let mut child = Process::new(env!("CARGO_BIN_EXE_swinglab"))
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let out = Process::new(env!("CARGO_BIN_EXE_swinglab"))
         .args(args)
-        .stdout(Stdio::piped())
+        .stdout(writer)
         .stderr(Stdio::piped())
-        .spawn()
+        .output()
         .unwrap();
-    drop(child.stdout.take());
-    let out = child.wait_with_output().unwrap();
     (
         out.status.code(),
         String::from_utf8_lossy(&out.stderr).into_owned(),
