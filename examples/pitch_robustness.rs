@@ -1,24 +1,31 @@
 //! How much the Lᵖ continuation of Table 2 depends on rounding-sized differences: the chain of
 //! `pitch table` (each row warm-started from the previous row's solution), once as shipped and
 //! once per δ with every warm start's torque increments scaled by (1 + δ·sin k), δ tiny.
-//! `cargo run --release --example pitch_robustness -- [--row1] [--rows N] [δ ...]`
+//! `cargo run --release --example pitch_robustness -- [--row1] [--exact] [--rows N] [δ ...]`
 //! (default δ = 1e-12 1e-9). `--row1` perturbs row 1's standard starts too (without it row 1
-//! is the shipped solve in every chain); `--rows N` stops each chain after N rows.
+//! is the shipped solve in every chain); `--rows N` stops each chain after N rows. `--exact`
+//! runs the chain of `pitch table --exact` instead: the Lᵖ starts of its rows once as shipped,
+//! then per δ the exact rows, each from its Lᵖ start and from the previous exact row, both
+//! perturbed (the sensitivity of exact mode alone).
 //!
 //! A robust method would give the same rows (within the tolerance) for any δ this small; the
-//! rows that change, or end unconverged, show how far the shipped results rest on the exact
+//! rows that change, or end unconverged (marked ?, with the reason below the chain) or below
+//! the floor (marked !), show how far the shipped results rest on the exact
 //! numbers of the path that produced them. The summary after the chains gives each row's
 //! median and smallest distance and how many chains end it below issue 13's floor: a change to
 //! the solver is judged on these, not on the one unperturbed path.
 use swinglab::pitch::ocp::Ocp;
 use swinglab::pitch::solver::{
-    Solution, TABLE2_QMAX, advance_chain, continuation_row, solve, solve_with_starts,
-    standard_starts,
+    Solution, TABLE2_QMAX, advance_chain, better_of, continuation_row, solve, solve_table,
+    solve_with_starts, standard_starts,
 };
 use swinglab::pitch::{Controls, Mode, PitcherProfile, SolveOptions};
 
 /// Issue 13's floor for each row (the distances of the issue's day minus 0.3 %), m.
 const FLOOR_M: [f64; 7] = [13.45, 14.70, 20.01, 24.43, 29.49, 30.82, 31.56];
+/// The exact table's rows as shipped at this example's `--exact` (14.31 15.60 21.17 25.86 30.52
+/// 32.21 33.18 m) minus 0.3 %, m: the issue gives floors for the Lᵖ rows only.
+const EXACT_FLOOR_M: [f64; 7] = [14.27, 15.55, 21.11, 25.78, 30.43, 32.11, 33.08];
 
 fn perturbed(c: &Controls, delta: f64) -> Controls {
     let eta = c
@@ -69,6 +76,65 @@ fn chain(p: &PitcherProfile, delta: f64, row1: bool, rows: usize) -> Vec<Solutio
     out
 }
 
+/// The Lᵖ start of each exact row as `pitch table --exact` makes it: the Lᵖ chain's row, after
+/// the first row the better of it and the row from the standard starts.
+fn exact_lp_starts(p: &PitcherProfile, rows: usize) -> Vec<Solution> {
+    let q = &TABLE2_QMAX[..rows];
+    let opts = SolveOptions::default();
+    let chain = solve_table(
+        p,
+        &p.limits,
+        q,
+        opts.clone(),
+        &mut |_| {},
+        &mut |_| {},
+        &mut |_| {},
+    )
+    .unwrap();
+    chain
+        .into_iter()
+        .enumerate()
+        .map(|(i, (q, row, _))| {
+            if i == 0 {
+                return row;
+            }
+            let mut lim = p.limits.clone();
+            lim.qm_dot_max_rad_s = q;
+            let starts = standard_starts(&Ocp::new(p, &lim, Mode::Lp));
+            let one = SolveOptions {
+                threads: 1,
+                ..opts.clone()
+            };
+            match solve_with_starts(p, &lim, Some(starts), one, &mut |_| {}) {
+                Ok(cold) => better_of(row, cold),
+                Err(_) => row,
+            }
+        })
+        .collect()
+}
+
+/// The exact rows of `pitch table --exact` from the given Lᵖ starts, every start perturbed.
+fn exact_chain(p: &PitcherProfile, lp: &[Solution], delta: f64) -> Vec<Solution> {
+    let opts = SolveOptions {
+        exact: true,
+        ..SolveOptions::default()
+    };
+    let mut out: Vec<Solution> = Vec::new();
+    for (lp_row, &q) in lp.iter().zip(&TABLE2_QMAX) {
+        let mut lim = p.limits.clone();
+        lim.qm_dot_max_rad_s = q;
+        let mut starts = vec![("Lᵖ optimum".to_string(), perturbed(&lp_row.controls, delta))];
+        if let Some(prev) = out.last() {
+            starts.push((
+                "previous exact row".into(),
+                perturbed(&prev.controls, delta),
+            ));
+        }
+        out.push(solve_with_starts(p, &lim, Some(starts), opts.clone(), &mut |_| {}).unwrap());
+    }
+    out
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     let n = v.len();
@@ -81,12 +147,14 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 fn main() {
     let mut row1 = false;
+    let mut exact = false;
     let mut rows = TABLE2_QMAX.len();
     let mut deltas = Vec::new();
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--row1" => row1 = true,
+            "--exact" => exact = true,
             "--rows" => {
                 rows = args
                     .next()
@@ -100,7 +168,9 @@ fn main() {
             d => match d.parse::<f64>() {
                 Ok(d) => deltas.push(d),
                 Err(_) => {
-                    eprintln!("{d}: expected --row1, --rows N or a relative perturbation δ");
+                    eprintln!(
+                        "{d}: expected --row1, --exact, --rows N or a relative perturbation δ"
+                    );
                     std::process::exit(2)
                 }
             },
@@ -111,25 +181,36 @@ fn main() {
     }
     let deltas: Vec<f64> = std::iter::once(0.0).chain(deltas).collect();
     let p = PitcherProfile::load(&swinglab::profile::resolve("dlr-pitcher", "pitchers")).unwrap();
+    let floor = if exact { EXACT_FLOOR_M } else { FLOOR_M };
+    let lp_starts = if exact {
+        exact_lp_starts(&p, rows)
+    } else {
+        Vec::new()
+    };
     let mut all: Vec<Vec<Solution>> = Vec::new();
     let mut times = Vec::new();
     for &delta in &deltas {
         let t = std::time::Instant::now();
-        let sols = chain(&p, delta, row1, rows);
+        let sols = if exact {
+            exact_chain(&p, &lp_starts, delta)
+        } else {
+            chain(&p, delta, row1, rows)
+        };
         times.push(t.elapsed().as_secs_f64());
         let mut line = format!("δ = {delta:<8.0e}");
         let mut bad = 0;
         let mut its = 0;
         for (i, s) in sols.iter().enumerate() {
-            let ok = s.converged && s.distance_m >= FLOOR_M[i];
+            let ok = s.converged && s.distance_m >= floor[i];
             bad += usize::from(!ok);
             its += s.iterations;
-            line += &format!(
-                " {:6.2}/{}{}",
-                s.distance_m,
-                s.iterations,
-                if ok { "" } else { "!" }
-            );
+            // ? unconverged, ! converged below the floor
+            let mark = match (s.converged, ok) {
+                (false, _) => "?",
+                (true, false) => "!",
+                (true, true) => "",
+            };
+            line += &format!(" {:6.2}/{}{mark}", s.distance_m, s.iterations);
         }
         println!(
             "{line}  ({its} iterations, {:.1} s){}",
@@ -140,6 +221,9 @@ fn main() {
                 String::new()
             }
         );
+        for (s, q) in sols.iter().zip(TABLE2_QMAX).filter(|(s, _)| !s.converged) {
+            println!("    Q_max {q}: {}", s.stop_reason);
+        }
         all.push(sols);
     }
     // the distribution over the chains (the unperturbed one included)
@@ -153,7 +237,7 @@ fn main() {
         let low = d.iter().fold(f64::INFINITY, |a, &v| a.min(v));
         let below = all
             .iter()
-            .filter(|c| !c[i].converged || c[i].distance_m < FLOOR_M[i])
+            .filter(|c| !c[i].converged || c[i].distance_m < floor[i])
             .count();
         let its = median(all.iter().map(|c| c[i].iterations as f64).collect());
         println!(
@@ -162,7 +246,7 @@ fn main() {
             TABLE2_QMAX[i],
             median(d),
             low,
-            FLOOR_M[i]
+            floor[i]
         );
     }
     let its: Vec<f64> = all

@@ -73,8 +73,8 @@ pub use info::{
 pub use ipm::Optimizer;
 pub use limits::validate_limits;
 pub use policy::{
-    advance_chain, best_release_line, continuation_row, paper_start, solve, solve_with_starts,
-    standard_starts,
+    advance_chain, best_release_line, better_of, continuation_row, paper_start, solve,
+    solve_with_starts, standard_starts,
 };
 pub use report::simulate;
 pub use settings::{DEFAULT_SOLVE_BUDGET_S, DEFAULT_TABLE_BUDGET_S, SolveOptions, default_threads};
