@@ -1,12 +1,14 @@
 //! How much the Lᵖ continuation of Table 2 depends on rounding-sized differences: the chain of
 //! `pitch table` (each row warm-started from the previous row's solution), once as shipped and
 //! once per δ with every warm start's torque increments scaled by (1 + δ·sin k), δ tiny.
-//! `cargo run --release --example pitch_robustness -- [--row1] [--exact] [--rows N] [δ ...]`
+//! `cargo run --release --example pitch_robustness -- [--row1] [--exact] [--rows N]
+//! [--tolerance T] [δ ...]`
 //! (default δ = 1e-12 1e-9). `--row1` perturbs row 1's standard starts too (without it row 1
 //! is the shipped solve in every chain); `--rows N` stops each chain after N rows. `--exact`
 //! runs the chain of `pitch table --exact` instead: the Lᵖ starts of its rows once as shipped,
 //! then per δ the exact rows, each from its Lᵖ start and from the previous exact row, both
-//! perturbed (the sensitivity of exact mode alone).
+//! perturbed (the sensitivity of exact mode alone). `--tolerance T` sets the stationarity
+//! tolerance of every solve (default that of `SolveOptions`, 1e-2).
 //!
 //! A robust method would give the same rows (within the tolerance) for any δ this small; the
 //! rows that change, or end unconverged (marked ?, with the reason below the chain) or below
@@ -40,8 +42,14 @@ fn perturbed(c: &Controls, delta: f64) -> Controls {
     }
 }
 
-fn chain(p: &PitcherProfile, delta: f64, row1: bool, rows: usize) -> Vec<Solution> {
-    let opts = SolveOptions::default();
+fn chain(
+    p: &PitcherProfile,
+    base_opts: &SolveOptions,
+    delta: f64,
+    row1: bool,
+    rows: usize,
+) -> Vec<Solution> {
+    let opts = base_opts.clone();
     let mut out: Vec<Solution> = Vec::new();
     // the row the chain goes on from, as in `pitch table` (`advance_chain`)
     let mut base: Option<(f64, Solution)> = None;
@@ -78,9 +86,9 @@ fn chain(p: &PitcherProfile, delta: f64, row1: bool, rows: usize) -> Vec<Solutio
 
 /// The Lᵖ start of each exact row as `pitch table --exact` makes it: the Lᵖ chain's row, after
 /// the first row the better of it and the row from the standard starts.
-fn exact_lp_starts(p: &PitcherProfile, rows: usize) -> Vec<Solution> {
+fn exact_lp_starts(p: &PitcherProfile, base_opts: &SolveOptions, rows: usize) -> Vec<Solution> {
     let q = &TABLE2_QMAX[..rows];
-    let opts = SolveOptions::default();
+    let opts = base_opts.clone();
     let chain = solve_table(
         p,
         &p.limits,
@@ -114,10 +122,15 @@ fn exact_lp_starts(p: &PitcherProfile, rows: usize) -> Vec<Solution> {
 }
 
 /// The exact rows of `pitch table --exact` from the given Lᵖ starts, every start perturbed.
-fn exact_chain(p: &PitcherProfile, lp: &[Solution], delta: f64) -> Vec<Solution> {
+fn exact_chain(
+    p: &PitcherProfile,
+    base_opts: &SolveOptions,
+    lp: &[Solution],
+    delta: f64,
+) -> Vec<Solution> {
     let opts = SolveOptions {
         exact: true,
-        ..SolveOptions::default()
+        ..base_opts.clone()
     };
     let mut out: Vec<Solution> = Vec::new();
     for (lp_row, &q) in lp.iter().zip(&TABLE2_QMAX) {
@@ -148,6 +161,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 fn main() {
     let mut row1 = false;
     let mut exact = false;
+    let mut opts = SolveOptions::default();
     let mut rows = TABLE2_QMAX.len();
     let mut deltas = Vec::new();
     let mut args = std::env::args().skip(1);
@@ -155,6 +169,16 @@ fn main() {
         match a.as_str() {
             "--row1" => row1 = true,
             "--exact" => exact = true,
+            "--tolerance" => {
+                opts.tolerance = args
+                    .next()
+                    .and_then(|t| t.parse().ok())
+                    .filter(|t: &f64| *t > 0.0 && *t < 1.0)
+                    .unwrap_or_else(|| {
+                        eprintln!("--tolerance: expected a stationarity tolerance in (0, 1)");
+                        std::process::exit(2)
+                    })
+            }
             "--rows" => {
                 rows = args
                     .next()
@@ -169,7 +193,7 @@ fn main() {
                 Ok(d) => deltas.push(d),
                 Err(_) => {
                     eprintln!(
-                        "{d}: expected --row1, --exact, --rows N or a relative perturbation δ"
+                        "{d}: expected --row1, --exact, --rows N, --tolerance T or a relative perturbation δ"
                     );
                     std::process::exit(2)
                 }
@@ -183,7 +207,7 @@ fn main() {
     let p = PitcherProfile::load(&swinglab::profile::resolve("dlr-pitcher", "pitchers")).unwrap();
     let floor = if exact { EXACT_FLOOR_M } else { FLOOR_M };
     let lp_starts = if exact {
-        exact_lp_starts(&p, rows)
+        exact_lp_starts(&p, &opts, rows)
     } else {
         Vec::new()
     };
@@ -192,9 +216,9 @@ fn main() {
     for &delta in &deltas {
         let t = std::time::Instant::now();
         let sols = if exact {
-            exact_chain(&p, &lp_starts, delta)
+            exact_chain(&p, &opts, &lp_starts, delta)
         } else {
-            chain(&p, delta, row1, rows)
+            chain(&p, &opts, delta, row1, rows)
         };
         times.push(t.elapsed().as_secs_f64());
         let mut line = format!("δ = {delta:<8.0e}");
