@@ -128,6 +128,18 @@ fn check_row(p: &PitcherProfile, q: f64, s: &Solution, paper_d: f64) {
     assert!(qd <= q * 1.01, "re-sim max|q̇m| {qd} > Q_max {q}");
     assert!(pw <= lim.power_max_w * 1.01, "re-sim max power {pw}");
     assert!(sp <= 0.25 * 1.01, "re-sim spring {sp}");
+    // an elbow folded past 180° (the forearm through the upper arm: the model has no elbow
+    // limit) is warned about on exactly the rows whose trajectory does it
+    let folded = s
+        .trajectory
+        .q2
+        .iter()
+        .any(|q2| q2.abs() > std::f64::consts::PI);
+    let warned = s
+        .warnings
+        .iter()
+        .any(|w| w.contains("the elbow folds past 180°"));
+    assert_eq!(folded, warned, "Q_max {q}: warnings {:?}", s.warnings);
 }
 
 #[test]

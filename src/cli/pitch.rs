@@ -375,6 +375,11 @@ fn run_table(a: TableArgs) -> anyhow::Result<ExitCode> {
             }
         }
         outln!("total {total:.2} s");
+        for (q, s, _) in &rows {
+            for w in &s.warnings {
+                outln!("Q_max {q}: warning: {w}");
+            }
+        }
     }
     let failed: Vec<_> = rows
         .iter()

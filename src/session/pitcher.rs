@@ -380,11 +380,22 @@ impl PitcherState {
                         let name = status_name(&s);
                         self.last_status = Some(name.clone());
                         self.last = Some(sol.clone());
+                        // what the solution warns of (the elbow folded past 180°, the spring
+                        // outside its fitted range, …) reaches the operator before a throw
+                        let warnings: Vec<EventKind> = sol
+                            .warnings
+                            .iter()
+                            .map(|w| EventKind::Notice {
+                                level: "warning".into(),
+                                text: format!("solution: {w}"),
+                            })
+                            .collect();
                         out.push(EventKind::Solved {
                             status: name,
                             solution: sol,
                             profile: self.profile.clone(),
                         });
+                        out.extend(warnings);
                     }
                     Err(e) => {
                         self.last_status = Some(format!("error: {e}"));

@@ -62,6 +62,24 @@ impl Solution {
     }
 }
 
+/// |q2| beyond which the forearm has folded back past the upper arm, rad. q2 is the elbow's
+/// angle from the arm's extension line (Sec. 2.1): at ±π the forearm lies on the upper arm.
+/// The model (A.1)–(A.8) has no elbow limit, so an optimum may pass it (measured: an exact
+/// Q_max = 5 optimum at 29.6 m with q2 down to −3.24 rad); a real arm cannot.
+const ELBOW_FOLDED_RAD: f64 = std::f64::consts::PI;
+
+/// A warning if the elbow angle q2 of the samples (t, q2) passes ±[`ELBOW_FOLDED_RAD`], at its
+/// largest |q2|.
+fn elbow_fold_warning(q2: impl Iterator<Item = (f64, f64)>) -> Option<String> {
+    let (t, q) = q2.max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))?;
+    (q.abs() > ELBOW_FOLDED_RAD).then(|| {
+        format!(
+            "the elbow folds past 180° (q2 = {q:.2} rad at t = {t:.3} s): the forearm passes \
+             through the upper arm, which the model allows and a real arm does not"
+        )
+    })
+}
+
 pub(super) fn simulate_tau(
     ocp: &Ocp,
     tau: &[f64],
@@ -136,6 +154,9 @@ pub(super) fn simulate_tau(
              range {fitted} rad (eq. 43): the cubic spring is extrapolated there"
         ));
     }
+    if let Some(w) = elbow_fold_warning(pts.iter().map(|(t, s)| (*t, s[2]))) {
+        warnings.push(w);
+    }
     for mg in &margins[..4] {
         if mg.margin < -1e-9 * mg.limit {
             warnings.push(format!(
@@ -168,4 +189,37 @@ pub(super) fn simulate_tau(
         lp_tighten: ocp.lp_tighten,
         stop_reason: String::new(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::elbow_fold_warning;
+
+    /// The warning names the sample with the largest |q2| once it passes ±π, and only then.
+    #[test]
+    fn an_elbow_folded_past_180_degrees_is_warned_about() {
+        let q2 = |v: &[f64]| {
+            let samples: Vec<(f64, f64)> = v
+                .iter()
+                .enumerate()
+                .map(|(k, q)| (0.1 * k as f64, *q))
+                .collect();
+            elbow_fold_warning(samples.into_iter())
+        };
+        assert_eq!(q2(&[]), None);
+        assert_eq!(
+            q2(&[0.0, -2.53, 0.88]),
+            None,
+            "the shipped exact Q_max 5 row's range"
+        );
+        assert_eq!(
+            q2(&[0.0, std::f64::consts::PI, -3.0]),
+            None,
+            "folded flat, not past"
+        );
+        let w = q2(&[0.0, -3.2447, 3.15, 1.6]).expect("past −π");
+        assert!(w.contains("q2 = -3.24 rad at t = 0.100 s"), "{w}");
+        let w = q2(&[0.5, 3.3]).expect("past +π");
+        assert!(w.contains("q2 = 3.30 rad at t = 0.100 s"), "{w}");
+    }
 }
