@@ -269,3 +269,42 @@ fn the_pitcher_runs_on_a_worker_with_progress_cancel_and_warm_start() {
     assert_eq!((p.iterations, p.progress.len()), (1, 1));
     assert!(d2.is_finite());
 }
+
+/// What a solution warns of reaches the operator as notices after its `solved` event: at
+/// Q_max = 8 the shipped row folds the elbow past 180° (README, known limits).
+#[test]
+fn a_solutions_warnings_come_as_notices_after_it_is_solved() {
+    let (mut e, log) = engine();
+    cmd(&mut e, "profile pitchers/dlr-pitcher");
+    cmd(&mut e, "set qmax 8");
+    cmd(&mut e, "solve");
+    let log = log.lock().unwrap();
+    let at = log
+        .iter()
+        .position(|ev| matches!(ev.kind, EventKind::Solved { .. }))
+        .expect("solved");
+    let EventKind::Solved { solution, .. } = &log[at].kind else {
+        unreachable!()
+    };
+    assert!(
+        solution
+            .warnings
+            .iter()
+            .any(|w| w.contains("the elbow folds past 180°")),
+        "{:?}",
+        solution.warnings
+    );
+    let notices: Vec<String> = log[at + 1..]
+        .iter()
+        .filter_map(|ev| match &ev.kind {
+            EventKind::Notice { level, text } if level == "warning" => Some(text.clone()),
+            _ => None,
+        })
+        .collect();
+    let want: Vec<String> = solution
+        .warnings
+        .iter()
+        .map(|w| format!("solution: {w}"))
+        .collect();
+    assert_eq!(notices, want);
+}

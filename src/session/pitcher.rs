@@ -381,10 +381,14 @@ impl PitcherState {
                         self.last_status = Some(name.clone());
                         self.last = Some(sol.clone());
                         // what the solution warns of (the elbow folded past 180°, the spring
-                        // outside its fitted range, …) reaches the operator before a throw
+                        // outside its fitted range, …) reaches the operator before a throw,
+                        // unless the status already says it (a run stopped on its warnings)
+                        let said =
+                            matches!(&s, StepStatus::Stopped(t) if *t == sol.warnings.join("; "));
                         let warnings: Vec<EventKind> = sol
                             .warnings
                             .iter()
+                            .filter(|_| !said)
                             .map(|w| EventKind::Notice {
                                 level: "warning".into(),
                                 text: format!("solution: {w}"),
