@@ -264,9 +264,14 @@ fn main() {
             .filter(|c| !c[i].converged || c[i].distance_m < floor[i])
             .count();
         let its = median(all.iter().map(|c| c[i].iterations as f64).collect());
+        // the warning of `report.rs`: the forearm through the upper arm (no limit in the model)
+        let folded = all
+            .iter()
+            .filter(|c| c[i].warnings.iter().any(|w| w.contains("elbow folds")))
+            .count();
         println!(
             "  Q_max {:5}: median {:6.2} m, lowest {:6.2} m, {below}/{n} unconverged or below \
-             {:.2} m, median {its:.0} iterations",
+             {:.2} m, {folded}/{n} fold the elbow past 180°, median {its:.0} iterations",
             TABLE2_QMAX[i],
             median(d),
             low,
