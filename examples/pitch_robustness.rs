@@ -18,7 +18,7 @@
 //! the solver is judged on these, not on the one unperturbed path.
 use swinglab::pitch::ocp::Ocp;
 use swinglab::pitch::solver::{
-    Solution, TABLE2_QMAX, advance_chain, better_of, continuation_row, solve, solve_table,
+    Solution, TABLE2_QMAX, advance_chain, continuation_row, lp_chain_step, solve,
     solve_with_starts, standard_starts,
 };
 use swinglab::pitch::{Controls, Mode, PitcherProfile, SolveOptions};
@@ -84,40 +84,12 @@ fn chain(
     out
 }
 
-/// The Lᵖ start of each exact row as `pitch table --exact` makes it: the Lᵖ chain's row, after
-/// the first row the better of it and the row from the standard starts.
-fn exact_lp_starts(p: &PitcherProfile, base_opts: &SolveOptions, rows: usize) -> Vec<Solution> {
-    let q = &TABLE2_QMAX[..rows];
-    let opts = base_opts.clone();
-    let chain = solve_table(
-        p,
-        &p.limits,
-        q,
-        opts.clone(),
-        &mut |_| {},
-        &mut |_| {},
-        &mut |_| {},
-    )
-    .unwrap();
-    chain
-        .into_iter()
-        .enumerate()
-        .map(|(i, (q, row, _))| {
-            if i == 0 {
-                return row;
-            }
-            let mut lim = p.limits.clone();
-            lim.qm_dot_max_rad_s = q;
-            let starts = standard_starts(&Ocp::new(p, &lim, Mode::Lp));
-            let one = SolveOptions {
-                threads: 1,
-                ..opts.clone()
-            };
-            match solve_with_starts(p, &lim, Some(starts), one, &mut |_| {}) {
-                Ok(cold) => better_of(row, cold),
-                Err(_) => row,
-            }
-        })
+/// The Lᵖ start of each exact row, by the step `pitch table --exact` takes (`lp_chain_step`).
+fn exact_lp_starts(p: &PitcherProfile, opts: &SolveOptions, rows: usize) -> Vec<Solution> {
+    let mut prev = None;
+    TABLE2_QMAX[..rows]
+        .iter()
+        .map(|&q| lp_chain_step(p, &p.limits, q, &mut prev, opts, &mut |_| {}).unwrap())
         .collect()
 }
 

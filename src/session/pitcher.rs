@@ -323,10 +323,9 @@ impl PitcherState {
                                 StepStatus::Converged
                             } else if cancel.load(Ordering::SeqCst) {
                                 StepStatus::Stopped("cancelled".into())
-                            } else if sol.warnings.is_empty() {
-                                StepStatus::Stopped("not converged".into())
                             } else {
-                                StepStatus::Stopped(sol.warnings.join("; "))
+                                // its warnings, if any, follow the `solved` event as notices
+                                StepStatus::Stopped("not converged".into())
                             };
                             WorkerMsg::Done {
                                 optimizer: None,
@@ -381,14 +380,10 @@ impl PitcherState {
                         self.last_status = Some(name.clone());
                         self.last = Some(sol.clone());
                         // what the solution warns of (the elbow folded past 180°, the spring
-                        // outside its fitted range, …) reaches the operator before a throw,
-                        // unless the status already says it (a run stopped on its warnings)
-                        let said =
-                            matches!(&s, StepStatus::Stopped(t) if *t == sol.warnings.join("; "));
+                        // outside its fitted range, …) reaches the operator before a throw
                         let warnings: Vec<EventKind> = sol
                             .warnings
                             .iter()
-                            .filter(|_| !said)
                             .map(|w| EventKind::Notice {
                                 level: "warning".into(),
                                 text: format!("solution: {w}"),

@@ -73,9 +73,9 @@ pub use info::{
 pub use ipm::Optimizer;
 pub use limits::validate_limits;
 pub use policy::{
-    advance_chain, best_release_line, better_of, continuation_row, paper_start, solve,
-    solve_with_starts, standard_starts,
+    advance_chain, best_release_line, continuation_row, paper_start, solve, solve_with_starts,
+    standard_starts,
 };
 pub use report::simulate;
 pub use settings::{DEFAULT_SOLVE_BUDGET_S, DEFAULT_TABLE_BUDGET_S, SolveOptions, default_threads};
-pub use table::{PAPER_TABLE2, TABLE2_QMAX, solve_table};
+pub use table::{PAPER_TABLE2, TABLE2_QMAX, lp_chain_step, solve_table};

@@ -375,7 +375,7 @@ fn exact_mode_lp_start(
 }
 
 /// The better of two results by [`rank`] (the first on a tie), with the work of both.
-pub fn better_of(a: Solution, b: Solution) -> Solution {
+pub(super) fn better_of(a: Solution, b: Solution) -> Solution {
     let (mut best, other) = if rank(&b) > rank(&a) { (b, a) } else { (a, b) };
     Work::of(&other).add_to(&mut best);
     best

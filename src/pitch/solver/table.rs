@@ -155,7 +155,8 @@ fn lp_row(
 /// solved from the standard starts and the better is the start (policy's `better_of`, as
 /// exact mode's own start, `exact_mode_lp_start` in policy.rs, which says why); the chain goes
 /// on from its own row (or its base) whichever wins. A cold row that fails leaves the chain's.
-fn lp_chain_step(
+/// Public for `examples/pitch_robustness.rs --exact`, which measures the exact rows from it.
+pub fn lp_chain_step(
     profile: &PitcherProfile,
     limits: &Limits,
     q: f64,
