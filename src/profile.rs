@@ -101,7 +101,16 @@ pub fn bounds_text(min: f64, max: f64, name: &str, unit: &str, why: &str) -> Str
     } else {
         format!(" {unit}")
     };
-    format!("{} ≤ {name} ≤ {}{unit} ({why})", number(min), number(max))
+    format!("{} ≤ {name} ≤ {}{unit} ({why})", bound(min), bound(max))
+}
+
+/// A bound for a message, to 12 significant digits: a computed bound (`bat.length_m −
+/// range.length_m`) reads 0.6, not 0.6000000000000001.
+fn bound(v: f64) -> String {
+    match format!("{v:.11e}").parse::<f64>() {
+        Ok(r) if v.is_finite() => number(r),
+        _ => number(v),
+    }
 }
 
 /// A number as a person writes it: plain between 1e-3 and 1e6, else in exponent form (Rust's
@@ -387,6 +396,32 @@ fn line_of_offset(text: &str, offset: usize) -> usize {
 // ---------------------------------------------------------------------------------------------
 // Parsing
 // ---------------------------------------------------------------------------------------------
+
+/// Refuse a profile of the other kind before reading it key by key: a pitcher profile (it has
+/// `[arm]`) given where a bat is expected, or a bat profile (`[bat]`) where a pitcher is, is
+/// named for what it is instead of failing on its first foreign key.
+pub fn check_kind(text: &str, file: &Path, want_bat: bool) -> Result<(), ProfileError> {
+    let Ok(t) = text.parse::<toml::Table>() else {
+        return Ok(()); // the parser's own error follows, with its line
+    };
+    let (is_bat, is_pitcher) = (t.contains_key("bat"), t.contains_key("arm"));
+    let c = Checker::new(text, file);
+    match (want_bat, is_bat, is_pitcher) {
+        (true, false, true) => Err(c.error(
+            "arm",
+            "[arm]",
+            "expected a bat profile (with a [bat] table); this is a pitcher profile (it has \
+             [arm]): use it with `pitch …` or as `pitchers/NAME`",
+        )),
+        (false, true, false) => Err(c.error(
+            "bat",
+            "[bat]",
+            "expected a pitcher profile (with an [arm] table); this is a bat profile (it has \
+             [bat]): use it with `bat …` or as `bats/NAME`",
+        )),
+        _ => Ok(()),
+    }
+}
 
 /// Deserialize TOML text into `T` (which should use `#[serde(deny_unknown_fields)]` so typos
 /// are errors). The parser's error is given the line, the dotted key and the value as written
@@ -1033,6 +1068,19 @@ pub fn check_name(c: &Checker, key: &str, name: &str) -> Result<String, ProfileE
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A computed bound reads as a person writes it; exponent forms stay.
+    #[test]
+    fn bounds_read_to_twelve_digits() {
+        assert_eq!(bound(1.0 - 0.4), "0.6");
+        assert_eq!(bound(0.1 + 0.2), "0.3");
+        assert_eq!(bound(1e300), "1e300");
+        assert_eq!(bound(123.456), "123.456");
+        assert_eq!(
+            bounds_text(0.0, 1.0 - 0.4, "start_m", "m", "why"),
+            "0 ≤ start_m ≤ 0.6 m (why)"
+        );
+    }
 
     #[test]
     fn finds_keys_in_tables_and_arrays() {

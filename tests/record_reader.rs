@@ -77,7 +77,7 @@ fn finished_file_reads_whole_and_bulky_topics_stay_on_disk() {
     assert_eq!(v["iterations"], 5);
     assert_eq!(v["profile"], "dlr-pitcher");
     assert_eq!(v["profiles"], json!(["wood-rod", "dlr-pitcher"]));
-    assert_eq!(v["seed"], 7);
+    assert_eq!(v["seed"], "7", "a string, as in /session");
     // The last fit's estimate and the last trajectory's distance.
     let last_fit = w
         .log
@@ -232,7 +232,7 @@ fn bad_crc_chunk(compression: Compression) {
     assert!(!rec.losses.is_empty());
     // The summary reports the damage: exit 3.
     let s = ReviewSummary::of(&rec);
-    assert_eq!((s.status, s.exit_code()), ("finished", 3));
+    assert_eq!((s.status, s.exit_code()), ("damaged", 3));
     // recover drops exactly that chunk.
     let damaged = dir.path().join("damaged.mcap");
     std::fs::write(&damaged, &bytes).unwrap();
@@ -504,11 +504,7 @@ fn damage_in_the_middle(compression: Compression) {
             rec.damage
         );
         let s = ReviewSummary::of(&rec);
-        assert_eq!(
-            (s.status, s.exit_code()),
-            ("finished", 3),
-            "damaged: exit 3"
-        );
+        assert_eq!((s.status, s.exit_code()), ("damaged", 3), "damaged: exit 3");
         let p = dir.path().join("smashed.mcap");
         std::fs::write(&p, &b).unwrap();
         let out = dir.path().join("smashed-fixed.mcap");
@@ -537,7 +533,7 @@ fn damage_in_the_middle(compression: Compression) {
         rec.warnings
     );
     let s = ReviewSummary::of(&rec);
-    assert_eq!((s.status, s.exit_code()), ("finished", 3));
+    assert_eq!((s.status, s.exit_code()), ("damaged", 3));
     assert!(s.data_lost);
 
     // 2. Junk inserted between two chunks: nothing lost but the junk.

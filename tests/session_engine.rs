@@ -308,3 +308,52 @@ fn a_solutions_warnings_come_as_notices_after_it_is_solved() {
         .collect();
     assert_eq!(notices, want);
 }
+
+/// After a change of limits, `solve` solves afresh, as `swinglab pitch solve` does for those
+/// limits (one engine: the console shows the command line's answer). Warm-started from the
+/// Q_max 8 optimum slowed down to Q_max 4 it converged at 2.5 m; from the standard starts and
+/// the continuation it is the Table 2 row (14.71 m). Back at the same limits, a solve continues
+/// from its own last iterate.
+#[test]
+fn a_solve_after_a_change_of_limits_is_the_command_lines_solve() {
+    let (mut e, log) = engine();
+    cmd(&mut e, "profile pitchers/dlr-pitcher");
+    cmd(&mut e, "set qmax 8");
+    cmd(&mut e, "solve");
+    cmd(&mut e, "set qmax 4");
+    cmd(&mut e, "solve");
+    let console = e.pitcher().unwrap().last.clone().expect("a solution");
+    let p = swinglab::pitch::PitcherProfile::load(&swinglab::profile::resolve(
+        "dlr-pitcher",
+        "pitchers",
+    ))
+    .unwrap();
+    let mut lim = p.limits.clone();
+    lim.qm_dot_max_rad_s = 4.0;
+    let cli = swinglab::pitch::solve(
+        &p,
+        &lim,
+        None,
+        swinglab::pitch::SolveOptions::default(),
+        &mut |_| {},
+    )
+    .unwrap();
+    assert!(console.converged, "{}", console.stop_reason);
+    assert_eq!(
+        console.distance_m, cli.distance_m,
+        "the command line's solve"
+    );
+    assert!(console.distance_m > 14.6, "{}", console.distance_m);
+    // the same limits again: continues from its own iterate (warm)
+    cmd(&mut e, "solve");
+    let warm: Vec<bool> = log
+        .lock()
+        .unwrap()
+        .iter()
+        .filter_map(|ev| match &ev.kind {
+            EventKind::SolveStarted { warm_start, .. } => Some(*warm_start),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(warm, [false, false, true]);
+}

@@ -727,6 +727,7 @@ impl BatProfile {
     /// Parse and validate profile text; `path` names the file in errors.
     pub fn from_toml(text: &str, path: &Path) -> Result<Self, ProfileError> {
         use ranges as r;
+        crate::profile::check_kind(text, path, true)?;
         let raw: RawProfile = parse_toml(text, path)?;
         let c = Checker::new(text, path);
         let name = crate::profile::check_name(&c, "name", &raw.name)?;

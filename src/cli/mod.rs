@@ -10,6 +10,7 @@
 
 pub mod bat;
 pub mod bench;
+pub mod output;
 pub mod pitch;
 pub mod reader;
 pub mod record;
@@ -58,8 +59,10 @@ robot.\n\nWith no subcommand, opens the operator console (TUI) on the default pr
          in $SWINGLAB_PROFILES, else ./profiles, else the build tree's ",
         env!("CARGO_MANIFEST_DIR"),
         "/profiles (a note on stderr says when that one was used).\n\n\
-         Exit status: 0 success; 1 an error; 2 a failed `expect` (run); 3 data lost (review \
-         --summary, recover); 141 stdout closed before the output was written (e.g. piped into head)."
+         Exit status: 0 success; 1 an error; 2 a failed `expect` (run), or options the \
+         command does not take; 3 data lost (review --summary, recover); 141 stdout closed before \
+         the output was written (e.g. piped into head), except for `run`, whose session goes on \
+         (and is recorded in full) when nobody reads its events."
     )
 )]
 pub struct Cli {
@@ -88,8 +91,8 @@ pub struct Cli {
     /// Console only: drive a network rig (docs/rig-protocol.md) instead of the simulated one.
     #[arg(long, value_name = "tcp://HOST:PORT")]
     pub rig: Option<String>,
-    /// Console only: the shared secret the rig requires, sent in the hello.
-    #[arg(long, value_name = "FILE")]
+    /// Console only: the shared secret the rig requires, sent in the hello (with --rig).
+    #[arg(long, value_name = "FILE", requires = "rig")]
     pub token_file: Option<std::path::PathBuf>,
 }
 
@@ -116,9 +119,50 @@ pub enum Command {
     Rig(rig::RigCommand),
 }
 
+/// The first console-only option given (they would be ignored by a subcommand).
+fn console_flag(cli: &Cli) -> Option<&'static str> {
+    [
+        (cli.profile.is_some(), "--profile"),
+        (cli.marker.is_some(), "--marker"),
+        (cli.record.is_some(), "--record"),
+        (cli.overwrite, "--overwrite"),
+        (cli.no_record, "--no-record"),
+        (cli.live.live.is_some(), "--live"),
+        (cli.rig.is_some(), "--rig"),
+        (cli.token_file.is_some(), "--token-file"),
+    ]
+    .into_iter()
+    .find_map(|(given, flag)| given.then_some(flag))
+}
+
+/// The error and its causes, `: `-joined, each cause once: an error whose own text already ends
+/// in its cause's (`{path}: {source}`) does not repeat it.
+pub fn error_text(e: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for c in e.chain() {
+        let part = c.to_string();
+        if text.contains(&part) {
+            continue;
+        }
+        if !text.is_empty() {
+            text.push_str(": ");
+        }
+        text.push_str(&part);
+    }
+    text
+}
+
 /// Entry point used by `main`.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Some(flag) = cli.command.as_ref().and(console_flag(&cli)) {
+        errln!(
+            "swinglab: error: {flag} is an option of the console (swinglab with no subcommand); \
+             for a subcommand give its own options after it (e.g. `swinglab run SCRIPT \
+             --no-record`; see `swinglab SUBCOMMAND --help`)"
+        );
+        return ExitCode::from(2);
+    }
     let result = match cli.command {
         Some(Command::Bat(c)) => bat::run(c),
         Some(Command::Pitch(c)) => pitch::run(c),
@@ -143,7 +187,7 @@ pub fn main() -> ExitCode {
         Ok(code) => code,
         Err(e) if is_broken_pipe(&e) => ExitCode::from(EXIT_BROKEN_PIPE),
         Err(e) => {
-            errln!("swinglab: error: {e:#}");
+            errln!("swinglab: error: {}", error_text(&e));
             ExitCode::from(1)
         }
     }

@@ -110,11 +110,15 @@ fn short(v: f64) -> String {
     }
 }
 
-/// Refuse a wall-clock budget that cannot be met, and a thread count of 0.
+/// The longest wall-clock budget `--max-seconds` accepts, s: one day. The exact table, the
+/// longest run, takes minutes (DEFAULT_TABLE_BUDGET_S); a larger value is a typo, not a budget.
+const MAX_BUDGET_S: f64 = 86_400.0;
+
+/// Refuse a wall-clock budget that cannot be met (or is no budget), and a thread count of 0.
 fn check_budget(max_seconds: f64, threads: usize) -> anyhow::Result<()> {
-    if !(max_seconds.is_finite() && max_seconds > 0.0) {
+    if !(max_seconds.is_finite() && max_seconds > 0.0 && max_seconds <= MAX_BUDGET_S) {
         anyhow::bail!(
-            "--max-seconds {}: expected a wall-clock budget > 0 s",
+            "--max-seconds {}: expected a wall-clock budget 0 < s ≤ {MAX_BUDGET_S} s (one day)",
             short(max_seconds)
         );
     }

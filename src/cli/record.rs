@@ -1,4 +1,5 @@
 //! `swinglab recover | review | export`: thin shells over [`crate::record`].
+use crate::cli::output::Output;
 use crate::cli::{out, outln};
 use crate::record::{self, export, summary::ReviewSummary};
 use anyhow::Context;
@@ -17,9 +18,13 @@ pub struct RecoverArgs {
     /// The truncated, unfinished or damaged recording.
     #[arg(value_name = "IN")]
     pub input: PathBuf,
-    /// Where to write the recovered (finished, indexed) file.
+    /// Where to write the recovered (finished, indexed) file; an existing file is refused
+    /// unless --overwrite, and nothing is written when nothing could be read.
     #[arg(value_name = "OUT")]
     pub output: PathBuf,
+    /// Replace OUT if it exists.
+    #[arg(long)]
+    pub overwrite: bool,
 }
 
 #[derive(Args, Debug)]
@@ -58,13 +63,22 @@ pub struct ExportArgs {
     /// Topic to export, e.g. /hitter/hit.
     #[arg(long, value_name = "T")]
     pub topic: String,
-    /// Output CSV file (`-` for stdout).
+    /// Output CSV file (`-` for stdout); an existing file is refused unless --overwrite, and
+    /// nothing is written when the export fails.
     #[arg(long, value_name = "OUT")]
     pub csv: PathBuf,
+    /// Replace the CSV file if it exists.
+    #[arg(long)]
+    pub overwrite: bool,
 }
 
 pub fn recover(a: RecoverArgs) -> anyhow::Result<ExitCode> {
-    let rep = record::recover(&a.input, &a.output)?;
+    if !a.input.exists() {
+        // said here, before OUT is touched (the reader would say it too, after the checks)
+        anyhow::bail!("{}: no such file", a.input.display());
+    }
+    let out = Output::begin(&a.output, &a.input, a.overwrite)?;
+    let rep = record::recover(&a.input, out.path())?;
     for w in &rep.warnings {
         errln!("swinglab: warning: {w}");
     }
@@ -74,6 +88,18 @@ pub fn recover(a: RecoverArgs) -> anyhow::Result<ExitCode> {
         3 => "some data lost",
         _ => "nothing readable",
     };
+    if code == 1 {
+        // nothing to recover: no file of nothing (and an existing OUT stays as it was)
+        drop(out);
+        outln!(
+            "{}: {} ({verdict}); {} not written",
+            a.input.display(),
+            rep.describe(),
+            a.output.display()
+        );
+        return Ok(ExitCode::from(code));
+    }
+    out.commit()?;
     outln!(
         "{} -> {}: {} ({verdict})",
         a.input.display(),
@@ -117,9 +143,14 @@ pub fn export(a: ExportArgs) -> anyhow::Result<ExitCode> {
         lock.flush()?;
         r
     } else {
-        let mut f = std::fs::File::create(&a.csv)
-            .with_context(|| format!("cannot create {}", a.csv.display()))?;
-        export::export_csv(&rec, &a.topic, &mut f)?
+        let mut out = Output::begin(&a.csv, &a.file, a.overwrite)?;
+        let mut w = std::io::BufWriter::new(out.file());
+        let r = export::export_csv(&rec, &a.topic, &mut w)?;
+        w.flush()
+            .with_context(|| format!("cannot write {}", a.csv.display()))?;
+        drop(w);
+        out.commit()?;
+        r
     };
     errln!(
         "{}: {} rows × {} columns of {} written to {}",

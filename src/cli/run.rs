@@ -55,8 +55,8 @@ pub struct RunArgs {
     /// before the script's first line.
     #[arg(long, value_name = "tcp://HOST:PORT")]
     pub rig: Option<String>,
-    /// The shared secret the rig requires, sent in the hello.
-    #[arg(long, value_name = "FILE")]
+    /// The shared secret the rig requires, sent in the hello (with --rig).
+    #[arg(long, value_name = "FILE", requires = "rig")]
     pub token_file: Option<PathBuf>,
 }
 

@@ -341,6 +341,7 @@ impl PitcherProfile {
     pub fn from_toml(text: &str, path: &Path) -> Result<Self, ProfileError> {
         use crate::profile::number;
         use ranges as r;
+        crate::profile::check_kind(text, path, false)?;
         let raw: RawProfile = parse_toml(text, path)?;
         let c = Checker::new(text, path);
         let name = crate::profile::check_name(&c, "name", &raw.name)?;

@@ -25,7 +25,25 @@ pub use recover::{RecoverReport, recover};
 pub use topics::{SCHEMA_VERSION, schema_for};
 pub use writer::{Compression, RecordOptions, Recorder, default_log_path};
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+
+/// Are `a` and `b` one file, whatever their names (a hard link, `./x` and `x`, a symlink)?
+/// False when either does not exist.
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    let (Ok(ma), Ok(mb)) = (std::fs::metadata(a), std::fs::metadata(b)) else {
+        return false;
+    };
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        (ma.dev(), ma.ino()) == (mb.dev(), mb.ino())
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = (ma, mb);
+        matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y)
+    }
+}
 
 /// Errors of the writer.
 #[derive(Debug, thiserror::Error)]

@@ -248,9 +248,8 @@ fn open_src(path: &Path) -> Result<(BufReader<File>, u64), RecoverError> {
 
 /// Rewrites `input` into a finished, indexed `output`. See the module docs.
 pub fn recover(input: &Path, output: &Path) -> Result<RecoverReport, RecoverError> {
-    if let (Ok(a), Ok(b)) = (input.canonicalize(), output.canonicalize())
-        && a == b
-    {
+    // the same file under another name too (a hard link): creating OUT would truncate IN
+    if super::same_file(input, output) {
         return Err(RecoverError::SameFile(input.to_path_buf()));
     }
     let name = input.display().to_string();

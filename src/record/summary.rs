@@ -7,7 +7,8 @@ use std::path::Path;
 /// The summary of one file.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ReviewSummary {
-    /// `finished`, `truncated` or `unreadable`.
+    /// `finished` (and intact), `damaged` (finished, but data was lost or the file disagrees
+    /// with its own CRCs or Statistics: see `problems`), `truncated` or `unreadable`.
     pub status: &'static str,
     /// The file was written by `swinglab recover`.
     pub recovered: bool,
@@ -102,6 +103,13 @@ impl ReviewSummary {
                 0,
             );
         }
+        // a finished file that lost data is not "finished" to a script reading `status`
+        let problems = rec.problems();
+        let status = if status == "finished" && !problems.is_empty() {
+            "damaged"
+        } else {
+            status
+        };
         let last = rec.sessions.last();
         let num = |topic: &str, key: &str| {
             rec.last_value(topic)
@@ -139,7 +147,7 @@ impl ReviewSummary {
                 .iter()
                 .map(|a| (a.name.clone(), a.media_type.clone()))
                 .collect(),
-            problems: rec.problems(),
+            problems,
             data_lost: !rec.losses.is_empty(),
             warnings: rec.warnings.clone(),
         }
@@ -165,7 +173,7 @@ impl ReviewSummary {
             "profile": self.profile,
             "profile_kind": self.profile_kind,
             "profiles": self.profiles,
-            "seed": self.seed,
+            "seed": self.seed.map(|v| v.to_string()), // a string: exact beyond 2⁵³, as in /session
             "tool_version": self.tool_version,
             "schema_version": self.schema_version,
             "sweet_spot_m": self.sweet_spot_m,

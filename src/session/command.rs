@@ -201,7 +201,8 @@ pub enum Command {
     SetSwitch(Switch, bool),
     /// Hitter: how τ_ratio enters the cost (`set cost inverse|paper`).
     SetCost(crate::hitter::CostForm),
-    /// Pitcher: run the optimiser to convergence (warm-started from the last iterate).
+    /// Pitcher: run the optimiser to convergence (warm-started from the last iterate if it was
+    /// made under the limits in force; after a change of limits, afresh as `pitch solve`).
     Solve,
     /// Pitcher: `n` optimiser iterations.
     Step(usize),
@@ -367,6 +368,12 @@ impl Command {
                 let n = match ws.get(1) {
                     Some(&(c, w)) => {
                         let n = parse_count(c, w, "a number of swings")?;
+                        if n == 0 {
+                            return Err(ParseError {
+                                column: c,
+                                expected: "expected at least 1 swing, found `0`".into(),
+                            });
+                        }
                         if n > MAX_SWINGS_PER_COMMAND {
                             return Err(ParseError {
                                 column: c,
@@ -475,6 +482,12 @@ impl Command {
                 let n = match ws.get(1) {
                     Some(&(c, w)) => {
                         let n = parse_count(c, w, "a number of iterations")?;
+                        if n == 0 {
+                            return Err(ParseError {
+                                column: c,
+                                expected: "expected at least 1 iteration, found `0`".into(),
+                            });
+                        }
                         if n > MAX_STEPS_PER_COMMAND {
                             return Err(ParseError {
                                 column: c,
@@ -670,5 +683,16 @@ mod tests {
         let e = Command::parse("set cost cubic").unwrap_err();
         assert_eq!(e.column, 10);
         assert_eq!(e.expected, "expected `inverse` or `paper`, found `cubic`");
+        // zero swings or iterations is no work: refused, not run as one (or silently none)
+        let e = Command::parse("step 0").unwrap_err();
+        assert_eq!(
+            (e.column, e.expected.as_str()),
+            (6, "expected at least 1 iteration, found `0`")
+        );
+        let e = Command::parse("swing 0").unwrap_err();
+        assert_eq!(
+            (e.column, e.expected.as_str()),
+            (7, "expected at least 1 swing, found `0`")
+        );
     }
 }

@@ -14,8 +14,13 @@
 //! - [`PitcherState::drain`] turns messages into events on the engine's thread (where the
 //!   recorder lives), blocking or not.
 //!
-//! Changing a limit drops the optimiser but keeps its controls: the next solve starts a new
-//! optimiser on the new limits warm-started from them.
+//! Changing a limit drops the optimiser but keeps its controls: the next `step` starts a new
+//! optimiser on the new limits warm-started from them. The next `solve` starts from them only
+//! if they were made under the limits in force (continuing a stopped or stepped run); after a
+//! change it solves afresh, as `swinglab pitch solve` does for those limits: a solution for
+//! other limits is a poor start (a Q_max 8 optimum slowed down to Q_max 4 converged at 2.5 m,
+//! against 14.7 m from the standard starts), and the console must show the answer the command
+//! line gives.
 
 use super::EventKind;
 use super::command::{Param, Switch};
@@ -69,6 +74,10 @@ pub struct PitcherState {
     pub throws: Vec<Arc<ThrowRecord>>,
     optimizer: Option<Box<Optimizer>>,
     warm: Option<Controls>,
+    /// The limits and mode `warm` was computed under (a `solve` starts from it only under the
+    /// same ones), and those of the run in progress.
+    warm_for: Option<(Limits, bool)>,
+    run_for: Option<(Limits, bool)>,
     cancel: Arc<AtomicBool>,
 }
 
@@ -159,6 +168,8 @@ impl PitcherState {
             throws: Vec::new(),
             optimizer: None,
             warm: None,
+            warm_for: None,
+            run_for: None,
             cancel: Arc::new(AtomicBool::new(false)),
         }
     }
@@ -176,26 +187,37 @@ impl PitcherState {
         })
     }
 
+    /// Drop the optimiser, keeping its controls (made under the limits in force now) as the
+    /// warm start; called before the limits or the mode change.
     fn invalidate(&mut self) {
         if let Some(o) = self.optimizer.take() {
             self.warm = Some(o.controls().clone());
+            self.warm_for = Some((self.limits.clone(), self.exact));
         }
+    }
+
+    /// Is the warm start made under the limits and mode in force?
+    fn warm_fits(&self) -> bool {
+        self.warm.is_some() && self.warm_for == Some((self.limits.clone(), self.exact))
     }
 
     pub(crate) fn set_limit(&mut self, p: Param, v: f64) -> Result<(), String> {
         p.check(v)?;
+        let mut limits = self.limits.clone();
         match p {
-            Param::Qmax => self.limits.qm_dot_max_rad_s = v,
-            Param::Pmax => self.limits.power_max_w = v,
-            Param::Taumax => self.limits.tau_max_nm = v,
-            Param::Taurate => self.limits.tau_rate_max_nm_per_s = v,
+            Param::Qmax => limits.qm_dot_max_rad_s = v,
+            Param::Pmax => limits.power_max_w = v,
+            Param::Taumax => limits.tau_max_nm = v,
+            Param::Taurate => limits.tau_rate_max_nm_per_s = v,
             _ => return Err(format!("`{}` is a hitter parameter", p.name())),
         }
         self.invalidate();
+        self.limits = limits;
         Ok(())
     }
 
     pub(crate) fn set_switch(&mut self, s: Switch, on: bool) {
+        self.invalidate();
         match s {
             Switch::Exact => self.exact = on,
             Switch::Spring => {
@@ -206,7 +228,6 @@ impl PitcherState {
                 }
             }
         }
-        self.invalidate();
     }
 
     fn options(&self) -> SolveOptions {
@@ -225,8 +246,8 @@ impl PitcherState {
     /// Start the worker: `Some(n)` steps the kept optimiser (or a new one from the last
     /// controls) `n` iterations; `None` runs the pitch module's full [`crate::pitch::solve`]
     /// (multi-start on a first solve, the Lᵖ optimum first in exact mode, pointwise repairs),
-    /// warm-started from the last controls when there are any. Returns whether the run is
-    /// warm-started.
+    /// warm-started from the last controls when they were made under the limits in force (see
+    /// the module docs). Returns whether the run is warm-started.
     pub(crate) fn start(
         &mut self,
         iterations: Option<usize>,
@@ -256,18 +277,19 @@ impl PitcherState {
                 self.invalidate();
                 self.iterations = 0;
                 self.progress.clear();
-                let warm = self.warm.is_some();
+                let warm = self.warm_fits();
                 (
                     Job::Solve {
                         profile: self.profile.clone(),
                         limits: self.limits.clone(),
-                        start: self.warm.clone(),
+                        start: if warm { self.warm.clone() } else { None },
                         opts: Box::new(self.options()),
                     },
                     warm,
                 )
             }
         };
+        self.run_for = Some((self.limits.clone(), self.exact));
         let cancel = self.cancel.clone();
         let spawn = crate::compute::spawn("pitch-optimiser", move || {
             let msg = match job {
@@ -373,6 +395,7 @@ impl PitcherState {
                     Some(o) => o.controls().clone(),
                     None => sol.controls.clone(),
                 });
+                self.warm_for = self.run_for.take();
                 self.optimizer = optimizer;
                 match status {
                     Ok(s) => {

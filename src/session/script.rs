@@ -66,9 +66,25 @@ pub struct Expect {
     pub value: f64,
     /// Tolerance of `==`/`!=` (and slack of the inequalities); 0 when not given.
     pub tol: f64,
+    /// The value of a whole-number quantity compared exactly (`seed`: a u64, which an f64
+    /// cannot hold beyond 2⁵³); `value` is then its nearest f64, for display only.
+    pub whole: Option<u64>,
 }
 
 impl Expect {
+    /// Does the whole-number `actual` satisfy the expectation (exactly, no tolerance)?
+    pub fn holds_whole(&self, actual: u64) -> bool {
+        let v = self.whole.unwrap_or(self.value as u64);
+        match self.op {
+            Op::Eq => actual == v,
+            Op::Ne => actual != v,
+            Op::Lt => actual < v,
+            Op::Le => actual <= v,
+            Op::Gt => actual > v,
+            Op::Ge => actual >= v,
+        }
+    }
+
     /// Does `actual` satisfy the expectation?
     pub fn holds(&self, actual: f64) -> bool {
         let (v, t) = (self.value, self.tol);
@@ -85,7 +101,10 @@ impl Expect {
 
 impl fmt::Display for Expect {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{} {} {}", self.quantity, self.op.symbol(), self.value)?;
+        match self.whole {
+            Some(w) => write!(f, "{} {} {w}", self.quantity, self.op.symbol())?,
+            None => write!(f, "{} {} {}", self.quantity, self.op.symbol(), self.value)?,
+        }
         if self.tol > 0.0 {
             write!(f, " +- {}", self.tol)?;
         }
@@ -176,7 +195,31 @@ fn parse_expect(text: &str) -> Result<Expect, ParseError> {
             expected: format!("expected a value to compare `{q}` with"),
         });
     };
-    let value = parse_number(vc, v, &format!("a number to compare `{q}` with"))?;
+    // the seed is a u64: compared exactly, as a whole number
+    let whole = if q == "seed" {
+        let w: u64 = v.parse().map_err(|_| ParseError {
+            column: vc,
+            expected: format!(
+                "expected a seed to compare with: a whole number 0 ≤ seed ≤ {}, found `{}`",
+                u64::MAX,
+                show(v)
+            ),
+        })?;
+        if let Some(&(pc, _)) = ws.get(i + 1) {
+            return Err(ParseError {
+                column: pc,
+                expected: "expected the end of the line (a seed is compared exactly, without                            a tolerance)"
+                    .into(),
+            });
+        }
+        Some(w)
+    } else {
+        None
+    };
+    let value = match whole {
+        Some(w) => w as f64,
+        None => parse_number(vc, v, &format!("a number to compare `{q}` with"))?,
+    };
     i += 1;
     let mut tol = 0.0;
     if let Some(&(pc, pm)) = ws.get(i) {
@@ -214,6 +257,7 @@ fn parse_expect(text: &str) -> Result<Expect, ParseError> {
         op,
         value,
         tol,
+        whole,
     })
 }
 
@@ -313,19 +357,18 @@ pub struct ExpectResult {
     pub expect: Expect,
     /// `None` when the quantity has no value in this session.
     pub actual: Option<f64>,
+    /// The exact value of a whole-number quantity (`seed`).
+    pub actual_whole: Option<u64>,
     pub passed: bool,
 }
 
 impl fmt::Display for ExpectResult {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self.actual {
-            Some(a) => write!(
-                f,
-                "expect {}: {} (actual {a})",
-                self.expect,
-                if self.passed { "ok" } else { "FAILED" }
-            ),
-            None => write!(
+        let verdict = if self.passed { "ok" } else { "FAILED" };
+        match (self.actual_whole, self.actual) {
+            (Some(w), _) => write!(f, "expect {}: {verdict} (actual {w})", self.expect),
+            (None, Some(a)) => write!(f, "expect {}: {verdict} (actual {a})", self.expect),
+            (None, None) => write!(
                 f,
                 "expect {}: FAILED ({} has no value in this session)",
                 self.expect, self.expect.quantity
@@ -412,10 +455,17 @@ pub fn run_with(
                         (None, false)
                     }
                 };
+                // the seed exactly (its f64 above is rounded beyond 2⁵³)
+                let actual_whole = (x.quantity == "seed").then(|| engine.seed());
+                let passed = match actual_whole {
+                    Some(w) => x.holds_whole(w),
+                    None => passed,
+                };
                 let r = ExpectResult {
                     line: l.line,
                     expect: x.clone(),
                     actual,
+                    actual_whole,
                     passed,
                 };
                 on_expect(&r);
@@ -444,7 +494,8 @@ mod tests {
                 quantity: "sweet_spot_m".into(),
                 op: Op::Eq,
                 value: 0.70,
-                tol: 0.03
+                tol: 0.03,
+                whole: None,
             })
         );
         assert_eq!(s.lines[9].line, 12);
@@ -469,6 +520,26 @@ mod tests {
         assert_eq!(e.column, 22);
     }
 
+    /// A seed is a u64 compared exactly: 2⁶⁴ − 1 and 2⁶⁴ − 2 are one f64, not one seed.
+    #[test]
+    fn a_seed_is_compared_as_a_whole_number() {
+        let s = parse("s.swl", "expect seed == 18446744073709551614\n").unwrap();
+        let Item::Expect(x) = &s.lines[0].item else {
+            panic!("an expect")
+        };
+        assert_eq!(x.whole, Some(u64::MAX - 1));
+        assert!(!x.holds_whole(u64::MAX));
+        assert!(x.holds_whole(u64::MAX - 1));
+        assert_eq!(x.to_string(), "seed == 18446744073709551614");
+        for bad in [
+            "expect seed == 1.5",
+            "expect seed == -1",
+            "expect seed == 3 +- 1",
+        ] {
+            assert!(parse("s.swl", bad).is_err(), "{bad}");
+        }
+    }
+
     #[test]
     fn expect_comparisons() {
         let x = |op, value, tol| Expect {
@@ -476,6 +547,7 @@ mod tests {
             op,
             value,
             tol,
+            whole: None,
         };
         assert!(x(Op::Eq, 0.7, 0.03).holds(0.72));
         assert!(!x(Op::Eq, 0.7, 0.03).holds(0.74));

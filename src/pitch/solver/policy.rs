@@ -660,8 +660,11 @@ pub(super) fn with_deadline(mut opts: SolveOptions) -> Result<SolveOptions, Solv
                 "wall-clock budget {lim} s: expected a finite budget ≥ 0 s"
             )));
         }
+        // a budget too large for the clock (1e20 s) is no deadline at all, not a panic
         if opts.deadline.is_none() {
-            opts.deadline = Instant::now().checked_add(Duration::from_secs_f64(lim));
+            opts.deadline = Duration::try_from_secs_f64(lim)
+                .ok()
+                .and_then(|d| Instant::now().checked_add(d));
         }
     }
     Ok(opts)

@@ -1,0 +1,259 @@
+//! The files `export` and `recover` write, and options refused before any work (found by
+//! using the commands as a lab's scripts do): never over the input (also through a hard link),
+//! never over an existing file without `--overwrite`, nothing written when the command has no
+//! result; a budget too large for the clock, a console option before a subcommand, a profile
+//! of the other kind.
+
+use std::path::Path;
+use std::process::Command as Process;
+
+fn swinglab(args: &[&str], dir: &Path) -> (Option<i32>, String, String) {
+    let out = Process::new(env!("CARGO_BIN_EXE_swinglab"))
+        .args(args)
+        .current_dir(dir)
+        .env(
+            "SWINGLAB_PROFILES",
+            concat!(env!("CARGO_MANIFEST_DIR"), "/profiles"),
+        )
+        .output()
+        .expect("run swinglab");
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// A short recorded session (two hits) in `dir`: `s.mcap`.
+fn recording(dir: &Path) -> Vec<u8> {
+    std::fs::write(dir.join("s.swl"), "profile bats/wood-rod\nswing 2\n").unwrap();
+    let (code, _, err) = swinglab(&["run", "s.swl", "--record", "s.mcap"], dir);
+    assert_eq!(code, Some(0), "{err}");
+    std::fs::read(dir.join("s.mcap")).unwrap()
+}
+
+/// No temporary file of ours is left in `dir`.
+fn no_leftovers(dir: &Path) {
+    let left: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with(".swinglab-"))
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
+}
+
+#[test]
+fn export_never_writes_over_its_input_or_an_existing_file() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path();
+    let bytes = recording(d);
+    // the input itself
+    let (code, _, err) = swinglab(
+        &["export", "s.mcap", "--topic", "/command", "--csv", "s.mcap"],
+        d,
+    );
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("refusing to write over the input file"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read(d.join("s.mcap")).unwrap(),
+        bytes,
+        "the input is intact"
+    );
+    // an existing file: refused without --overwrite, replaced with it
+    std::fs::write(d.join("old.csv"), "old data\n").unwrap();
+    let (code, _, err) = swinglab(
+        &[
+            "export", "s.mcap", "--topic", "/command", "--csv", "old.csv",
+        ],
+        d,
+    );
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("old.csv: already exists; give --overwrite"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(d.join("old.csv")).unwrap(),
+        "old data\n"
+    );
+    // a failed export (a typo in the topic) leaves the existing file as it was
+    let (code, _, err) = swinglab(
+        &[
+            "export",
+            "s.mcap",
+            "--topic",
+            "/hitter/hits",
+            "--csv",
+            "old.csv",
+            "--overwrite",
+        ],
+        d,
+    );
+    assert_eq!(code, Some(1), "{err}");
+    assert_eq!(
+        std::fs::read_to_string(d.join("old.csv")).unwrap(),
+        "old data\n"
+    );
+    let (code, _, err) = swinglab(
+        &[
+            "export",
+            "s.mcap",
+            "--topic",
+            "/command",
+            "--csv",
+            "old.csv",
+            "--overwrite",
+        ],
+        d,
+    );
+    assert_eq!(code, Some(0), "{err}");
+    let csv = std::fs::read_to_string(d.join("old.csv")).unwrap();
+    assert!(csv.starts_with("log_time_ns,line,source\n"), "{csv}");
+    assert!(csv.contains("swing 2"), "{csv}");
+    no_leftovers(d);
+}
+
+#[test]
+fn recover_never_writes_over_its_input_an_existing_file_or_a_file_of_nothing() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path();
+    let bytes = recording(d);
+    // a hard link to the input is the input
+    std::fs::hard_link(d.join("s.mcap"), d.join("link.mcap")).unwrap();
+    let (code, _, err) = swinglab(&["recover", "s.mcap", "link.mcap"], d);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("refusing to write over the input file"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read(d.join("s.mcap")).unwrap(),
+        bytes,
+        "the input is intact"
+    );
+    // the library refuses it too
+    let e = swinglab::record::recover(&d.join("s.mcap"), &d.join("link.mcap")).unwrap_err();
+    assert!(
+        e.to_string().contains("refusing to overwrite the input"),
+        "{e}"
+    );
+    // an existing file
+    std::fs::write(d.join("keep.mcap"), "precious").unwrap();
+    let (code, _, err) = swinglab(&["recover", "s.mcap", "keep.mcap"], d);
+    assert_eq!(code, Some(1), "{err}");
+    assert_eq!(
+        std::fs::read_to_string(d.join("keep.mcap")).unwrap(),
+        "precious"
+    );
+    let (code, out, err) = swinglab(&["recover", "s.mcap", "keep.mcap", "--overwrite"], d);
+    assert_eq!(code, Some(0), "{out}{err}");
+    assert!(
+        swinglab::record::open(&d.join("keep.mcap"))
+            .unwrap()
+            .intact()
+    );
+    // nothing readable: exit 1 and no OUT (an existing one stays as it was)
+    std::fs::write(d.join("cut.mcap"), &bytes[..100]).unwrap();
+    let (code, out, _) = swinglab(&["recover", "cut.mcap", "none.mcap"], d);
+    assert_eq!(code, Some(1), "{out}");
+    assert!(out.contains("none.mcap not written"), "{out}");
+    assert!(!d.join("none.mcap").exists());
+    let (code, _, _) = swinglab(&["recover", "cut.mcap", "keep.mcap", "--overwrite"], d);
+    assert_eq!(code, Some(1));
+    assert!(
+        swinglab::record::open(&d.join("keep.mcap"))
+            .unwrap()
+            .intact()
+    );
+    // a missing input is said once
+    let (code, _, err) = swinglab(
+        &["export", "nope.mcap", "--topic", "/x", "--csv", "x.csv"],
+        d,
+    );
+    assert_eq!(code, Some(1));
+    assert_eq!(err.matches("No such file or directory").count(), 1, "{err}");
+    no_leftovers(d);
+}
+
+#[test]
+fn options_a_command_cannot_use_are_refused_before_any_work() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path();
+    // a budget beyond the clock's range: an error, not a panic
+    for args in [
+        &["pitch", "solve", "dlr-pitcher", "--max-seconds", "1e20"][..],
+        &["pitch", "table", "dlr-pitcher", "--max-seconds", "1e20"],
+    ] {
+        let (code, _, err) = swinglab(args, d);
+        assert_eq!(code, Some(1), "{args:?}: {err}");
+        assert!(
+            err.contains("expected a wall-clock budget 0 < s ≤ 86400 s"),
+            "{err}"
+        );
+    }
+    // a console option before a subcommand would be ignored: refused
+    std::fs::write(d.join("s.swl"), "profile bats/wood-rod\nswing 1\n").unwrap();
+    let (code, _, err) = swinglab(&["--no-record", "run", "s.swl"], d);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("--no-record is an option of the console"),
+        "{err}"
+    );
+    assert!(
+        !d.join("logs").exists(),
+        "nothing ran, nothing was recorded"
+    );
+    // a profile of the other kind is named for what it is
+    let (code, _, err) = swinglab(&["bat", "modes", "pitchers/dlr-pitcher"], d);
+    assert_eq!(code, Some(1));
+    assert!(
+        err.contains("expected a bat profile") && err.contains("this is a pitcher profile"),
+        "{err}"
+    );
+    let (code, _, err) = swinglab(&["pitch", "solve", "bats/wood-rod"], d);
+    assert_eq!(code, Some(1));
+    assert!(
+        err.contains("expected a pitcher profile") && err.contains("this is a bat profile"),
+        "{err}"
+    );
+}
+
+#[test]
+fn the_summary_of_a_damaged_file_says_damaged_and_its_seed_is_a_string() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path();
+    std::fs::write(
+        d.join("s.swl"),
+        "profile bats/wood-rod\nseed 18446744073709551615\nswing 2\nexpect seed == 18446744073709551614\n",
+    )
+    .unwrap();
+    let (code, _, err) = swinglab(&["run", "s.swl", "--record", "s.mcap"], d);
+    assert_eq!(code, Some(2), "the wrong seed fails: {err}");
+    assert!(
+        err.contains("FAILED (actual 18446744073709551615)"),
+        "{err}"
+    );
+    let (code, out, _) = swinglab(&["review", "s.mcap", "--summary", "--json"], d);
+    assert_eq!(code, Some(0), "{out}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["seed"], "18446744073709551615");
+    assert_eq!(v["status"], "finished");
+    // one byte of the first chunk flipped: finished, but damaged
+    let mut b = std::fs::read(d.join("s.mcap")).unwrap();
+    let rec = swinglab::record::open(&d.join("s.mcap")).unwrap();
+    let chunk = &rec.chunks[0];
+    b[(chunk.offset + chunk.length / 2) as usize] ^= 0x40;
+    std::fs::write(d.join("flip.mcap"), &b).unwrap();
+    let (code, out, _) = swinglab(&["review", "flip.mcap", "--summary", "--json"], d);
+    assert_eq!(code, Some(3), "{out}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["status"], "damaged", "{v}");
+    let (_, out, _) = swinglab(&["review", "flip.mcap", "--summary"], d);
+    assert!(
+        out.lines().next().unwrap().ends_with("flip.mcap: damaged"),
+        "{out}"
+    );
+}
