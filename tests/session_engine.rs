@@ -320,8 +320,14 @@ fn a_solve_after_a_change_of_limits_is_the_command_lines_solve() {
     cmd(&mut e, "profile pitchers/dlr-pitcher");
     cmd(&mut e, "set qmax 8");
     cmd(&mut e, "solve");
+    assert!(!e.pitcher().unwrap().solution_is_stale());
     cmd(&mut e, "set qmax 4");
+    assert!(
+        e.pitcher().unwrap().solution_is_stale(),
+        "the Q_max 8 solution under Q_max 4 limits"
+    );
     cmd(&mut e, "solve");
+    assert!(!e.pitcher().unwrap().solution_is_stale());
     let console = e.pitcher().unwrap().last.clone().expect("a solution");
     let p = swinglab::pitch::PitcherProfile::load(&swinglab::profile::resolve(
         "dlr-pitcher",
@@ -356,4 +362,46 @@ fn a_solve_after_a_change_of_limits_is_the_command_lines_solve() {
         })
         .collect();
     assert_eq!(warm, [false, false, true]);
+}
+
+/// A limit the measured throw broke is a warning notice after the `thrown` event, one per
+/// limit (at Q_max 8 the simulated rig's measured power peaks 0.3 % over P_max).
+#[test]
+fn a_limit_the_measured_throw_broke_is_a_warning() {
+    let (mut e, log) = engine();
+    cmd(&mut e, "profile pitchers/dlr-pitcher");
+    cmd(&mut e, "set qmax 8");
+    cmd(&mut e, "solve");
+    cmd(&mut e, "throw");
+    let log = log.lock().unwrap();
+    let at = log
+        .iter()
+        .position(|ev| matches!(ev.kind, EventKind::Thrown(_)))
+        .expect("thrown");
+    let EventKind::Thrown(rec) = &log[at].kind else {
+        unreachable!()
+    };
+    let broken: Vec<&str> = rec
+        .margins
+        .iter()
+        .filter(|m| m.margin < 0.0)
+        .map(|m| m.name.as_str())
+        .collect();
+    assert!(!broken.is_empty(), "{:?}", rec.margins);
+    let notices: Vec<String> = log[at + 1..]
+        .iter()
+        .filter_map(|ev| match &ev.kind {
+            EventKind::Notice { level, text } if level == "warning" => Some(text.clone()),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(notices.len(), broken.len(), "{notices:?}");
+    for (n, name) in notices.iter().zip(&broken) {
+        assert!(
+            n.starts_with(&format!(
+                "throw 1: the measured {name} broke its limit: peak"
+            )),
+            "{n}"
+        );
+    }
 }

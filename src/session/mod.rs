@@ -1321,7 +1321,30 @@ impl Engine {
                     });
                 match rec {
                     Ok(rec) => {
+                        // a limit the measured motion broke (the rig's tracking, the plan's
+                        // rounding) is said, not only drawn in the margins view
+                        let broken: Vec<EventKind> = rec
+                            .margins
+                            .iter()
+                            .filter(|m| m.margin < 0.0)
+                            .map(|m| EventKind::Notice {
+                                level: "warning".into(),
+                                text: format!(
+                                    "throw {}: the measured {} broke its limit: peak {:.4} of \
+                                     {:.4} (over by {:.2} %) at t = {:.3} s",
+                                    rec.throw,
+                                    m.name,
+                                    m.peak,
+                                    m.limit,
+                                    100.0 * (m.peak - m.limit) / m.limit.abs().max(1e-300),
+                                    m.worst_time_s
+                                ),
+                            })
+                            .collect();
                         self.emit(EventKind::Thrown(rec));
+                        for n in broken {
+                            self.emit(n);
+                        }
                         Ok(())
                     }
                     Err(e) => Err(e),

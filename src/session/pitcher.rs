@@ -78,6 +78,8 @@ pub struct PitcherState {
     /// same ones), and those of the run in progress.
     warm_for: Option<(Limits, bool)>,
     run_for: Option<(Limits, bool)>,
+    /// The limits and mode `last` was solved or simulated under.
+    last_for: Option<(Limits, bool)>,
     cancel: Arc<AtomicBool>,
 }
 
@@ -170,6 +172,7 @@ impl PitcherState {
             warm: None,
             warm_for: None,
             run_for: None,
+            last_for: None,
             cancel: Arc::new(AtomicBool::new(false)),
         }
     }
@@ -395,13 +398,15 @@ impl PitcherState {
                     Some(o) => o.controls().clone(),
                     None => sol.controls.clone(),
                 });
-                self.warm_for = self.run_for.take();
+                let ran_for = self.run_for.take();
+                self.warm_for = ran_for.clone();
                 self.optimizer = optimizer;
                 match status {
                     Ok(s) => {
                         let name = status_name(&s);
                         self.last_status = Some(name.clone());
                         self.last = Some(sol.clone());
+                        self.last_for = ran_for;
                         // what the solution warns of (the elbow folded past 180°, the spring
                         // outside its fitted range, …) reaches the operator before a throw
                         let warnings: Vec<EventKind> = sol
@@ -489,7 +494,15 @@ impl PitcherState {
             .map_err(|e| format!("pitch: {e}"))?;
         let s = Arc::new(s);
         self.last = Some(s.clone());
+        self.last_for = Some((self.limits.clone(), self.exact));
         Ok(s)
+    }
+
+    /// Was the last solution made under other limits or another mode than those in force (a
+    /// limit changed since)? Its margins are then against the old limits: the shells say so
+    /// until the next solve.
+    pub fn solution_is_stale(&self) -> bool {
+        self.last.is_some() && self.last_for != Some((self.limits.clone(), self.exact))
     }
 
     pub fn quantity(&self, name: &str) -> Option<f64> {
