@@ -81,3 +81,52 @@ fn readme_keys_exist_in_the_key_map() {
         assert!(rows.iter().any(|(key, _)| key == k), "README lacks `{k}`");
     }
 }
+
+/// docs/tui.md's review section against review mode: the live keys it says are refused are
+/// (and the message it quotes is the console's), the keys it says work there are in review's
+/// `?`, and it does not call the recorded KKT error and μ unrecorded.
+#[test]
+fn docs_review_section_matches_review_mode() {
+    use ratatui::crossterm::event::{KeyCode, KeyEvent};
+    use swinglab::tui::app::{App, Screen, Timeline};
+    let doc = read("docs/tui.md");
+    let start = doc
+        .find("## Review mode")
+        .expect("docs/tui.md has `## Review mode`");
+    let section = &doc[start..];
+    let section = &section[..section[3..].find("\n## ").map_or(section.len(), |i| i + 3)];
+    let flat = section.split_whitespace().collect::<Vec<_>>().join(" ");
+    assert!(
+        !flat.contains("are not recorded") && flat.contains("recorded KKT error and μ"),
+        "{flat}"
+    );
+    let rows = keys::help_rows(Ctx::Review);
+    for k in ["E", "Tab", "L", "?", "q"] {
+        assert!(flat.contains(&format!("`{k}`")), "docs name `{k}`");
+        assert!(
+            rows.iter().any(|(key, _)| *key == k),
+            "review's ? lacks `{k}`"
+        );
+    }
+    for c in ['s', 't', 'i', 'g', 'x', 'P', ':'] {
+        assert!(flat.contains(&format!("`{c}`")), "docs name `{c}`");
+        assert!(
+            keys::refused_in_review(Ctx::Pitcher, &KeyEvent::from(KeyCode::Char(c))).is_some(),
+            "`{c}` works in review, the docs say it is refused"
+        );
+    }
+    let mut app = App {
+        screen: Screen::Pitcher,
+        review: Some(Timeline {
+            steps: 2,
+            ..Default::default()
+        }),
+        ..Default::default()
+    };
+    app.on_key(KeyEvent::from(KeyCode::Char('s')));
+    let msg = app.message.expect("a message").1;
+    assert!(
+        flat.contains(&format!("``{msg}``")),
+        "docs should quote: {msg}"
+    );
+}

@@ -456,15 +456,9 @@ fn review_of_a_pitcher_recording() {
     assert_eq!(a.margins, b.margins);
     let r = render(&rapp, 160, 49);
     assert_has(&r, &["+Q_max", "margins", "solver"]);
-    // How the solve ended and the KKT errors are not in the recorded topics, so the right
-    // column (margins, solver) is left out of the comparison: the plots must be the same.
-    let left = |s: &str| -> String {
-        s.lines()
-            .map(|l| l.chars().take(85).collect::<String>())
-            .collect::<Vec<_>>()
-            .join("\n")
-    };
-    assert_same_screen(&left(&review_body(&r)), &left(&body(&live_s)));
+    // the whole screen, the solver panel included: how the solve ended (from `/event`) and
+    // each iteration's KKT error and μ (`/pitcher/iterate`) are recorded
+    assert_same_screen(&review_body(&r), &body(&live_s));
 }
 
 #[test]
@@ -862,4 +856,114 @@ fn the_header_shows_a_pending_recording_then_its_file() {
             .unwrap_or_default()
             .contains("not recording")
     );
+}
+
+/// Review mode is read-only and says so: the header names the recording's rig as recorded
+/// (the live one names it as it is), the pitcher's empty panel describes the step shown (not
+/// the live keys), hints and `?` list no live-only key, and a live key says review is
+/// read-only on the message line.
+#[test]
+fn review_is_read_only_and_describes_the_step() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("pitcher.mcap");
+    let (mut live, mut app) = pitcher_session(Some(&path));
+    app.message = None;
+    let live_top = render(&app, 80, 24)
+        .lines()
+        .next()
+        .unwrap_or_default()
+        .to_string();
+    assert!(live_top.contains("rig SIMULATED │"), "{live_top}");
+    live.finish(&mut app.clone());
+
+    let (mut rev, mut rapp) = review::review_app(&path, Theme::monochrome()).expect("review");
+    rapp.message = None;
+    let mut send = |rapp: &mut App, msg: Msg| {
+        let Msg::Key(k) = msg else { unreachable!() };
+        for r in rapp.on_key(k) {
+            rev.request(r, rapp);
+        }
+    };
+    send(&mut rapp, code(KeyCode::Home));
+    assert_eq!(rapp.screen, Screen::Pitcher);
+    let s = render(&rapp, 80, 24);
+    let lines: Vec<&str> = s.lines().collect();
+    assert!(lines[0].contains("rig SIMULATED (recorded)"), "{s}");
+    assert!(!lines[0].contains("no profile"), "{s}");
+    assert_has(
+        &s,
+        &[
+            "iterating: no solution yet at this step (iteration 1)",
+            "KKT error",
+        ],
+    );
+    for live_only in ["s solves", "t throws", "x stop", "P profiles", ": cmd"] {
+        assert!(!s.contains(live_only), "`{live_only}` in review:\n{s}");
+    }
+    // the margins panel says the step has no solution (not how to make one)
+    send(&mut rapp, key('6'));
+    let s = render(&rapp, 80, 24);
+    assert_has(&s, &["no solution at this step"]);
+    assert!(!s.contains("s solves"), "{s}");
+    send(&mut rapp, key('1'));
+    // live keys: nothing happens, and the message line says why
+    for (k, what) in [('s', "solve"), ('t', "throw"), ('i', "step"), ('x', "stop")] {
+        let step = rapp.review.as_ref().map(|t| t.step);
+        send(&mut rapp, key(k));
+        assert_eq!(rapp.review.as_ref().map(|t| t.step), step);
+        let s = render(&rapp, 80, 24);
+        let msg = format!("warning: review is read-only: `{}", k);
+        let line = s.lines().nth(22).unwrap_or_default();
+        assert!(line.starts_with(&msg) && line.contains(what), "{s}");
+    }
+    // `?` lists no live-only key
+    send(&mut rapp, key('?'));
+    rapp.overlay = Some(swinglab::tui::app::Overlay::Help { scroll: 0 });
+    let s = render(&rapp, 80, 60);
+    assert_has(
+        &s,
+        &["previous / next step", "export this view", "read-only"],
+    );
+    for live_only in [
+        "command line:",
+        "stop at once",
+        "profile picker",
+        "[:",
+        "throw (t)",
+    ] {
+        assert!(
+            !s.contains(live_only),
+            "`{live_only}` in review's help:\n{s}"
+        );
+    }
+    // at the end: the solution; the recorded KKT error and μ are in the table, as live
+    rapp.overlay = None;
+    send(&mut rapp, code(KeyCode::End));
+    let (a, b) = (&rapp.pitcher.progress, &app.pitcher.progress);
+    assert_eq!(a.len(), b.len());
+    for (r, l) in a.iter().zip(b) {
+        assert!(r.kkt_error.is_finite() && r.mu.is_finite(), "{r:?}");
+        assert_eq!((r.kkt_error, r.mu), (l.kkt_error, l.mu));
+    }
+    send(&mut rapp, key('7'));
+    let s = render(&rapp, 80, 24);
+    let row = s
+        .lines()
+        .find(|l| l.trim_start_matches('│').starts_with("3 "))
+        .unwrap_or_else(|| panic!("iteration 3's row in\n{s}"));
+    assert!(!row.contains(" - "), "{row}");
+}
+
+/// The rig segment after `rig disconnect` says `rig none` (not `rig no rig no rig`).
+#[test]
+fn the_header_says_when_there_is_no_rig() {
+    let (mut live, mut app) = hitter_session(None);
+    type_line(&mut app, &mut live, "rig disconnect");
+    let top = render(&app, 80, 24)
+        .lines()
+        .next()
+        .unwrap_or_default()
+        .to_string();
+    assert!(top.contains("rig none"), "{top}");
+    assert!(!top.contains("no rig"), "{top}");
 }

@@ -430,6 +430,24 @@ impl App {
         {
             return r;
         }
+        if self.review.is_some() {
+            // the live console's engine keys: say why nothing happens
+            let live = match self.screen {
+                Screen::Pitcher => Ctx::Pitcher,
+                _ => Ctx::Hitter,
+            };
+            if let Some(b) = keys::refused_in_review(live, &key) {
+                let what = b.hint.map_or(b.help, |h| h.1);
+                self.say(
+                    Level::Warn,
+                    format!(
+                        "review is read-only: `{}` ({what}) needs the live console",
+                        b.key
+                    ),
+                );
+                return Vec::new();
+            }
+        }
         let Some(action) = keys::lookup(self.ctx(), &key) else {
             return Vec::new();
         };
@@ -972,10 +990,38 @@ mod tests {
             app.on_key(press(KeyCode::End)),
             vec![Request::ReviewStep(49)]
         );
-        // review is read-only: no command line, no stop
-        assert!(app.on_key(press(KeyCode::Char(':'))).is_empty());
-        assert!(app.command.is_none());
-        assert!(app.on_key(press(KeyCode::Char('x'))).is_empty());
+        // review is read-only: no command line, no stop, no engine key; each says so once
+        for (k, screen) in [
+            (':', Screen::Hitter),
+            ('x', Screen::Hitter),
+            ('P', Screen::Hitter),
+            ('s', Screen::Hitter),
+            ('s', Screen::Pitcher),
+            ('t', Screen::Pitcher),
+            ('i', Screen::Pitcher),
+        ] {
+            app.screen = screen;
+            let logged = app.log.len();
+            assert!(app.on_key(press(KeyCode::Char(k))).is_empty(), "{k}");
+            assert!(app.command.is_none() && app.overlay.is_none(), "{k}");
+            assert_eq!(app.screen, screen, "{k}");
+            let msg = app.message.clone().map(|m| m.1).unwrap_or_default();
+            assert!(
+                msg.starts_with(&format!("review is read-only: `{k}")),
+                "{k}: {msg}"
+            );
+            assert_eq!(app.log.len(), logged + 1, "{k}: one message");
+        }
+        assert_eq!(
+            app.message.as_ref().map(|m| m.1.as_str()),
+            Some("review is read-only: `i` (step) needs the live console")
+        );
+        // review's own keys still work, and say nothing
+        assert_eq!(
+            app.on_key(press(KeyCode::Home)),
+            vec![Request::ReviewStep(0)]
+        );
+        assert!(app.message.is_none());
     }
 
     fn entries() -> Vec<PickerEntry> {

@@ -476,6 +476,42 @@ pub fn lookup(ctx: Ctx, key: &KeyEvent) -> Option<Action> {
         .map(|b| b.action)
 }
 
+/// Whether a binding works in review mode, which is read-only: not the keys that give the
+/// engine a command (script lines, stop, reset, the command line) or open a profile.
+pub fn works_in_review(b: &Binding) -> bool {
+    !matches!(
+        b.action,
+        A::Send(_)
+            | A::Prompt(_)
+            | A::Stop
+            | A::Reset
+            | A::ToggleExact
+            | A::CommandLine
+            | A::Picker
+    )
+}
+
+/// In review mode, the live console's binding that `key` has in `live` (the view's context),
+/// when it is one review refuses: the row that names it (not an alias), for the message that
+/// says review is read-only. `None` when review binds the key itself or it does nothing live.
+pub fn refused_in_review(live: Ctx, key: &KeyEvent) -> Option<&'static Binding> {
+    if KEYMAP
+        .iter()
+        .any(|b| b.ctx == Ctx::Review && matches(b, key))
+    {
+        return None;
+    }
+    let own = KEYMAP.iter().filter(|b| b.ctx == live);
+    let global = KEYMAP.iter().filter(|b| b.ctx == Ctx::Global);
+    let b = own.chain(global).find(|b| matches(b, key))?;
+    if works_in_review(b) {
+        return None;
+    }
+    KEYMAP
+        .iter()
+        .find(|n| n.ctx == b.ctx && n.action == b.action && !n.key.is_empty())
+}
+
 /// The script line a binding sends, for help and docs.
 pub fn script_line(b: &Binding) -> Option<String> {
     match b.action {
@@ -498,9 +534,12 @@ pub fn help_rows(ctx: Ctx) -> Vec<(&'static str, String)> {
                 .filter(|b| b.ctx == Ctx::Global && ctx != Ctx::Global),
         )
         .filter(|b| !b.key.is_empty())
+        .filter(|b| ctx != Ctx::Review || works_in_review(b))
         .map(|b| {
             let d = match script_line(b) {
                 Some(l) if !b.help.contains("[:") => format!("{}   {l}", b.help),
+                // review has no command line: not its `[:log]`
+                _ if ctx == Ctx::Review => b.help.split("   [:").next().unwrap_or("").into(),
                 _ => b.help.to_string(),
             };
             (b.key, d)
@@ -516,6 +555,7 @@ pub fn hints(ctx: Ctx) -> Vec<(&'static str, &'static str)> {
         .filter(|(_, b)| {
             b.ctx == ctx || (b.ctx == Ctx::Global && !matches!(ctx, Ctx::Log | Ctx::Picker))
         })
+        .filter(|(_, b)| ctx != Ctx::Review || works_in_review(b))
         .filter_map(|(i, b)| b.hint.map(|(p, _)| (p, i, b)))
         .collect();
     if ctx == Ctx::Picker {
@@ -672,6 +712,46 @@ mod tests {
                 .filter(|b| (b.ctx == Ctx::Hitter || b.ctx == Ctx::Global) && !b.key.is_empty())
                 .count()
         );
+    }
+
+    #[test]
+    fn review_lists_and_takes_only_what_works_there() {
+        let live_only = [A::Stop, A::Picker, A::CommandLine];
+        for (key, _) in help_rows(Ctx::Review) {
+            let b = KEYMAP.iter().find(|b| b.key == key).expect("a row");
+            assert!(works_in_review(b), "review's help lists `{key}`");
+            assert!(
+                !live_only.contains(&b.action),
+                "review's help lists `{key}`"
+            );
+        }
+        let rows = help_rows(Ctx::Review);
+        assert!(rows.iter().all(|(_, d)| !d.contains("[:")), "{rows:?}");
+        for k in ["Left/Right", "E", "Tab", "L", "?", "q", "1-7"] {
+            assert!(rows.iter().any(|(key, _)| *key == k), "{k} not in {rows:?}");
+        }
+        let h = hints(Ctx::Review);
+        for k in ["x / Esc", "P", ":", "s", "t"] {
+            assert!(!h.iter().any(|x| x.0 == k), "{k} hinted in review: {h:?}");
+        }
+        // the views' engine keys are refused (named by their row), review's own are not
+        let name = |ctx, k| refused_in_review(ctx, &key(k)).map(|b| b.key);
+        assert_eq!(name(Ctx::Pitcher, K::Char('s')), Some("s"));
+        assert_eq!(name(Ctx::Pitcher, K::Char('t')), Some("t"));
+        assert_eq!(name(Ctx::Hitter, K::Char('a')), Some("a"));
+        assert_eq!(name(Ctx::Pitcher, K::Esc), Some("x / Esc"));
+        assert_eq!(name(Ctx::Hitter, K::Char(':')), Some(":"));
+        assert_eq!(name(Ctx::Hitter, K::Char('P')), Some("P"));
+        for k in [
+            K::Home,
+            K::Left,
+            K::Char('E'),
+            K::Tab,
+            K::Char('q'),
+            K::Char('Z'),
+        ] {
+            assert_eq!(name(Ctx::Hitter, k), None, "{k:?}");
+        }
     }
 
     #[test]

@@ -11,8 +11,8 @@
 //! The pitcher's solution, margins and iterations are built as the engine's own types
 //! ([`crate::pitch::Solution`], [`crate::pitch::Margin`], [`crate::pitch::Progress`]) in one
 //! place each ([`solution_from_json`], [`margin_from_json`], [`progress_from_json`]): what the
-//! recorded topics do not hold (the controls, KKT error and μ, the link rates) is left empty
-//! or NaN.
+//! recorded topics do not hold (the controls, the link rates) is left empty or NaN. The status
+//! line names the rig of the step's `/session` header, marked `(recorded)`.
 
 use super::app::{App, Level, Request, Screen, Timeline};
 use super::runtime::Shell;
@@ -50,8 +50,8 @@ fn fvec(v: &Value, k: &str) -> Vec<f64> {
         .unwrap_or_default()
 }
 
-/// A recorded `/pitcher/iterate` message as the engine's record (KKT error and μ are not
-/// recorded: NaN).
+/// A recorded `/pitcher/iterate` message as the engine's record (a field the file lacks, as
+/// one of an older schema may, is NaN or 0).
 pub fn progress_from_json(v: &Value) -> Progress {
     let u = |k: &str| v.get(k).and_then(Value::as_u64).unwrap_or(0) as usize;
     Progress {
@@ -200,6 +200,8 @@ impl Review {
         let mut margins: Option<Value> = None;
         let mut screen = app.screen;
         let mut warnings = Vec::new();
+        // the rig the session drove at this step, named as the live status line names it
+        let mut rig = super::app::RigLine::default();
         for (i, m) in self.rec.messages()[..end].iter().enumerate() {
             let topic = self.rec.topic_name(m);
             let Some(v) = self.rec.cached(m) else {
@@ -221,6 +223,15 @@ impl Review {
                         .get("seed")
                         .and_then(|s| s.as_u64().or_else(|| s.as_str()?.parse().ok()))
                         .unwrap_or(0);
+                    let address = v.get("rig_address").and_then(Value::as_str).unwrap_or("");
+                    let hello = v.get("rig").and_then(|h| h.get("name")?.as_str());
+                    rig.simulated = address == "in process";
+                    rig.name = match (address, hello) {
+                        ("in process", _) => "SIMULATED".into(),
+                        (_, Some(name)) => name.into(),
+                        ("" | "none", None) => "no rig".into(),
+                        (a, None) => a.into(),
+                    };
                     if v.get("profile_kind").and_then(Value::as_str) == Some("pitcher") {
                         let keep_same = pv.profile == name;
                         if !keep_same {
@@ -464,6 +475,7 @@ impl Review {
         app.hitter = hv;
         app.pitcher = pv;
         app.screen = screen;
+        app.rig = rig;
         app.review = Some(Timeline {
             step,
             steps: self.steps(),

@@ -2,8 +2,8 @@
 //! the view's state, the live view (`live :8765 · 1 viewer`), the recording. Segments are dropped least important first when the line
 //! is too narrow; the rig and the running work are never dropped.
 //!
-//! Reads: `app.rig`, `app.activity`, `app.now`, `app.hitter` / `app.pitcher` (profile, counts,
-//! the newest iteration), `app.live`, `app.recording`.
+//! Reads: `app.rig`, `app.review`, `app.activity`, `app.now`, `app.hitter` / `app.pitcher`
+//! (profile, counts, the newest iteration), `app.live`, `app.recording`.
 
 use crate::session::RigStatus;
 use crate::tui::app::{App, Screen};
@@ -23,9 +23,18 @@ fn secs(s: f64) -> String {
     }
 }
 
-/// The rig segment: `SIMULATED`, or the rig's name, with its state.
+/// The rig segment: `SIMULATED`, or the rig's name, with its state; in review the rig the
+/// recording was made with, `(recorded)`.
 pub fn rig_text(app: &App) -> (String, Role) {
     let r = &app.rig;
+    // disconnected (`rig disconnect`): the name already says so
+    let name = match r.name.as_str() {
+        "no rig" => "none",
+        n => n,
+    };
+    if app.review.is_some() {
+        return (format!("rig {name} (recorded)"), Role::Dim);
+    }
     let (state, role) = match &r.status {
         RigStatus::Moving => (
             match (app.motion_elapsed_s(), r.expected_s) {
@@ -38,13 +47,14 @@ pub fn rig_text(app: &App) -> (String, Role) {
         RigStatus::Lost(_) => ("LOST".to_string(), Role::Error),
         RigStatus::Armed if r.simulated => (String::new(), Role::Accent),
         RigStatus::None if r.simulated => ("(no profile)".to_string(), Role::Dim),
+        RigStatus::None if name == "none" => (String::new(), Role::Warn),
         s @ (RigStatus::Connecting | RigStatus::Arming) => (s.label().to_string(), Role::Warn),
         s => (s.label().to_string(), Role::Accent),
     };
     let text = if state.is_empty() {
-        r.name.clone()
+        name.to_string()
     } else {
-        format!("{} {state}", r.name)
+        format!("{name} {state}")
     };
     (format!("rig {text}"), role)
 }

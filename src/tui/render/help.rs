@@ -3,7 +3,7 @@
 //! names of the pitcher's quantities with their internal keys (script quantities, recorded
 //! fields). Scrolls with ↑/↓ when it is taller than the screen.
 //!
-//! Reads: `app.ctx()`, `app.screen`, the key map.
+//! Reads: `app.ctx()`, `app.screen`, `app.review`, the key map.
 
 use super::footer::key_label;
 use crate::tui::app::{App, Screen};
@@ -67,14 +67,26 @@ pub fn lines(app: &App, width: usize) -> Vec<Line<'static>> {
                 .map(|(name, sym, key, unit)| format!("{name} ({sym}) [{unit}]: key `{key}`"))
                 .collect();
             names.push("limits: τ̄ torque, C_τ torque rate, Q_max motor speed, P_max power".into());
-            names.push(
-                "after a throw (t): measured traces over the planned ones, the tracking error in each title, \
+            let throw = if app.review.is_some() {
+                "after a recorded throw"
+            } else {
+                "after a throw (t)"
+            };
+            names.push(format!(
+                "{throw}: measured traces over the planned ones, the tracking error in each title, \
                  measured against predicted release and distance in Margins"
-                    .into(),
-            );
+            ));
             section("names", &names);
         }
         Screen::Picker => {}
+    }
+    if app.review.is_some() {
+        section(
+            "review",
+            &["read-only: the live console's commands (solve, throw, stop, profiles, the command \
+               line) are refused, with a message"
+                .into()],
+        );
     }
     out
 }

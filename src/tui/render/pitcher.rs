@@ -7,7 +7,7 @@
 //! iteration, distance, KKT error, elapsed time) is on the default tab too.
 //!
 //! Reads: `app.pitcher` (the engine's solution, iterations and throw, and the series derived
-//! in `view`), `app.selected_iteration`, `app.tab`, `app.now`.
+//! in `view`), `app.selected_iteration`, `app.tab`, `app.now`, `app.review` (the empty states).
 
 use super::wide;
 use crate::tui::app::{App, PITCHER_TABS};
@@ -119,6 +119,8 @@ pub fn progress_box(frame: &mut Frame, area: Rect, app: &App) {
             l1.push_str(&format!("  {}", secs(e)));
         }
         (" solver running (x stops) ", vec![l1, l2], Role::Warn)
+    } else if app.review.is_some() {
+        review_state(app)
     } else {
         (
             " no solution yet ",
@@ -135,6 +137,57 @@ pub fn progress_box(frame: &mut Frame, area: Rect, app: &App) {
         .map(|l| Line::raw(crate::tui::widgets::cut(&t.tx(l), w, t)))
         .collect();
     frame.render_widget(Paragraph::new(text).block(t.block(title, role)), area);
+}
+
+/// The empty-state panel in review: the state at the step shown, and the keys that step
+/// (review is read-only: no solve, throw or simulation to offer).
+fn review_state(app: &App) -> (&'static str, Vec<String>, Role) {
+    let p = &app.pitcher;
+    let keys = super::footer::key_label("Left/Right", &app.theme);
+    match p.progress.last() {
+        Some(last) => {
+            let run = if p.runs.len() > 1 {
+                format!(" of run {}", p.runs.len())
+            } else {
+                String::new()
+            };
+            (
+                " no solution yet at this step ",
+                vec![
+                    format!(
+                        "iterating: no solution yet at this step (iteration {}{run})",
+                        last.iteration
+                    ),
+                    format!(
+                        "D {:.3} m  KKT error {:.1e}  violation {:.1e}  step {:.1e}",
+                        last.distance_m, last.kkt_error, last.constraint_violation, last.step_size
+                    ),
+                ],
+                Role::Dim,
+            )
+        }
+        None => (
+            " no solution at this step ",
+            vec![
+                if p.profile.is_empty() {
+                    "no pitcher profile at this step of the recording".into()
+                } else {
+                    "no iteration recorded up to this step".into()
+                },
+                format!("{keys} steps the recording, Home/End go to its first/last step"),
+            ],
+            Role::Dim,
+        ),
+    }
+}
+
+/// What a panel without a solution says: how to get one (live), or that the step has none.
+fn no_solution(app: &App) -> &'static str {
+    if app.review.is_some() {
+        "no solution at this step"
+    } else {
+        "no solution yet: s solves"
+    }
 }
 
 /// A pitcher signal drawn against its ± limit.
@@ -353,7 +406,7 @@ pub fn snapshots(frame: &mut Frame, area: Rect, app: &App) {
     let d = &p.derived;
     let title = match &p.solution {
         Some(s) => format!("arm at k·t_r/7, t_r={:.3} s", s.t_r_s),
-        None => "arm (no solution yet: s solves)".to_string(),
+        None => format!("arm ({})", no_solution(app)),
     };
     let xs = d.snapshots.iter().flat_map(|s| s.iter().map(|p| p.0));
     let ys = d.snapshots.iter().flat_map(|s| s.iter().map(|p| p.1));
@@ -499,7 +552,7 @@ pub fn margin_lines(app: &App, width: usize) -> Vec<(String, Role, Option<f64>)>
         }
     };
     let Some(sol) = &p.solution else {
-        push("no solution yet: s solves".into(), Role::Dim, None);
+        push(no_solution(app).into(), Role::Dim, None);
         return out;
     };
     if let Some(th) = &p.throw {
