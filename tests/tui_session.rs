@@ -499,7 +499,7 @@ fn review_reevaluates_costs_after_alpha_and_cost_form_change() {
 }
 
 #[test]
-fn limit_key_changes_the_limit_and_resolves_warm() {
+fn limit_key_changes_the_limit_and_resolves() {
     let (mut live, mut app) = pitcher_session(None);
     let before = app.pitcher.solution.clone().expect("a solution");
     handle(key('l'), &mut app, &mut live).expect("key");
@@ -542,6 +542,27 @@ fn limit_key_changes_the_limit_and_resolves_warm() {
         live.engine.pitcher().map(|p| p.iterations),
         iters,
         "no solve after a failed set"
+    );
+}
+
+/// A limit changed on the command line without a solve: the status line says the solution is
+/// for the old limits (its D and margins are not the answer for Q_max 8) until the next solve.
+#[test]
+fn a_solution_for_old_limits_says_so_until_the_next_solve() {
+    let (mut live, mut app) = pitcher_session(None);
+    let s = render(&app, 80, 24);
+    assert!(!s.contains("old limits"), "{s}");
+    type_line(&mut app, &mut live, "set qmax 8");
+    let s = render(&app, 80, 24);
+    assert!(
+        s.lines().next().unwrap().contains("old limits: s solves"),
+        "{s}"
+    );
+    type_line(&mut app, &mut live, "step 1");
+    let s = render(&app, 80, 24);
+    assert!(
+        !s.contains("old limits"),
+        "a step under the new limits: {s}"
     );
 }
 

@@ -697,7 +697,11 @@ pub const TOPICS: &[Topic] = &[
                 "sweet-spot estimate from the handle end, m; absent before the first fit",
             ),
             f("next_x_m", Number, "impact coordinate of the next swing, m"),
-            f("cutoff_hz", Number, "cut-off c splitting the torque for τ_ratio (eq. 31), Hz"),
+            f(
+                "cutoff_hz",
+                Number,
+                "cut-off c splitting the torque for τ_ratio (eq. 31), Hz",
+            ),
             f(
                 "motion_id",
                 Integer,
@@ -773,7 +777,11 @@ pub const TOPICS: &[Topic] = &[
                 NumberArray,
                 "natural frequencies of the bat model, Hz",
             ),
-            f("cutoff_hz", Number, "cut-off c splitting the torque for τ_ratio (eq. 31), Hz"),
+            f(
+                "cutoff_hz",
+                Number,
+                "cut-off c splitting the torque for τ_ratio (eq. 31), Hz",
+            ),
         ],
     },
     Topic {

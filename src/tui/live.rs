@@ -367,6 +367,7 @@ impl Live {
         v.link_lengths_m = (p.profile.arm.l1_m, p.profile.arm.l2_m);
         v.solving = p.solving;
         v.status = p.last_status.clone().unwrap_or_default();
+        v.stale = p.solution_is_stale();
         v.throws = p.throws.len();
         // iterations: appended, never copied again (a new solve starts the list anew)
         if new_solve || p.progress.len() < self.seen_progress {

@@ -233,6 +233,9 @@ pub struct PitcherView {
     pub solving: bool,
     /// Last solver status ("converged", "stopped: cap" …).
     pub status: String,
+    /// The solution shown was made under other limits (changed since): its margins are
+    /// against those; the status line says so until the next solve.
+    pub stale: bool,
     /// The last throw on the rig, when it executed the solution shown.
     pub throw: Option<Arc<ThrowRecord>>,
     /// Throws in this session.
@@ -252,6 +255,7 @@ impl Default for PitcherView {
                 spring_range_rad: None,
             },
             limits_changed: false,
+            stale: false,
             exact: false,
             link_lengths_m: (f64::NAN, f64::NAN),
             solution: None,

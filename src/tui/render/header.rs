@@ -169,7 +169,14 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App) {
                 3,
                 Span::raw(if p.exact { "exact" } else { "Lp" }.to_string()),
             ));
-            if !p.solving {
+            if !p.solving && p.stale {
+                // the solution shown is for other limits: its D and margins are not the
+                // answer for the limits in force (views 2 and 6 would disagree)
+                segs.push(Segment::new(
+                    2,
+                    Span::styled("old limits: s solves", t.style(Role::Warn)),
+                ));
+            } else if !p.solving {
                 let st = if p.status.is_empty() {
                     "idle"
                 } else {
