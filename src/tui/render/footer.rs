@@ -1,6 +1,7 @@
-//! The two bottom lines: the message line (the newest message, cut to the width with a marker
-//! when it is cut or when more arrived: the full text is in the message log, `L`), and the hint
-//! bar (the essential keys first, as many as fit) or the `:` command line.
+//! The two bottom lines: the message line (the newest message, cut to the width at a word
+//! boundary, with a marker when it is cut or when more arrived: the full text is in the message
+//! log, `L`), and the hint bar (the essential keys first, as many as fit) or the `:` command
+//! line.
 //!
 //! A lost rig keeps its message on the line until it is reconnected, whatever else happens.
 //!
@@ -10,7 +11,7 @@ use crate::session::RigStatus;
 use crate::tui::app::{App, Level};
 use crate::tui::keys;
 use crate::tui::theme::{Glyph, Role, Theme};
-use crate::tui::widgets::cut;
+use crate::tui::widgets::cut_words;
 use ratatui::Frame;
 use ratatui::layout::Rect;
 use ratatui::text::{Line, Span};
@@ -68,7 +69,8 @@ pub fn message_line(
     let shown = if fits && full.chars().count() <= room {
         full
     } else {
-        cut(&full, room, t)
+        // at a word boundary: a number cut in half reads as another number
+        cut_words(&full, room, t)
     };
     Line::from(vec![
         Span::styled(shown, t.style(role_of(level))),
@@ -151,11 +153,45 @@ mod tests {
         let t = Theme::monochrome();
         let text = "hit 0.5: expected an impact coordinate x in [0, 0.3] m (the profile's range), found 0.5";
         let l = message_line(Level::Error, text, 0, 80, &t).to_string();
-        assert_eq!(l.chars().count(), 80);
-        assert!(l.ends_with("[L: full text]"), "{l}");
+        // cut before the word that does not fit (`(the`), so a little short of 80
+        assert_eq!(
+            l,
+            "error: hit 0.5: expected an impact coordinate x in [0, 0.3] m … [L: full text]"
+        );
         let l = message_line(Level::Info, "short", 2, 80, &t).to_string();
         assert_eq!(l, "short [+2 more: L]");
         let l = message_line(Level::Info, "short", 0, 80, &t).to_string();
         assert_eq!(l, "short");
+    }
+
+    #[test]
+    fn a_cut_message_never_cuts_a_number() {
+        let t = Theme::monochrome();
+        let warn = "solution: the elbow folds past 180° (q2 = -3.19 rad at t = 0.412 s): the \
+                    forearm passes through the upper arm, which the model allows and a real arm \
+                    does not";
+        let l = message_line(Level::Warn, warn, 1, 80, &t).to_string();
+        assert_eq!(
+            l,
+            "warning: solution: the elbow folds past 180° (q2 = … [+1 more, L: full text]"
+        );
+        let info = "optimiser converged: distance 13.476 m, release 11.468 m/s at 41.1° \
+                    (θ_r), 57 iterations";
+        let l = message_line(Level::Info, info, 0, 80, &t).to_string();
+        assert_eq!(
+            l,
+            "optimiser converged: distance 13.476 m, release 11.468 m/s at … [L: full text]"
+        );
+        // at every width: the words shown are the message's own, whole
+        for w in 20..120 {
+            let l = message_line(Level::Info, info, 0, w, &t).to_string();
+            assert!(l.chars().count() <= w, "{w}: {l}");
+            if let Some((kept, _)) = l.split_once(" … [") {
+                assert!(
+                    info.starts_with(kept) && info[kept.len()..].starts_with(' '),
+                    "{l}"
+                );
+            }
+        }
     }
 }

@@ -127,6 +127,33 @@ pub fn cut(s: &str, width: usize, theme: &Theme) -> String {
     out
 }
 
+/// `s` cut to `width` characters at a word boundary, with ` …` when cut: the words that fit
+/// are kept whole and the first one that does not is dropped, so a number is never cut into a
+/// different one (`41.1°` shown as `41…`). Only a first word wider than `width` is cut inside.
+pub fn cut_words(s: &str, width: usize, theme: &Theme) -> String {
+    if s.chars().count() <= width {
+        return s.to_string();
+    }
+    let ell = theme.glyph(Glyph::Ellipsis);
+    let tail = 1 + ell.chars().count();
+    // byte index where the last word that fits (with ` …` after it) ends
+    let mut end = None;
+    let mut in_word = false;
+    for (n, (i, ch)) in s.char_indices().enumerate() {
+        if ch.is_whitespace() && in_word {
+            if n + tail > width {
+                break;
+            }
+            end = Some(i);
+        }
+        in_word = !ch.is_whitespace();
+    }
+    match end {
+        Some(e) => format!("{} {ell}", &s[..e]),
+        None => cut(s, width, theme),
+    }
+}
+
 /// A tab bar on the first row of `area`; returns the rest. When the names do not all fit,
 /// the selected tab keeps its name and the others show their key only.
 pub fn tab_bar(
@@ -243,6 +270,29 @@ mod tests {
         assert_eq!(s(2), "R…");
         assert_eq!(cut("abcdef", 4, &t), "abc…");
         assert_eq!(cut("abc", 4, &t), "abc");
+    }
+
+    #[test]
+    fn cut_words_never_cuts_inside_a_word() {
+        let t = Theme::monochrome();
+        let s = "release 11.468 m/s at 41.1°, elbow q2 = -3.19 rad";
+        assert_eq!(cut_words(s, 80, &t), s);
+        assert_eq!(cut_words(s, 26, &t), "release 11.468 m/s at …");
+        assert_eq!(cut_words(s, 24, &t), "release 11.468 m/s at …");
+        assert_eq!(cut_words(s, 23, &t), "release 11.468 m/s at …");
+        assert_eq!(cut_words(s, 22, &t), "release 11.468 m/s …");
+        // a first word wider than the line has no boundary to cut at
+        assert_eq!(cut_words("abcdef gh", 4, &t), "abc…");
+        let ell = t.glyph(Glyph::Ellipsis);
+        for w in 0..s.chars().count() {
+            let c = cut_words(s, w, &t);
+            assert!(c.chars().count() <= w.max(ell.chars().count()), "{w}: {c}");
+            // what is kept is whole words of the text, in place
+            if let Some(kept) = c.strip_suffix(&format!(" {ell}")) {
+                assert!(s.starts_with(kept), "{w}: {c}");
+                assert!(s[kept.len()..].starts_with(' '), "{w}: {c}");
+            }
+        }
     }
 
     #[test]
