@@ -242,6 +242,11 @@ fn every_plot_has_its_axis_units_at_80x24_and_40x12() {
     // the spectrum's cut-off in Hz, integer iteration ticks
     app.tab[0] = 1;
     assert!(render(&app, 80, 24).contains("cut-off 300 Hz"));
+    // after `set cutoff`, the shown hit keeps the cut-off it was computed with
+    app.hitter.cutoff_hz = 250.0;
+    let s = render(&app, 80, 24);
+    assert!(s.contains("cut-off 300 Hz (now 250)"), "{s}");
+    app.hitter.cutoff_hz = 300.0;
     app.screen = Screen::Pitcher;
     app.tab[1] = 6;
     let s = render(&app, 80, 24);

@@ -13,6 +13,7 @@ use swinglab::tui::app::{App, Screen};
 use swinglab::tui::live::Live;
 use swinglab::tui::runtime::{Msg, Shell, handle};
 use swinglab::tui::theme::Theme;
+use swinglab::tui::widgets::plot::fmt_num;
 use swinglab::tui::{draw, review};
 
 fn render(app: &App, w: u16, h: u16) -> String {
@@ -215,6 +216,22 @@ fn selecting_a_hit_shows_its_signals() {
     handle_key(&mut app, '2');
     let s = render(&app, 80, 24);
     assert!(s.contains("torque spectrum, swing 3"), "{s}");
+}
+
+#[test]
+fn the_spectrum_shows_the_cut_off_its_hit_was_computed_with() {
+    let (mut live, mut app) = hitter_session(None);
+    let before = app.hitter.cutoff_hz;
+    assert!(before > 0.0 && (before - 30.0).abs() > 0.1, "{before}");
+    type_line(&mut app, &mut live, "set cutoff 30");
+    handle_key(&mut app, '2');
+    let s = render(&app, 80, 24);
+    let was = format!("cut-off {} Hz (now 30.0)", fmt_num(before));
+    assert!(s.contains(&was), "{was}:\n{s}");
+    // a hit taken after the change is shown with the new one
+    press(key('s'), &mut app, &mut live);
+    let s = render(&app, 80, 24);
+    assert!(s.contains("cut-off 30.0 Hz") && !s.contains("(now"), "{s}");
 }
 
 #[test]

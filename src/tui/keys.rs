@@ -259,7 +259,7 @@ pub const KEYMAP: &[Binding] = &[
         "c",
         Ctx::Hitter,
         A::Prompt("set cutoff "),
-        "set the jerk filter's cut-off (Hz)",
+        "set the τ_ratio band split c (Hz, eq. 31)",
         Some((5, "cut-off")),
     ),
     b(

@@ -341,6 +341,7 @@ impl Live {
                 angle_rad: r.angle_rad.clone(),
                 freq_hz: r.spectrum_freq_hz.clone(),
                 power: r.spectrum_power.clone(),
+                cutoff_hz: r.cutoff_hz,
             });
         }
         self.seen_hits = ptrs;

@@ -402,7 +402,8 @@ impl Review {
                     sig.freq_hz = fvec(&v, "freq_hz");
                     sig.power = fvec(&v, "power");
                     hv.modes_hz = fvec(&v, "modal_frequencies_hz");
-                    hv.cutoff_hz = f(&v, "cutoff_hz");
+                    sig.cutoff_hz = f(&v, "cutoff_hz");
+                    hv.cutoff_hz = sig.cutoff_hz;
                 }
             }
             hv.signals[s] = sig;

@@ -55,6 +55,7 @@ pub fn sample_app(theme: Theme) -> App {
             angle_rad: angle,
             freq_hz: freq,
             power,
+            cutoff_hz: 300.0,
         });
     }
     h.fit = Some(FitSummary {

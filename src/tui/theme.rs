@@ -42,7 +42,7 @@ pub enum Role {
     Limit,
     /// Modal frequencies.
     Mode,
-    /// The filter cut-off.
+    /// The cut-off c of τ_ratio's band split.
     Cutoff,
     /// Predicted minimum / next planned hit.
     Target,

@@ -37,6 +37,8 @@ pub struct HitSignals {
     pub angle_rad: Vec<f64>,
     pub freq_hz: Vec<f64>,
     pub power: Vec<f64>,
+    /// The cut-off this hit's τ_ratio was computed with (Hz; 0 when not known).
+    pub cutoff_hz: f64,
 }
 
 /// The fitted cubic at x (Horner; eq. 38 as the hitter module writes it, ζ1 x³ + … + ζ4).
@@ -54,6 +56,7 @@ pub struct HitterView {
     pub alpha: f64,
     /// How τ_ratio enters the cost: `inverse` or `paper` (the engine's `set cost`).
     pub cost_form: String,
+    /// The cut-off in force now (Hz): later hits use it; each hit keeps its own.
     pub cutoff_hz: f64,
     pub modes_hz: Vec<f64>,
     pub hits: Vec<HitRow>,
@@ -132,6 +135,17 @@ fn zip_t(t_s: &[f64], v: &[f64]) -> Vec<(f64, f64)> {
 impl HitterView {
     /// Recomputes the derived plot data for the hit `shown` (its signals and spectrum); call
     /// after changing the fields or the selection.
+    /// The cut-off the shown hit's τ_ratio was computed with (the setting when no hit is shown
+    /// or its cut-off is not known).
+    pub fn shown_cutoff_hz(&self) -> f64 {
+        self.derived
+            .shown
+            .and_then(|i| self.signals.get(i))
+            .map(|s| s.cutoff_hz)
+            .filter(|c| *c > 0.0)
+            .unwrap_or(self.cutoff_hz)
+    }
+
     pub fn prepare(&mut self, shown: Option<usize>) {
         let x_end = self.range_length_m.max(1e-9);
         let mut d = HitterDerived {

@@ -58,7 +58,7 @@ pub fn lines(app: &App, width: usize) -> Vec<Line<'static>> {
                 ),
                 "hit table: * = the hit with the lowest cost H so far (not the fit's minimum)"
                     .into(),
-                "spectrum: f1, f2 … the bat's modes, c the jerk filter's cut-off (Hz)".into(),
+                "spectrum: f1, f2 … the bat's modes, c the hit's τ_ratio band split (Hz)".into(),
             ],
         ),
         Screen::Pitcher => {

@@ -139,7 +139,8 @@ pub fn cost(frame: &mut Frame, area: Rect, app: &App) {
     plot::render(frame, area, &p, th);
 }
 
-/// Torque power spectrum of the selected hit, log scale, modal frequencies and cut-off marked.
+/// Torque power spectrum of the selected hit, log scale, modal frequencies and the cut-off its
+/// τ_ratio was computed with marked (and the current setting named when it differs).
 pub fn spectrum(frame: &mut Frame, area: Rect, app: &App) {
     let h = &app.hitter;
     let th = &app.theme;
@@ -154,7 +155,9 @@ pub fn spectrum(frame: &mut Frame, area: Rect, app: &App) {
         .copied()
         .unwrap_or(0.0);
     let fmax_data = data.last().map_or(0.0, |p| p.0);
-    let mut f_hi = (4.0 * h.cutoff_hz).max(1.2 * third).max(1.0);
+    // the hit's own cut-off: the setting may have changed since it was taken
+    let cutoff_hz = h.shown_cutoff_hz();
+    let mut f_hi = (4.0 * cutoff_hz).max(1.2 * third).max(1.0);
     if fmax_data > 0.0 {
         f_hi = f_hi.min(fmax_data);
     }
@@ -176,17 +179,14 @@ pub fn spectrum(frame: &mut Frame, area: Rect, app: &App) {
             role: Role::Mode,
         });
     }
-    if h.cutoff_hz > 0.0 {
-        series.push(
-            Series::vline(
-                format!("cut-off {} Hz", fmt_num(h.cutoff_hz)),
-                h.cutoff_hz,
-                Role::Cutoff,
-            )
-            .marker(th.vline_marker()),
-        );
+    if cutoff_hz > 0.0 {
+        let mut name = format!("cut-off {} Hz", fmt_num(cutoff_hz));
+        if h.cutoff_hz > 0.0 && fmt_num(h.cutoff_hz) != fmt_num(cutoff_hz) {
+            name.push_str(&format!(" (now {})", fmt_num(h.cutoff_hz)));
+        }
+        series.push(Series::vline(name, cutoff_hz, Role::Cutoff).marker(th.vline_marker()));
         labels.push(Label {
-            x: h.cutoff_hz,
+            x: cutoff_hz,
             y: yb[0] + (yb[1] - yb[0]) * 0.5,
             text: "c".into(),
             role: Role::Cutoff,
