@@ -4,10 +4,12 @@
 use super::keys::{self, Action, Ctx};
 pub use super::log::Level;
 use super::log::Log;
+use super::render;
 use super::theme::Theme;
 use super::view::{HitterView, PitcherView};
 use crate::session::RigStatus;
 use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
+use ratatui::layout::Rect;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -228,6 +230,9 @@ pub struct App {
     /// each frame; tests leave them `None` and see no times).
     pub started: Option<Instant>,
     pub now: Option<Instant>,
+    /// The frame's size when it was last drawn (set by the runner), to which the overlays'
+    /// scroll is clamped; `None` before the first frame (no upper clamp).
+    pub frame_area: Option<Rect>,
     pub quit: bool,
     /// Test hook (`SWINGLAB_TUI_TEST_PANIC=KEY[:thread]`): this key panics, on the main thread
     /// or in a spawned thread, so tests can check that a panic restores the terminal and
@@ -381,34 +386,39 @@ impl App {
             return Vec::new();
         }
         match self.overlay.clone() {
+            // the scroll is clamped to what the last frame can show, so that one key in the
+            // other direction always moves
             Some(Overlay::Help { scroll }) => {
-                self.overlay = match key.code {
-                    KeyCode::Up => Some(Overlay::Help {
-                        scroll: scroll.saturating_sub(1),
-                    }),
-                    KeyCode::Down => Some(Overlay::Help { scroll: scroll + 1 }),
-                    KeyCode::PageUp => Some(Overlay::Help {
-                        scroll: scroll.saturating_sub(10),
-                    }),
-                    KeyCode::PageDown => Some(Overlay::Help {
-                        scroll: scroll + 10,
-                    }),
+                let next = match key.code {
+                    KeyCode::Up => Some(scroll.saturating_sub(1)),
+                    KeyCode::Down => Some(scroll.saturating_add(1)),
+                    KeyCode::PageUp => Some(scroll.saturating_sub(10)),
+                    KeyCode::PageDown => Some(scroll.saturating_add(10)),
                     _ => None,
                 };
+                let max = self
+                    .frame_area
+                    .map_or(u16::MAX, |a| render::help::max_scroll(self, a));
+                self.overlay = next.map(|s| Overlay::Help { scroll: s.min(max) });
                 return Vec::new();
             }
             Some(Overlay::Log { scroll }) => {
+                let max = self
+                    .frame_area
+                    .map_or(usize::MAX / 2, |a| render::log::max_scroll(self, a));
                 let next = match keys::lookup(Ctx::Log, &key) {
-                    Some(Action::SelectPrev) => Some(scroll + 1),
+                    Some(Action::SelectPrev) => Some(scroll.saturating_add(1)),
                     Some(Action::SelectNext) => Some(scroll.saturating_sub(1)),
-                    Some(Action::Jump(n)) if n < 0 => Some(scroll + n.unsigned_abs() as usize),
+                    Some(Action::Jump(n)) if n < 0 => {
+                        Some(scroll.saturating_add(n.unsigned_abs() as usize))
+                    }
                     Some(Action::Jump(n)) => Some(scroll.saturating_sub(n as usize)),
-                    Some(Action::SelectFirst) => Some(usize::MAX / 2),
+                    Some(Action::SelectFirst) => Some(max),
                     Some(Action::SelectLast) => Some(0),
                     Some(Action::Back) => None,
                     _ => Some(scroll),
                 };
-                self.overlay = next.map(|scroll| Overlay::Log { scroll });
+                self.overlay = next.map(|s| Overlay::Log { scroll: s.min(max) });
                 return Vec::new();
             }
             Some(Overlay::Confirm(c)) => {
@@ -808,6 +818,79 @@ mod tests {
             modifiers: KeyModifiers::CONTROL,
             ..press(KeyCode::Char('c'))
         }
+    }
+
+    /// An app at the design size, drawn once (the runner's part: the frame's size).
+    fn app_80x24() -> App {
+        App {
+            frame_area: Some(Rect::new(0, 0, 80, 24)),
+            ..Default::default()
+        }
+    }
+
+    fn log_scroll(app: &App) -> usize {
+        match app.overlay {
+            Some(Overlay::Log { scroll }) => scroll,
+            ref o => panic!("log not open: {o:?}"),
+        }
+    }
+
+    #[test]
+    fn log_scroll_stays_in_range_so_the_other_way_always_moves() {
+        let mut app = app_80x24();
+        for i in 0..37 {
+            app.say(Level::Info, format!("notice {i}"));
+        }
+        let max = render::log::max_scroll(&app, app.frame_area.unwrap());
+        assert!(max > 10, "{max}");
+        app.on_key(press(KeyCode::Char('L')));
+        // Home: the oldest line on top; Down and PgDn move from there at once
+        app.on_key(press(KeyCode::Home));
+        assert_eq!(log_scroll(&app), max);
+        app.on_key(press(KeyCode::Up));
+        assert_eq!(log_scroll(&app), max);
+        app.on_key(press(KeyCode::Down));
+        assert_eq!(log_scroll(&app), max - 1);
+        app.on_key(press(KeyCode::Home));
+        app.on_key(press(KeyCode::PageDown));
+        assert_eq!(log_scroll(&app), max - 10);
+        // PgUp past the top from the bottom, then one PgDn
+        app.on_key(press(KeyCode::End));
+        for _ in 0..3 {
+            app.on_key(press(KeyCode::PageUp));
+        }
+        assert_eq!(log_scroll(&app), max);
+        app.on_key(press(KeyCode::PageDown));
+        assert_eq!(log_scroll(&app), max - 10);
+        // past the bottom
+        app.on_key(press(KeyCode::End));
+        app.on_key(press(KeyCode::Down));
+        app.on_key(press(KeyCode::PageDown));
+        app.on_key(press(KeyCode::Up));
+        assert_eq!(log_scroll(&app), 1);
+    }
+
+    #[test]
+    fn help_scroll_stays_in_range_so_up_moves_after_too_many_downs() {
+        let mut app = app_80x24();
+        let max = render::help::max_scroll(&app, app.frame_area.unwrap());
+        assert!(max > 0 && max < 15, "{max}");
+        app.on_key(press(KeyCode::Char('?')));
+        for _ in 0..15 {
+            app.on_key(press(KeyCode::Down));
+        }
+        assert_eq!(app.overlay, Some(Overlay::Help { scroll: max }));
+        app.on_key(press(KeyCode::Up));
+        assert_eq!(app.overlay, Some(Overlay::Help { scroll: max - 1 }));
+        app.on_key(press(KeyCode::PageDown));
+        assert_eq!(app.overlay, Some(Overlay::Help { scroll: max }));
+        // past the top
+        for _ in 0..3 {
+            app.on_key(press(KeyCode::PageUp));
+        }
+        app.on_key(press(KeyCode::Up));
+        app.on_key(press(KeyCode::Down));
+        assert_eq!(app.overlay, Some(Overlay::Help { scroll: 1 }));
     }
 
     #[test]

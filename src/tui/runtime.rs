@@ -103,7 +103,10 @@ pub fn run_loop<B: Backend>(
         let now = Instant::now();
         app.now = Some(now);
         terminal
-            .draw(|f| draw(f, app))
+            .draw(|f| {
+                app.frame_area = Some(f.area());
+                draw(f, app)
+            })
             .map_err(|e| anyhow::anyhow!("drawing failed: {e}"))?;
         Ok(now)
     };

@@ -79,13 +79,24 @@ pub fn lines(app: &App, width: usize) -> Vec<Line<'static>> {
     out
 }
 
+/// The overlay's box in a frame of this size and its lines.
+fn layout(app: &App, area: Rect) -> (Rect, Vec<Line<'static>>) {
+    let w = area.width.saturating_sub(2).min(100);
+    let lines = lines(app, w.saturating_sub(2) as usize);
+    let h = (lines.len() as u16 + 2).min(area.height);
+    (centered(area, w, h), lines)
+}
+
+/// The largest scroll (rows) in a frame of this size: the last line at the bottom. The key
+/// handling clamps to it.
+pub fn max_scroll(app: &App, area: Rect) -> u16 {
+    let (r, lines) = layout(app, area);
+    (lines.len() as u16).saturating_sub(r.height.saturating_sub(2))
+}
+
 pub fn render(frame: &mut Frame, area: Rect, app: &App, scroll: u16) {
     let t = &app.theme;
-    let w = area.width.saturating_sub(2).min(100);
-    let inner_w = w.saturating_sub(2) as usize;
-    let lines = lines(app, inner_w);
-    let h = (lines.len() as u16 + 2).min(area.height);
-    let r = centered(area, w, h);
+    let (r, lines) = layout(app, area);
     if r.width < 3 || r.height < 3 {
         return;
     }

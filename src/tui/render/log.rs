@@ -54,13 +54,28 @@ pub fn lines(app: &App, width: usize) -> Vec<Line<'static>> {
     out
 }
 
+/// Rows of text inside the overlay's frame, and the width its lines are wrapped to.
+fn inner(area: Rect) -> (usize, usize) {
+    (
+        area.height.saturating_sub(2) as usize,
+        area.width.saturating_sub(2) as usize,
+    )
+}
+
+/// The largest scroll (lines up from the newest) in a frame of this size: the oldest line at
+/// the top. The key handling clamps to it.
+pub fn max_scroll(app: &App, area: Rect) -> usize {
+    let (rows, width) = inner(area);
+    lines(app, width).len().saturating_sub(rows)
+}
+
 pub fn render(frame: &mut Frame, area: Rect, app: &App, scroll: usize) {
     let t = &app.theme;
     if area.width < 4 || area.height < 3 {
         return;
     }
-    let lines = lines(app, area.width.saturating_sub(2) as usize);
-    let rows = (area.height - 2) as usize;
+    let (rows, width) = inner(area);
+    let lines = lines(app, width);
     let max = lines.len().saturating_sub(rows);
     let from_bottom = scroll.min(max);
     let top = max - from_bottom;
