@@ -244,6 +244,14 @@ fn bad_command_line_is_reported_not_fatal() {
         msg.1.starts_with("command line:1:7:") && msg.1.contains("`x`"),
         "{msg:?}"
     );
+    // an unknown command: the console's own commands are listed with the script's
+    type_line(&mut app, &mut live, "foo");
+    let msg = app.message.clone().expect("an error message");
+    assert!(
+        msg.1.starts_with("command line:1:1: unknown command `foo`")
+            && msg.1.ends_with("rig, expect, log, help, quit"),
+        "{msg:?}"
+    );
     type_line(&mut app, &mut live, "expect swings == 5");
     let msg = app.message.clone().expect("expect result");
     assert!(msg.1.contains("ok (actual 5)"), "{msg:?}");

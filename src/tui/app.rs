@@ -7,7 +7,10 @@ use super::log::Log;
 use super::render;
 use super::theme::Theme;
 use super::view::{HitterView, PitcherView};
+use crate::profile::show;
 use crate::session::RigStatus;
+use crate::session::command::{COMMAND_WORDS, words};
+use crate::session::script::ScriptError;
 use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
 use ratatui::layout::Rect;
 use std::path::{Path, PathBuf};
@@ -245,6 +248,50 @@ pub const HITTER_TABS: [&str; 4] = ["Cost", "Spectrum", "Signals", "Hits"];
 pub const PITCHER_TABS: [&str; 7] = [
     "Torque", "Speed", "Power", "Angles", "Arm", "Margins", "Solver",
 ];
+
+/// The `:` line's own commands (also `q`, `?` and `messages`); every other line is a line of
+/// the script language.
+pub const CONSOLE_COMMANDS: &[&str] = &["log", "help", "quit"];
+const CONSOLE_ALIASES: &[&str] = &["q", "?", "messages"];
+
+/// The script name in the errors of a `:` line (`command line:1:7: …`).
+pub const COMMAND_LINE: &str = "command line";
+
+/// The error of a `:` line that the script parser, which knows only its own commands, would
+/// misreport: an unknown first word (the error lists the console's commands too), or a console
+/// command with more after it.
+fn console_error(line: &str) -> Option<String> {
+    let code = line.split('#').next().unwrap_or("");
+    let ws = words(code);
+    let &(c0, head) = ws.first()?;
+    if head == "expect" || COMMAND_WORDS.contains(&head) {
+        return None;
+    }
+    let (column, message) = if CONSOLE_COMMANDS.contains(&head) || CONSOLE_ALIASES.contains(&head) {
+        let &(c, next) = ws.get(1)?;
+        let m = format!(
+            "expected the end of the line after `{}`, found `{}`",
+            show(head),
+            show(next)
+        );
+        (c, m)
+    } else {
+        let m = format!(
+            "unknown command `{}`: expected one of {}, expect, {}",
+            show(head),
+            COMMAND_WORDS.join(", "),
+            CONSOLE_COMMANDS.join(", ")
+        );
+        (c0, m)
+    };
+    let e = ScriptError {
+        script: COMMAND_LINE.into(),
+        line: 1,
+        column,
+        message,
+    };
+    Some(e.to_string())
+}
 
 fn same_file(a: &Path, b: &Path) -> bool {
     a == b
@@ -738,11 +785,16 @@ impl App {
                     if self.history.last() != Some(&line) {
                         self.history.push(line.clone());
                     }
+                    // the console's own commands (CONSOLE_COMMANDS, with their aliases)
                     match line.as_str() {
                         "q" | "quit" => return self.on_action(Action::Quit),
                         "help" | "?" => return self.on_action(Action::Help),
                         "log" | "messages" => return self.on_action(Action::Log),
                         _ => {}
+                    }
+                    if let Some(e) = console_error(&line) {
+                        self.say(Level::Error, e);
+                        return Vec::new();
                     }
                     // one script of two lines: the second runs only if the first succeeds
                     return vec![Request::Script(match then {
@@ -891,6 +943,31 @@ mod tests {
         app.on_key(press(KeyCode::Up));
         app.on_key(press(KeyCode::Down));
         assert_eq!(app.overlay, Some(Overlay::Help { scroll: 1 }));
+    }
+
+    #[test]
+    fn an_unknown_command_lists_the_consoles_own_too() {
+        let mut app = App::default();
+        for c in ":foo 3".chars() {
+            app.on_key(press(KeyCode::Char(c)));
+        }
+        assert!(app.on_key(press(KeyCode::Enter)).is_empty());
+        let (level, text) = app.message.clone().expect("an error");
+        assert_eq!(level, Level::Error);
+        assert!(
+            text.starts_with("command line:1:1: unknown command `foo`: expected one of profile,")
+                && text.ends_with("rig, expect, log, help, quit"),
+            "{text}"
+        );
+        // a console command takes nothing after it
+        assert_eq!(
+            console_error("log 3").as_deref(),
+            Some("command line:1:5: expected the end of the line after `log`, found `3`")
+        );
+        // script lines go to the script language
+        for line in ["swing 3", "expect swings == 1", "# a comment", "swing x"] {
+            assert_eq!(console_error(line), None, "{line}");
+        }
     }
 
     #[test]

@@ -11,7 +11,7 @@
 //! is not touched; new iterations are appended (never the whole list again); the solution and
 //! the throws are shared by `Arc`, not copied. Nothing is computed here.
 
-use super::app::{Activity, App, Level, Request, Screen};
+use super::app::{Activity, App, COMMAND_LINE, Level, Request, Screen};
 use super::runtime::{Msg, Shell};
 use super::view::{HitRow, HitSignals};
 use crate::hitter::StopReason;
@@ -159,7 +159,7 @@ impl Live {
     /// on the message line. Unlike a headless script the console does not wait for long work:
     /// its progress arrives through the waker.
     pub fn run_line(&mut self, line: &str, app: &mut App) {
-        let parsed = match script::parse("command line", line) {
+        let parsed = match script::parse(COMMAND_LINE, line) {
             Ok(s) => s,
             Err(e) => {
                 app.say(Level::Error, e.to_string());
