@@ -13,6 +13,7 @@ use swinglab::tui::app::{App, Screen};
 use swinglab::tui::live::Live;
 use swinglab::tui::runtime::{Msg, Shell, handle};
 use swinglab::tui::theme::Theme;
+use swinglab::tui::widgets::plot::fmt_num;
 use swinglab::tui::{draw, review};
 
 fn render(app: &App, w: u16, h: u16) -> String {
@@ -218,6 +219,22 @@ fn selecting_a_hit_shows_its_signals() {
 }
 
 #[test]
+fn the_spectrum_shows_the_cut_off_its_hit_was_computed_with() {
+    let (mut live, mut app) = hitter_session(None);
+    let before = app.hitter.cutoff_hz;
+    assert!(before > 0.0 && (before - 30.0).abs() > 0.1, "{before}");
+    type_line(&mut app, &mut live, "set cutoff 30");
+    handle_key(&mut app, '2');
+    let s = render(&app, 80, 24);
+    let was = format!("cut-off {} Hz (now 30.0)", fmt_num(before));
+    assert!(s.contains(&was), "{was}:\n{s}");
+    // a hit taken after the change is shown with the new one
+    press(key('s'), &mut app, &mut live);
+    let s = render(&app, 80, 24);
+    assert!(s.contains("cut-off 30.0 Hz") && !s.contains("(now"), "{s}");
+}
+
+#[test]
 fn bad_command_line_is_reported_not_fatal() {
     let (mut live, mut app) = hitter_session(None);
     type_line(&mut app, &mut live, "swing x");
@@ -225,6 +242,14 @@ fn bad_command_line_is_reported_not_fatal() {
     // SCRIPT:LINE:COLUMN as the script language reports it
     assert!(
         msg.1.starts_with("command line:1:7:") && msg.1.contains("`x`"),
+        "{msg:?}"
+    );
+    // an unknown command: the console's own commands are listed with the script's
+    type_line(&mut app, &mut live, "foo");
+    let msg = app.message.clone().expect("an error message");
+    assert!(
+        msg.1.starts_with("command line:1:1: unknown command `foo`")
+            && msg.1.ends_with("rig, expect, log, help, quit"),
         "{msg:?}"
     );
     type_line(&mut app, &mut live, "expect swings == 5");

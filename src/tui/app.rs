@@ -4,10 +4,15 @@
 use super::keys::{self, Action, Ctx};
 pub use super::log::Level;
 use super::log::Log;
+use super::render;
 use super::theme::Theme;
 use super::view::{HitterView, PitcherView};
+use crate::profile::show;
 use crate::session::RigStatus;
+use crate::session::command::{COMMAND_WORDS, words};
+use crate::session::script::ScriptError;
 use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
+use ratatui::layout::Rect;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -228,6 +233,9 @@ pub struct App {
     /// each frame; tests leave them `None` and see no times).
     pub started: Option<Instant>,
     pub now: Option<Instant>,
+    /// The frame's size when it was last drawn (set by the runner), to which the overlays'
+    /// scroll is clamped; `None` before the first frame (no upper clamp).
+    pub frame_area: Option<Rect>,
     pub quit: bool,
     /// Test hook (`SWINGLAB_TUI_TEST_PANIC=KEY[:thread]`): this key panics, on the main thread
     /// or in a spawned thread, so tests can check that a panic restores the terminal and
@@ -240,6 +248,50 @@ pub const HITTER_TABS: [&str; 4] = ["Cost", "Spectrum", "Signals", "Hits"];
 pub const PITCHER_TABS: [&str; 7] = [
     "Torque", "Speed", "Power", "Angles", "Arm", "Margins", "Solver",
 ];
+
+/// The `:` line's own commands (also `q`, `?` and `messages`); every other line is a line of
+/// the script language.
+pub const CONSOLE_COMMANDS: &[&str] = &["log", "help", "quit"];
+const CONSOLE_ALIASES: &[&str] = &["q", "?", "messages"];
+
+/// The script name in the errors of a `:` line (`command line:1:7: …`).
+pub const COMMAND_LINE: &str = "command line";
+
+/// The error of a `:` line that the script parser, which knows only its own commands, would
+/// misreport: an unknown first word (the error lists the console's commands too), or a console
+/// command with more after it.
+fn console_error(line: &str) -> Option<String> {
+    let code = line.split('#').next().unwrap_or("");
+    let ws = words(code);
+    let &(c0, head) = ws.first()?;
+    if head == "expect" || COMMAND_WORDS.contains(&head) {
+        return None;
+    }
+    let (column, message) = if CONSOLE_COMMANDS.contains(&head) || CONSOLE_ALIASES.contains(&head) {
+        let &(c, next) = ws.get(1)?;
+        let m = format!(
+            "expected the end of the line after `{}`, found `{}`",
+            show(head),
+            show(next)
+        );
+        (c, m)
+    } else {
+        let m = format!(
+            "unknown command `{}`: expected one of {}, expect, {}",
+            show(head),
+            COMMAND_WORDS.join(", "),
+            CONSOLE_COMMANDS.join(", ")
+        );
+        (c0, m)
+    };
+    let e = ScriptError {
+        script: COMMAND_LINE.into(),
+        line: 1,
+        column,
+        message,
+    };
+    Some(e.to_string())
+}
 
 fn same_file(a: &Path, b: &Path) -> bool {
     a == b
@@ -381,34 +433,39 @@ impl App {
             return Vec::new();
         }
         match self.overlay.clone() {
+            // the scroll is clamped to what the last frame can show, so that one key in the
+            // other direction always moves
             Some(Overlay::Help { scroll }) => {
-                self.overlay = match key.code {
-                    KeyCode::Up => Some(Overlay::Help {
-                        scroll: scroll.saturating_sub(1),
-                    }),
-                    KeyCode::Down => Some(Overlay::Help { scroll: scroll + 1 }),
-                    KeyCode::PageUp => Some(Overlay::Help {
-                        scroll: scroll.saturating_sub(10),
-                    }),
-                    KeyCode::PageDown => Some(Overlay::Help {
-                        scroll: scroll + 10,
-                    }),
+                let next = match key.code {
+                    KeyCode::Up => Some(scroll.saturating_sub(1)),
+                    KeyCode::Down => Some(scroll.saturating_add(1)),
+                    KeyCode::PageUp => Some(scroll.saturating_sub(10)),
+                    KeyCode::PageDown => Some(scroll.saturating_add(10)),
                     _ => None,
                 };
+                let max = self
+                    .frame_area
+                    .map_or(u16::MAX, |a| render::help::max_scroll(self, a));
+                self.overlay = next.map(|s| Overlay::Help { scroll: s.min(max) });
                 return Vec::new();
             }
             Some(Overlay::Log { scroll }) => {
+                let max = self
+                    .frame_area
+                    .map_or(usize::MAX / 2, |a| render::log::max_scroll(self, a));
                 let next = match keys::lookup(Ctx::Log, &key) {
-                    Some(Action::SelectPrev) => Some(scroll + 1),
+                    Some(Action::SelectPrev) => Some(scroll.saturating_add(1)),
                     Some(Action::SelectNext) => Some(scroll.saturating_sub(1)),
-                    Some(Action::Jump(n)) if n < 0 => Some(scroll + n.unsigned_abs() as usize),
+                    Some(Action::Jump(n)) if n < 0 => {
+                        Some(scroll.saturating_add(n.unsigned_abs() as usize))
+                    }
                     Some(Action::Jump(n)) => Some(scroll.saturating_sub(n as usize)),
-                    Some(Action::SelectFirst) => Some(usize::MAX / 2),
+                    Some(Action::SelectFirst) => Some(max),
                     Some(Action::SelectLast) => Some(0),
                     Some(Action::Back) => None,
                     _ => Some(scroll),
                 };
-                self.overlay = next.map(|scroll| Overlay::Log { scroll });
+                self.overlay = next.map(|s| Overlay::Log { scroll: s.min(max) });
                 return Vec::new();
             }
             Some(Overlay::Confirm(c)) => {
@@ -746,11 +803,16 @@ impl App {
                     if self.history.last() != Some(&line) {
                         self.history.push(line.clone());
                     }
+                    // the console's own commands (CONSOLE_COMMANDS, with their aliases)
                     match line.as_str() {
                         "q" | "quit" => return self.on_action(Action::Quit),
                         "help" | "?" => return self.on_action(Action::Help),
                         "log" | "messages" => return self.on_action(Action::Log),
                         _ => {}
+                    }
+                    if let Some(e) = console_error(&line) {
+                        self.say(Level::Error, e);
+                        return Vec::new();
                     }
                     // one script of two lines: the second runs only if the first succeeds
                     return vec![Request::Script(match then {
@@ -825,6 +887,104 @@ mod tests {
         KeyEvent {
             modifiers: KeyModifiers::CONTROL,
             ..press(KeyCode::Char('c'))
+        }
+    }
+
+    /// An app at the design size, drawn once (the runner's part: the frame's size).
+    fn app_80x24() -> App {
+        App {
+            frame_area: Some(Rect::new(0, 0, 80, 24)),
+            ..Default::default()
+        }
+    }
+
+    fn log_scroll(app: &App) -> usize {
+        match app.overlay {
+            Some(Overlay::Log { scroll }) => scroll,
+            ref o => panic!("log not open: {o:?}"),
+        }
+    }
+
+    #[test]
+    fn log_scroll_stays_in_range_so_the_other_way_always_moves() {
+        let mut app = app_80x24();
+        for i in 0..37 {
+            app.say(Level::Info, format!("notice {i}"));
+        }
+        let max = render::log::max_scroll(&app, app.frame_area.unwrap());
+        assert!(max > 10, "{max}");
+        app.on_key(press(KeyCode::Char('L')));
+        // Home: the oldest line on top; Down and PgDn move from there at once
+        app.on_key(press(KeyCode::Home));
+        assert_eq!(log_scroll(&app), max);
+        app.on_key(press(KeyCode::Up));
+        assert_eq!(log_scroll(&app), max);
+        app.on_key(press(KeyCode::Down));
+        assert_eq!(log_scroll(&app), max - 1);
+        app.on_key(press(KeyCode::Home));
+        app.on_key(press(KeyCode::PageDown));
+        assert_eq!(log_scroll(&app), max - 10);
+        // PgUp past the top from the bottom, then one PgDn
+        app.on_key(press(KeyCode::End));
+        for _ in 0..3 {
+            app.on_key(press(KeyCode::PageUp));
+        }
+        assert_eq!(log_scroll(&app), max);
+        app.on_key(press(KeyCode::PageDown));
+        assert_eq!(log_scroll(&app), max - 10);
+        // past the bottom
+        app.on_key(press(KeyCode::End));
+        app.on_key(press(KeyCode::Down));
+        app.on_key(press(KeyCode::PageDown));
+        app.on_key(press(KeyCode::Up));
+        assert_eq!(log_scroll(&app), 1);
+    }
+
+    #[test]
+    fn help_scroll_stays_in_range_so_up_moves_after_too_many_downs() {
+        let mut app = app_80x24();
+        let max = render::help::max_scroll(&app, app.frame_area.unwrap());
+        assert!(max > 0 && max < 15, "{max}");
+        app.on_key(press(KeyCode::Char('?')));
+        for _ in 0..15 {
+            app.on_key(press(KeyCode::Down));
+        }
+        assert_eq!(app.overlay, Some(Overlay::Help { scroll: max }));
+        app.on_key(press(KeyCode::Up));
+        assert_eq!(app.overlay, Some(Overlay::Help { scroll: max - 1 }));
+        app.on_key(press(KeyCode::PageDown));
+        assert_eq!(app.overlay, Some(Overlay::Help { scroll: max }));
+        // past the top
+        for _ in 0..3 {
+            app.on_key(press(KeyCode::PageUp));
+        }
+        app.on_key(press(KeyCode::Up));
+        app.on_key(press(KeyCode::Down));
+        assert_eq!(app.overlay, Some(Overlay::Help { scroll: 1 }));
+    }
+
+    #[test]
+    fn an_unknown_command_lists_the_consoles_own_too() {
+        let mut app = App::default();
+        for c in ":foo 3".chars() {
+            app.on_key(press(KeyCode::Char(c)));
+        }
+        assert!(app.on_key(press(KeyCode::Enter)).is_empty());
+        let (level, text) = app.message.clone().expect("an error");
+        assert_eq!(level, Level::Error);
+        assert!(
+            text.starts_with("command line:1:1: unknown command `foo`: expected one of profile,")
+                && text.ends_with("rig, expect, log, help, quit"),
+            "{text}"
+        );
+        // a console command takes nothing after it
+        assert_eq!(
+            console_error("log 3").as_deref(),
+            Some("command line:1:5: expected the end of the line after `log`, found `3`")
+        );
+        // script lines go to the script language
+        for line in ["swing 3", "expect swings == 1", "# a comment", "swing x"] {
+            assert_eq!(console_error(line), None, "{line}");
         }
     }
 
