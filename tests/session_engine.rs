@@ -270,14 +270,30 @@ fn the_pitcher_runs_on_a_worker_with_progress_cancel_and_warm_start() {
     assert!(d2.is_finite());
 }
 
+/// The warning notices that follow event `at` (up to the next event of another kind than a
+/// notice).
+fn warnings_after(log: &[Event], at: usize) -> Vec<String> {
+    log[at + 1..]
+        .iter()
+        .map_while(|ev| match &ev.kind {
+            EventKind::Notice { level, text } => Some((level == "warning").then(|| text.clone())),
+            _ => None,
+        })
+        .flatten()
+        .collect()
+}
+
 /// What a solution warns of reaches the operator as notices after its `solved` event: at
-/// Q_max = 8 the shipped row folds the elbow past 180° (README, known limits).
+/// Q_max = 8 the shipped row folds the elbow past 180° (README, known limits). And a limit the
+/// measured throw broke is a warning notice after the `thrown` event, one per limit (at
+/// Q_max 8 the simulated rig's measured power peaks 0.3 % over P_max).
 #[test]
-fn a_solutions_warnings_come_as_notices_after_it_is_solved() {
+fn a_solutions_and_a_throws_warnings_come_as_notices_after_them() {
     let (mut e, log) = engine();
     cmd(&mut e, "profile pitchers/dlr-pitcher");
     cmd(&mut e, "set qmax 8");
     cmd(&mut e, "solve");
+    cmd(&mut e, "throw");
     let log = log.lock().unwrap();
     let at = log
         .iter()
@@ -294,19 +310,37 @@ fn a_solutions_warnings_come_as_notices_after_it_is_solved() {
         "{:?}",
         solution.warnings
     );
-    let notices: Vec<String> = log[at + 1..]
-        .iter()
-        .filter_map(|ev| match &ev.kind {
-            EventKind::Notice { level, text } if level == "warning" => Some(text.clone()),
-            _ => None,
-        })
-        .collect();
     let want: Vec<String> = solution
         .warnings
         .iter()
         .map(|w| format!("solution: {w}"))
         .collect();
-    assert_eq!(notices, want);
+    assert_eq!(warnings_after(&log, at), want);
+    // the throw
+    let at = log
+        .iter()
+        .position(|ev| matches!(ev.kind, EventKind::Thrown(_)))
+        .expect("thrown");
+    let EventKind::Thrown(rec) = &log[at].kind else {
+        unreachable!()
+    };
+    let broken: Vec<&str> = rec
+        .margins
+        .iter()
+        .filter(|m| m.margin < 0.0)
+        .map(|m| m.name.as_str())
+        .collect();
+    assert!(!broken.is_empty(), "{:?}", rec.margins);
+    let notices = warnings_after(&log, at);
+    assert_eq!(notices.len(), broken.len(), "{notices:?}");
+    for (n, name) in notices.iter().zip(&broken) {
+        assert!(
+            n.starts_with(&format!(
+                "throw 1: the measured {name} broke its limit: peak"
+            )),
+            "{n}"
+        );
+    }
 }
 
 /// After a change of limits, `solve` solves afresh, as `swinglab pitch solve` does for those
@@ -362,46 +396,4 @@ fn a_solve_after_a_change_of_limits_is_the_command_lines_solve() {
         })
         .collect();
     assert_eq!(warm, [false, false, true]);
-}
-
-/// A limit the measured throw broke is a warning notice after the `thrown` event, one per
-/// limit (at Q_max 8 the simulated rig's measured power peaks 0.3 % over P_max).
-#[test]
-fn a_limit_the_measured_throw_broke_is_a_warning() {
-    let (mut e, log) = engine();
-    cmd(&mut e, "profile pitchers/dlr-pitcher");
-    cmd(&mut e, "set qmax 8");
-    cmd(&mut e, "solve");
-    cmd(&mut e, "throw");
-    let log = log.lock().unwrap();
-    let at = log
-        .iter()
-        .position(|ev| matches!(ev.kind, EventKind::Thrown(_)))
-        .expect("thrown");
-    let EventKind::Thrown(rec) = &log[at].kind else {
-        unreachable!()
-    };
-    let broken: Vec<&str> = rec
-        .margins
-        .iter()
-        .filter(|m| m.margin < 0.0)
-        .map(|m| m.name.as_str())
-        .collect();
-    assert!(!broken.is_empty(), "{:?}", rec.margins);
-    let notices: Vec<String> = log[at + 1..]
-        .iter()
-        .filter_map(|ev| match &ev.kind {
-            EventKind::Notice { level, text } if level == "warning" => Some(text.clone()),
-            _ => None,
-        })
-        .collect();
-    assert_eq!(notices.len(), broken.len(), "{notices:?}");
-    for (n, name) in notices.iter().zip(&broken) {
-        assert!(
-            n.starts_with(&format!(
-                "throw 1: the measured {name} broke its limit: peak"
-            )),
-            "{n}"
-        );
-    }
 }
