@@ -668,6 +668,106 @@ fn a_throw_overlays_measured_on_planned() {
     assert_has(&s, &["measured: peak", "release at"]);
 }
 
+/// The value of the top y tick of the plot on screen: the first row `│ <number>│`.
+fn top_y_tick(s: &str) -> f64 {
+    s.lines()
+        .find_map(|l| {
+            let (tick, _) = l.strip_prefix('│')?.split_once('│')?;
+            tick.trim().parse().ok()
+        })
+        .unwrap_or_else(|| panic!("no y tick in\n{s}"))
+}
+
+#[test]
+fn a_throws_plots_scale_to_what_they_draw_and_tell_q1_from_q2() {
+    // the QA case: a throw of the solution at Q_max 8 rad/s, whose measured motion after the
+    // release runs far past the limits
+    let (mut live, mut app) = session(None);
+    type_line(&mut app, &mut live, "profile pitchers/dlr-pitcher");
+    type_line(&mut app, &mut live, "set qmax 8");
+    press(key('s'), &mut app, &mut live);
+    press(key('t'), &mut app, &mut live);
+    assert!(app.pitcher.throw.is_some(), "{:?}", app.log.entries);
+    let d = app.pitcher.derived.clone();
+    let m = d.measured.clone().expect("measured series");
+    let (tb, lim) = (d.t_bounds, app.pitcher.limits.clone());
+    // the y axis comes from the samples inside the time axis and the limits (padded by 8 % of
+    // the span): the measured motion after release sets no scale
+    let mut outside_matters = false;
+    for (tab, planned, measured, limit) in [
+        ('1', &d.tau, &m.tau, lim.tau_max_nm),
+        ('2', &d.qm_dot, &m.qm_dot, lim.qm_dot_max_rad_s),
+        ('3', &d.power, &m.power, lim.power_max_w),
+    ] {
+        let peak = |inside_only: bool| {
+            planned
+                .iter()
+                .chain(measured)
+                .filter(|p| !inside_only || (tb[0]..=tb[1]).contains(&p.0))
+                .map(|p| p.1.abs())
+                .fold(limit, f64::max)
+        };
+        outside_matters |= peak(false) > 1.3 * peak(true);
+        handle_key(&mut app, tab);
+        for (w, h) in [(80, 24), (100, 30)] {
+            let s = render(&app, w, h);
+            let top = top_y_tick(&s);
+            assert!(
+                top <= 1.2 * peak(true) && top >= peak(true),
+                "tab {tab} at {w}x{h}: top tick {top}, drawn peak {}:\n{s}",
+                peak(true)
+            );
+        }
+    }
+    assert!(
+        outside_matters,
+        "the throw has samples outside the plotted time beyond the drawn ones"
+    );
+    // without colour (the sessions' theme) the four angle datasets differ by marker, and
+    // the title's tracking errors say which is which
+    handle_key(&mut app, '4');
+    for (w, h) in [(80, 24), (100, 30), (200, 50)] {
+        let s = render(&app, w, h);
+        let legend = s
+            .lines()
+            .find(|l| l.contains("q1 measured"))
+            .unwrap_or_else(|| panic!("legend at {w}x{h}:\n{s}"));
+        let marks: Vec<char> = ["q1 measured", "q2 measured", "q1 shoulder", "q2 elbow"]
+            .iter()
+            .map(|n| {
+                let (before, _) = legend.split_once(n).expect("legend entry");
+                before.trim_end().chars().last().expect("marker")
+            })
+            .collect();
+        for (i, c) in marks.iter().enumerate() {
+            assert!(!marks[..i].contains(c), "{w}x{h}: {marks:?} in {legend}");
+        }
+        let title = s.lines().find(|l| l.contains("angles")).expect("title");
+        assert_eq!(title.matches("tracking").count(), 1, "{title}");
+        let (_, track) = title.split_once("tracking").expect("tracking");
+        let (q1, q2) = (track.find("q1"), track.find("q2"));
+        assert!(q1.is_some() && q2 > q1, "{w}x{h}: {title}");
+    }
+    // the arm view: no snapshot number runs into the release mark
+    handle_key(&mut app, '5');
+    for (w, h) in [(80, 24), (100, 30)] {
+        let s = render(&app, w, h);
+        for l in s.lines() {
+            for (i, _) in l.match_indices("release") {
+                let before = l[..i].chars().last();
+                let after = l[i + "release".len()..].chars().next();
+                assert!(
+                    !before.is_some_and(|c| c.is_ascii_digit())
+                        && !after.is_some_and(|c| c.is_ascii_digit()),
+                    "{w}x{h}: {l}"
+                );
+            }
+        }
+        assert!(!s.contains("x D "), "{s}");
+        assert_has(&s, &["release", "D "]);
+    }
+}
+
 /// The wrapped lines of the message log overlay, page by page (Home, then PgDn): the body
 /// rows without the borders, joined with spaces.
 fn log_text(app: &mut App, w: u16, h: u16) -> String {

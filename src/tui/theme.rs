@@ -363,6 +363,29 @@ impl Theme {
             _ => Marker::Custom('x'),
         }
     }
+
+    /// Markers to draw a dataset with when the one it asks for is already taken in its plot
+    /// (without colour, every dataset in a legend needs a marker of its own), best first:
+    /// for vertical mark lines two more dashed-looking ones, then the line marker, the other
+    /// grid markers the character set can draw, and plain characters.
+    pub fn spare_markers(&self, vertical: bool) -> Vec<Marker> {
+        let mut v = Vec::new();
+        if vertical {
+            v.extend([Marker::Custom(':'), Marker::Custom('!')]);
+        }
+        v.push(self.marker);
+        if self.charset != Charset::Ascii {
+            v.extend([Marker::HalfBlock, Marker::Dot]);
+        }
+        v.extend(['x', '+', 'o', '*', '#', '=', '%', '@', '&', '$'].map(Marker::Custom));
+        let mut seen = Vec::new();
+        v.retain(|m| {
+            let new = !seen.contains(m);
+            seen.push(*m);
+            new
+        });
+        v
+    }
 }
 
 #[cfg(test)]
@@ -405,6 +428,29 @@ mod tests {
         let t = Theme::monochrome();
         assert_eq!(t.color(Role::Fit), Color::Reset);
         assert_ne!(t.point_marker(), t.marker);
+    }
+
+    #[test]
+    fn spare_markers_are_distinct_and_in_the_character_set() {
+        for cs in [Charset::Unicode, Charset::Linux, Charset::Ascii] {
+            let t = Theme::monochrome().with_charset(cs);
+            for vertical in [false, true] {
+                let ms = t.spare_markers(vertical);
+                assert!(ms.len() >= 8, "{cs:?}");
+                assert!(
+                    ms.iter().enumerate().all(|(i, m)| !ms[..i].contains(m)),
+                    "{cs:?}: {ms:?}"
+                );
+                assert!(!ms.contains(&Marker::Braille) || cs == Charset::Unicode);
+                if cs == Charset::Ascii {
+                    assert!(
+                        ms.iter()
+                            .all(|m| matches!(m, Marker::Custom(c) if c.is_ascii())),
+                        "{ms:?}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]

@@ -96,24 +96,22 @@ pub fn cost(frame: &mut Frame, area: Rect, app: &App) {
     let mut labels: Vec<Label> = h
         .hits
         .iter()
-        .map(|hit| Label {
-            x: hit.x_m + dx,
-            y: hit.cost + dy,
-            text: hit.swing.to_string(),
-            role: if Some(hit.swing) == shown {
+        .map(|hit| {
+            let role = if Some(hit.swing) == shown {
                 Role::Target
             } else {
                 Role::Accent
-            },
+            };
+            Label::new(hit.x_m + dx, hit.cost + dy, hit.swing.to_string(), role)
         })
         .collect();
     if let Some(f) = &h.fit {
-        labels.push(Label {
-            x: f.x_min_m + dx,
-            y: yb[1],
-            text: format!("min x={:.3}", f.x_min_m),
-            role: Role::Target,
-        });
+        labels.push(Label::new(
+            f.x_min_m + dx,
+            yb[1],
+            format!("min x={:.3}", f.x_min_m),
+            Role::Target,
+        ));
     }
     let form = match h.cost_form.as_str() {
         "paper" => "α·Jerk_n − τ_ratio",
@@ -169,12 +167,7 @@ pub fn spectrum(frame: &mut Frame, area: Rect, app: &App) {
             s.legend = false;
         }
         series.push(s);
-        labels.push(Label {
-            x: *f,
-            y: yb[1],
-            text: format!("f{}", i + 1),
-            role: Role::Mode,
-        });
+        labels.push(Label::new(*f, yb[1], format!("f{}", i + 1), Role::Mode));
     }
     if h.cutoff_hz > 0.0 {
         series.push(
@@ -185,12 +178,12 @@ pub fn spectrum(frame: &mut Frame, area: Rect, app: &App) {
             )
             .marker(th.vline_marker()),
         );
-        labels.push(Label {
-            x: h.cutoff_hz,
-            y: yb[0] + (yb[1] - yb[0]) * 0.5,
-            text: "c".into(),
-            role: Role::Cutoff,
-        });
+        labels.push(Label::new(
+            h.cutoff_hz,
+            yb[0] + (yb[1] - yb[0]) * 0.5,
+            "c",
+            Role::Cutoff,
+        ));
     }
     let title = match sel {
         Some(i) => format!("torque spectrum, swing {}", h.hits[i].swing),

@@ -10,6 +10,7 @@
 //! in `view`), `app.selected_iteration`, `app.tab`, `app.now`.
 
 use super::wide;
+use crate::session::pitcher::Tracking;
 use crate::tui::app::{App, PITCHER_TABS};
 use crate::tui::keys::{display_name, unit_of};
 use crate::tui::theme::{Glyph, Role, Theme};
@@ -165,6 +166,59 @@ fn tracking(app: &App, name: &str) -> String {
         .unwrap_or_default()
 }
 
+/// The tracking errors of several channels of the throw shown, each after its short name:
+/// (`  tracking q1 rms … max …, q2 rms … max … rad`, `  tracking rms q1 …, q2 … rad`), the
+/// unit once at the end when they share it; empty without a throw.
+fn tracking_named(app: &App, channels: &[(&str, &str)]) -> (String, String) {
+    let Some(th) = &app.pitcher.throw else {
+        return Default::default();
+    };
+    let found: Vec<(&str, &Tracking)> = channels
+        .iter()
+        .filter_map(|(short, name)| {
+            th.tracking
+                .iter()
+                .find(|x| x.name == *name)
+                .map(|x| (*short, x))
+        })
+        .collect();
+    let Some((_, first)) = found.first() else {
+        return Default::default();
+    };
+    let one_unit = found.iter().all(|(_, x)| x.unit == first.unit);
+    let unit = |x: &Tracking| {
+        if one_unit {
+            String::new()
+        } else {
+            format!(" {}", x.unit)
+        }
+    };
+    let end = if one_unit {
+        format!(" {}", first.unit)
+    } else {
+        String::new()
+    };
+    let long: Vec<String> = found
+        .iter()
+        .map(|(n, x)| {
+            format!(
+                "{n} rms {} max {}{}",
+                fmt_num(x.rms),
+                fmt_num(x.max_abs),
+                unit(x)
+            )
+        })
+        .collect();
+    let short: Vec<String> = found
+        .iter()
+        .map(|(n, x)| format!("{n} {}{}", fmt_num(x.rms), unit(x)))
+        .collect();
+    (
+        format!("  tracking {}{end}", long.join(", ")),
+        format!("  tracking rms {}{end}", short.join(", ")),
+    )
+}
+
 /// Draws one [`Signal`] of the current solution with its limit lines (and the measured trace
 /// of the throw that executed it).
 pub fn limited(frame: &mut Frame, area: Rect, app: &App, which: Signal) {
@@ -210,10 +264,11 @@ pub fn limited(frame: &mut Frame, area: Rect, app: &App, which: Signal) {
         [0.0, 1.0]
     };
     let lim = (limit.is_finite() && limit > 0.0).then_some(limit);
+    // the y range of what is drawn: the samples inside the time axis, and the limits
     let mut yb = plot::bounds_of(
-        data.iter()
-            .chain(meas.into_iter().flatten())
-            .map(|p| p.1)
+        plot::y_within(data, t_bounds, true)
+            .into_iter()
+            .chain(meas.map_or(Vec::new(), |m| plot::y_within(m, t_bounds, false)))
             .chain(lim.into_iter().flat_map(|l| [l, -l])),
         0.08,
     );
@@ -234,18 +289,18 @@ pub fn limited(frame: &mut Frame, area: Rect, app: &App, which: Signal) {
             Role::Limit,
         ));
         series.push(Series::hline("", -l, Role::Limit).no_legend());
-        labels.push(Label {
-            x: t_bounds[0],
-            y: l,
-            text: format!("+{limit_name}"),
-            role: Role::Limit,
-        });
-        labels.push(Label {
-            x: t_bounds[0],
-            y: -l,
-            text: format!("-{limit_name}"),
-            role: Role::Limit,
-        });
+        labels.push(Label::new(
+            t_bounds[0],
+            l,
+            format!("+{limit_name}"),
+            Role::Limit,
+        ));
+        labels.push(Label::new(
+            t_bounds[0],
+            -l,
+            format!("-{limit_name}"),
+            Role::Limit,
+        ));
     }
     // the measured trace under the planned one: where they agree the plan is drawn, where
     // they part the measured marks show
@@ -261,7 +316,11 @@ pub fn limited(frame: &mut Frame, area: Rect, app: &App, which: Signal) {
     };
     let plot = Plot {
         title: format!("{title}{track}"),
-        short_titles: vec![title.to_string(), short.to_string()],
+        short_titles: vec![
+            format!("{short}{track}"),
+            title.to_string(),
+            short.to_string(),
+        ],
         x: Axis::new("t [s]", t_bounds, 4),
         y: Axis::new(y_title, yb, 5),
         series,
@@ -275,13 +334,15 @@ pub fn angles(frame: &mut Frame, area: Rect, app: &App) {
     let p = &app.pitcher;
     let d = &p.derived;
     let m = d.measured.as_ref();
-    let yb = plot::bounds_of(
-        d.q1.iter()
-            .chain(&d.q2)
-            .chain(m.into_iter().flat_map(|m| m.q1.iter().chain(&m.q2)))
-            .map(|p| p.1),
-        0.08,
-    );
+    // the y range of what is drawn: the samples inside the time axis
+    let tb = d.t_bounds;
+    let mut ys = plot::y_within(&d.q1, tb, true);
+    ys.extend(plot::y_within(&d.q2, tb, true));
+    if let Some(m) = m {
+        ys.extend(plot::y_within(&m.q1, tb, false));
+        ys.extend(plot::y_within(&m.q2, tb, false));
+    }
+    let yb = plot::bounds_of(ys, 0.08);
     let mut series = Vec::new();
     if let Some(m) = m {
         series.push(
@@ -292,14 +353,19 @@ pub fn angles(frame: &mut Frame, area: Rect, app: &App) {
     }
     series.push(Series::line("q1 shoulder", &d.q1, Role::Signal));
     series.push(Series::line("q2 elbow", &d.q2, Role::Signal2));
-    let track = format!(
-        "{}{}",
-        tracking(app, "shoulder angle q1"),
-        tracking(app, "elbow angle q2")
+    let (track, track_short) = tracking_named(
+        app,
+        &[("q1", "shoulder angle q1"), ("q2", "elbow angle q2")],
     );
     let plot = Plot {
         title: format!("joint angles q1, q2{track}"),
-        short_titles: vec!["joint angles q1, q2".into(), "angles".into()],
+        short_titles: vec![
+            format!("joint angles{track}"),
+            format!("joint angles{track_short}"),
+            format!("angles{track_short}"),
+            "joint angles q1, q2".into(),
+            "angles".into(),
+        ],
         x: Axis::new("t [s]", d.t_bounds, 4),
         y: Axis::new("q [rad]", yb, 5),
         series,
@@ -377,30 +443,22 @@ pub fn snapshots(frame: &mut Frame, area: Rect, app: &App) {
         }
         series.push(s);
     }
-    let mut labels: Vec<Label> = d
-        .snapshots
-        .iter()
-        .enumerate()
-        .map(|(k, s)| Label {
-            x: s[2].0,
-            y: s[2].1,
-            text: k.to_string(),
-            role: Role::Dim,
-        })
-        .collect();
+    // the release mark first: a snapshot number that would touch it moves or is left out
+    let mut labels = Vec::new();
     if let Some((x, y)) = d.release {
         series.push(
             Series::vline("", x, Role::Target)
                 .marker(app.theme.vline_marker())
                 .no_legend(),
         );
-        labels.push(Label {
-            x: x + col_m(xb, area),
-            y,
-            text: "release".into(),
-            role: Role::Target,
-        });
+        labels.push(Label::new(x + col_m(xb, area), y, "release", Role::Target));
     }
+    labels.extend(
+        d.snapshots
+            .iter()
+            .enumerate()
+            .map(|(k, s)| Label::new(s[2].0, s[2].1, k.to_string(), Role::Dim)),
+    );
     let plot = Plot {
         title,
         short_titles: vec!["arm".into()],
@@ -446,34 +504,45 @@ pub fn flight(frame: &mut Frame, area: Rect, app: &App) {
             .no_legend(),
     ];
     let step = col_m(xb, area);
-    let mut labels = vec![Label {
-        // to the left of its mark: the shoulder sits at the right end of a throw towards −x
-        x: -(("shoulder".len() + 1) as f64) * step,
-        y: 0.0,
-        text: "shoulder".into(),
-        role: Role::Dim,
-    }];
+    // to the left of its mark: the shoulder sits at the right end of a throw towards −x
+    let mut labels = vec![Label::new(
+        -(("shoulder".len() + 1) as f64) * step,
+        0.0,
+        "shoulder",
+        Role::Dim,
+    )];
+    // the release angle and the distance above the path, not over it
     if let (Some((x, y)), Some(s)) = (d.release, &p.solution) {
-        labels.push(Label {
-            x: x + step,
-            y: y + (yb[1] - yb[0]) * 0.08,
-            text: format!("release {:.1}°", s.release_angle_deg),
-            role: Role::Target,
-        });
+        labels.push(
+            Label::new(
+                x + step,
+                y + (yb[1] - yb[0]) * 0.08,
+                format!("release {:.1}°", s.release_angle_deg),
+                Role::Target,
+            )
+            .clear_of_data(),
+        );
     }
+    let landing: Vec<(f64, f64)> = d.landing_x_m.into_iter().map(|x| (x, 0.0)).collect();
     if let (Some(x), Some(s)) = (d.landing_x_m, &p.solution) {
-        labels.push(Label {
-            x,
-            y: (yb[1] - yb[0]) * 0.12,
-            text: format!("x D {:.2} m", s.distance_m),
-            role: Role::Ball,
-        });
+        labels.push(
+            Label::new(
+                x,
+                (yb[1] - yb[0]) * 0.12,
+                format!("D {:.2} m", s.distance_m),
+                Role::Ball,
+            )
+            .clear_of_data(),
+        );
     }
     series.push(
         Series::points("release", &release, Role::Target)
             .marker(Marker::Custom('*'))
             .no_legend(),
     );
+    if !landing.is_empty() {
+        series.push(Series::points("landing", &landing, Role::Ball).marker(Marker::Custom('x')));
+    }
     let plot = Plot {
         title,
         short_titles: vec![short, "ball".into()],

@@ -3,7 +3,8 @@
 //! a plot), line / point / limit-line series each in its own layer and marker (drawn in order:
 //! the first below, the last on top), text labels at data coordinates (swing numbers), and a
 //! legend line when there is room. The title falls back to shorter forms when it does not fit
-//! (so `α=0.02` is never cut to `α=0.0`).
+//! (so `α=0.02` is never cut to `α=0.0`). Without colour no two datasets of the legend share a
+//! marker ([`resolve_markers`]); labels never overlap or touch ([`Label`]).
 //!
 //! `Chart` cannot put text at data coordinates (the swing numbers of Fig. 7), so every plot of
 //! the console goes through this one widget; it never panics on any area, down to 0×0. Every
@@ -11,6 +12,7 @@
 
 use crate::tui::theme::{Glyph, Role, Theme};
 use ratatui::Frame;
+use ratatui::buffer::Buffer;
 use ratatui::layout::Rect;
 use ratatui::style::Style;
 use ratatui::symbols::Marker;
@@ -90,6 +92,26 @@ pub struct Label {
     pub y: f64,
     pub text: String,
     pub role: Role,
+    /// Kept off every cell the series drew and a column clear of them to either side (moved
+    /// a few rows up or down, left out if no row near is free), for a label that would
+    /// otherwise hide or run into the data it names.
+    pub clear_of_data: bool,
+}
+
+impl Label {
+    pub fn new(x: f64, y: f64, text: impl Into<String>, role: Role) -> Self {
+        Self {
+            x,
+            y,
+            text: text.into(),
+            role,
+            clear_of_data: false,
+        }
+    }
+    pub fn clear_of_data(mut self) -> Self {
+        self.clear_of_data = true;
+        self
+    }
 }
 
 /// An axis: title, bounds and where to put tick labels.
@@ -256,6 +278,77 @@ fn series_marker(s: &Series, theme: &Theme) -> Marker {
     })
 }
 
+/// The marker each series is drawn (and shown in the legend) with. With colour, the one it
+/// asks for. Without colour the legend is all that tells datasets apart, so no two series in
+/// it share a marker: one whose marker an earlier series of the legend uses takes the first of
+/// [`Theme::spare_markers`] that no series of the plot uses. A series outside the legend keeps
+/// its own marker, unless it is part of one that is in it: the same name (the ball before and
+/// after release), or no name and the kind of the series before it (the lower limit line, the
+/// further arm snapshots), whose marker it then takes.
+pub fn resolve_markers(series: &[Series], theme: &Theme) -> Vec<Marker> {
+    let own: Vec<Marker> = series.iter().map(|s| series_marker(s, theme)).collect();
+    if theme.has_color() {
+        return own;
+    }
+    let mut out = own.clone();
+    let mut taken: Vec<Marker> = Vec::new();
+    for (i, s) in series.iter().enumerate().filter(|(_, s)| s.legend) {
+        if taken.contains(&own[i]) {
+            let vertical = matches!(s.kind, Kind::VLine(_));
+            if let Some(m) = theme
+                .spare_markers(vertical)
+                .into_iter()
+                .find(|m| !taken.contains(m) && !own.contains(m))
+            {
+                out[i] = m;
+            }
+        }
+        taken.push(out[i]);
+    }
+    for i in 0..series.len() {
+        let s = &series[i];
+        if s.legend {
+            continue;
+        }
+        let named = (!s.name.is_empty())
+            .then(|| series.iter().position(|o| o.legend && o.name == s.name))
+            .flatten();
+        if let Some(j) = named {
+            out[i] = out[j];
+        } else if s.name.is_empty()
+            && i > 0
+            && std::mem::discriminant(&series[i - 1].kind) == std::mem::discriminant(&s.kind)
+        {
+            out[i] = out[i - 1];
+        }
+    }
+    out
+}
+
+/// The y values a series draws inside the x range `xb`, for the y axis' bounds: its points
+/// inside the range, and for a line also its value where a segment crosses an end of the
+/// range (so samples outside the plotted time, a measured trace's tail, set no scale).
+pub fn y_within(data: &[(f64, f64)], xb: [f64; 2], line: bool) -> Vec<f64> {
+    let inside = |x: f64| x >= xb[0] && x <= xb[1];
+    let mut out: Vec<f64> = data
+        .iter()
+        .filter(|p| inside(p.0) && p.1.is_finite())
+        .map(|p| p.1)
+        .collect();
+    if line {
+        for w in data.windows(2) {
+            let ((x0, y0), (x1, y1)) = (w[0], w[1]);
+            for edge in xb {
+                if (x0 - edge) * (x1 - edge) < 0.0 {
+                    out.push(y0 + (y1 - y0) * (edge - x0) / (x1 - x0));
+                }
+            }
+        }
+    }
+    out.retain(|y| y.is_finite());
+    out
+}
+
 /// Renders `plot` in `area` with a bordered block. Never panics, whatever the area.
 pub fn render(frame: &mut Frame, area: Rect, plot: &Plot, theme: &Theme) {
     let room = (area.width as usize).saturating_sub(4);
@@ -276,11 +369,17 @@ pub fn render(frame: &mut Frame, area: Rect, plot: &Plot, theme: &Theme) {
     let mut inner = inner;
 
     // Legend on the first row when there is room for it.
-    let legend: Vec<&Series> = plot.series.iter().filter(|s| s.legend).collect();
+    let markers = resolve_markers(&plot.series, theme);
+    let legend: Vec<(&Series, Marker)> = plot
+        .series
+        .iter()
+        .zip(markers.iter().copied())
+        .filter(|(s, _)| s.legend)
+        .collect();
     if inner.height >= 7 && !legend.is_empty() {
         let mut spans = Vec::new();
-        for s in legend {
-            let sym = marker_symbol(series_marker(s, theme));
+        for (s, m) in legend {
+            let sym = marker_symbol(m);
             spans.push(Span::styled(
                 format!(" {} ", theme.tx(&sym)),
                 theme.style(s.role),
@@ -386,8 +485,8 @@ pub fn render(frame: &mut Frame, area: Rect, plot: &Plot, theme: &Theme) {
         .y_bounds(yb)
         .marker(theme.marker)
         .paint(|ctx: &mut Context| {
-            for s in &plot.series {
-                ctx.marker(series_marker(s, theme));
+            for (s, m) in plot.series.iter().zip(markers.iter().copied()) {
+                ctx.marker(m);
                 let color = theme.color(s.role);
                 match s.kind {
                     Kind::Line => {
@@ -425,27 +524,78 @@ pub fn render(frame: &mut Frame, area: Rect, plot: &Plot, theme: &Theme) {
                 }
                 ctx.layer();
             }
-            for l in &plot.labels {
-                if l.x.is_finite() && l.y.is_finite() {
-                    // a label that would run past the right edge is moved left to fit
-                    let cols = f64::from(graph.width.max(1));
-                    let len = theme.tx(&l.text).chars().count() as f64;
-                    let x_max = xb[1] - (len - 1.0).max(0.0) * (xb[1] - xb[0]) / cols;
-                    let x = l.x.clamp(xb[0], x_max.max(xb[0]));
-                    ctx.print(
-                        x,
-                        l.y.clamp(yb[0], yb[1]),
-                        Span::styled(theme.tx(&l.text).into_owned(), theme.style(l.role)),
-                    );
-                }
-            }
         });
     frame.render_widget(canvas, graph);
+    place_labels(frame.buffer_mut(), graph, xb, yb, &plot.labels, theme);
+}
+
+/// Writes the labels into the graph over the series, in the order given: each at the cell of
+/// its data coordinates, moved left to end inside the graph. A label that would overlap or
+/// touch one already written (a column between them at least, so `1` and `0` never read as
+/// `10`) goes a row up or down where no series drew (so it does not land beside some other
+/// mark), or is left out; one [`Label::clear_of_data`] keeps off every drawn cell everywhere.
+fn place_labels(
+    buf: &mut Buffer,
+    graph: Rect,
+    xb: [f64; 2],
+    yb: [f64; 2],
+    labels: &[Label],
+    theme: &Theme,
+) {
+    // (row, first column, end column) of the labels written
+    let mut placed: Vec<(u16, u16, u16)> = Vec::new();
+    for l in labels {
+        if !l.x.is_finite() || !l.y.is_finite() {
+            continue;
+        }
+        let span = Span::styled(theme.tx(&l.text).into_owned(), theme.style(l.role));
+        let len = (span.width() as u16).min(graph.width);
+        if len == 0 {
+            continue;
+        }
+        // the canvas' own mapping of data to cells
+        let fx = (l.x.clamp(xb[0], xb[1]) - xb[0]) / (xb[1] - xb[0]);
+        let fy = (yb[1] - l.y.clamp(yb[0], yb[1])) / (yb[1] - yb[0]);
+        let col = (graph.x + (fx * f64::from(graph.width - 1)) as u16).min(graph.right() - len);
+        let row0 = graph.y + (fy * f64::from(graph.height - 1)) as u16;
+        let moves: &[i32] = if l.clear_of_data {
+            &[0, -1, 1, -2, 2, -3, 3]
+        } else {
+            &[0, -1, 1]
+        };
+        let free = |buf: &Buffer, row: u16| {
+            let apart = placed
+                .iter()
+                .all(|&(r, a, b)| r != row || col > b || col + len < a);
+            // a label clear of the data also keeps a blank column to either side of it
+            let (c0, c1) = if l.clear_of_data {
+                (
+                    col.saturating_sub(1).max(graph.x),
+                    (col + len + 1).min(graph.right()),
+                )
+            } else {
+                (col, col + len)
+            };
+            let blank = || (c0..c1).all(|c| buf[(c, row)].symbol() == " ");
+            apart && ((row == row0 && !l.clear_of_data) || blank())
+        };
+        let row = moves
+            .iter()
+            .map(|d| i32::from(row0) + d)
+            .filter(|r| (i32::from(graph.y)..i32::from(graph.bottom())).contains(r))
+            .map(|r| r as u16)
+            .find(|&r| free(buf, r));
+        if let Some(row) = row {
+            buf.set_span(col, row, &span, len);
+            placed.push((row, col, col + len));
+        }
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::tui::charset::Charset;
 
     #[test]
     fn numbers() {
@@ -475,5 +625,175 @@ mod tests {
         assert!(labels.iter().all(|l| !l.contains('.')), "{labels:?}");
         assert_eq!(fit_title(["a long title", "short"], 6), "short");
         assert_eq!(fit_title(["a long title", "still long"], 3), "still long");
+    }
+
+    /// The markers of the series shown in the legend.
+    fn legend_markers(series: &[Series], theme: &Theme) -> Vec<Marker> {
+        series
+            .iter()
+            .zip(resolve_markers(series, theme))
+            .filter(|(s, _)| s.legend)
+            .map(|(_, m)| m)
+            .collect()
+    }
+
+    fn distinct(ms: &[Marker]) -> bool {
+        ms.iter().enumerate().all(|(i, m)| !ms[..i].contains(m))
+    }
+
+    #[test]
+    fn without_colour_every_dataset_of_the_legend_has_its_own_marker() {
+        let d: &[(f64, f64)] = &[(0.0, 0.0), (1.0, 1.0)];
+        let mono = Theme::monochrome();
+        // the throw's joint angles: two measured point sets over two planned lines
+        let angles = |t: &Theme| {
+            vec![
+                Series::points("q1 measured", d, Role::Ball).marker(t.measured_marker()),
+                Series::points("q2 measured", d, Role::Bat).marker(t.point_marker()),
+                Series::line("q1 shoulder", d, Role::Signal),
+                Series::line("q2 elbow", d, Role::Signal2),
+            ]
+        };
+        // the spectrum: modes and the cut-off, both vertical mark lines
+        let spectrum = |t: &Theme| {
+            vec![
+                Series::line("PSD", d, Role::Signal),
+                Series::vline("modes", 1.0, Role::Mode).marker(t.vline_marker()),
+                Series::vline("", 2.0, Role::Mode)
+                    .marker(t.vline_marker())
+                    .no_legend(),
+                Series::vline("cut-off", 3.0, Role::Cutoff).marker(t.vline_marker()),
+            ]
+        };
+        for cs in [Charset::Unicode, Charset::Linux, Charset::Ascii] {
+            let t = mono.with_charset(cs);
+            for series in [angles(&t), spectrum(&t)] {
+                let ms = legend_markers(&series, &t);
+                assert!(distinct(&ms), "{cs:?}: {ms:?}");
+                // every marker has a legend sample in the character set
+                for m in &ms {
+                    let sym = marker_symbol(*m);
+                    assert!(t.tx(&sym).chars().all(|c| cs.allows(c)), "{cs:?} {sym}");
+                }
+            }
+            // the second mode line stays with the first, the cut-off differs
+            let ms = resolve_markers(&spectrum(&t), &t);
+            assert_eq!(ms[1], ms[2], "{cs:?}");
+            assert_ne!(ms[1], ms[3], "{cs:?}");
+        }
+        // a limit pair and further arm snapshots keep the marker of the first of them
+        let series = vec![
+            Series::hline("±P_max", 1.0, Role::Limit),
+            Series::hline("", -1.0, Role::Limit).no_legend(),
+            Series::line("ball", d, Role::Ball).no_legend(),
+            Series::points("x", d, Role::Ball).marker(mono.limit_marker()),
+            Series::line("ball", d, Role::Ball),
+        ];
+        let ms = resolve_markers(&series, &mono);
+        assert_eq!(ms[0], ms[1]);
+        assert_eq!(ms[2], ms[4]);
+        assert!(distinct(&legend_markers(&series, &mono)), "{ms:?}");
+        // with colour each series keeps the marker it asks for
+        let colour = Theme::default();
+        let ms = legend_markers(&angles(&colour), &colour);
+        assert_eq!(ms[2], ms[3]);
+    }
+
+    #[test]
+    fn the_y_range_comes_from_the_points_inside_the_x_range() {
+        // a tail after the plotted time (the measured motion after release) sets no scale
+        let data = [
+            (0.0, 1.0),
+            (0.5, -2.0),
+            (1.0, 3.0),
+            (1.5, 1000.0),
+            (2.0, -500.0),
+        ];
+        let mut ys = y_within(&data, [0.0, 1.0], false);
+        ys.sort_by(f64::total_cmp);
+        assert_eq!(ys, [-2.0, 1.0, 3.0]);
+        // a line is drawn up to the edge: its value where it leaves the range counts
+        let ys = y_within(&data, [0.0, 1.25], true);
+        assert!(ys.contains(&501.5), "{ys:?}");
+        assert!(!ys.contains(&1000.0) && !ys.contains(&-500.0), "{ys:?}");
+        assert_eq!(
+            bounds_of(y_within(&data, [0.0, 1.0], true), 0.0),
+            [-2.0, 3.0]
+        );
+        assert!(y_within(&data, [3.0, 4.0], true).is_empty());
+    }
+
+    /// The plot drawn into a `w`×`h` test terminal, as text.
+    fn draw(plot: &Plot, w: u16, h: u16) -> Vec<String> {
+        let mut t =
+            ratatui::Terminal::new(ratatui::backend::TestBackend::new(w, h)).expect("test backend");
+        t.draw(|f| render(f, f.area(), plot, &Theme::monochrome()))
+            .expect("draw");
+        let buf = t.backend().buffer();
+        (0..h)
+            .map(|y| (0..w).map(|x| buf[(x, y)].symbol()).collect())
+            .collect()
+    }
+
+    #[test]
+    fn labels_never_touch_each_other_and_can_keep_off_the_data() {
+        let line: &[(f64, f64)] = &[(0.0, 0.0), (8.0, 1.0)];
+        let label = |x: f64, y: f64, t: &str| Label::new(x, y, t, Role::Dim);
+        // 40×12: a graph of 33×8 cells (x = 0.25 a column), right of the tick labels
+        let plot = Plot {
+            title: "t".into(),
+            x: Axis::new("x", [0.0, 8.0], 2),
+            y: Axis::new("y", [0.0, 1.0], 2),
+            series: vec![Series::line("l", line, Role::Signal).no_legend()],
+            labels: vec![
+                label(4.0, 0.8, "release"),
+                // the column right after `release`, and two numbers side by side
+                label(5.77, 0.8, "7"),
+                label(0.8, 0.5, "1"),
+                label(1.02, 0.5, "0"),
+                // on the line: moved off it
+                label(4.8, 0.6, "D 2.52 m").clear_of_data(),
+            ],
+            ..Default::default()
+        };
+        let rows = draw(&plot, 40, 12);
+        let screen = rows.join("\n");
+        for bad in ["release7", "7release", "10", "01"] {
+            assert!(!screen.contains(bad), "{bad}:\n{screen}");
+        }
+        for good in ["release", "7", "1", "D 2.52 m"] {
+            assert!(screen.contains(good), "{good}:\n{screen}");
+        }
+        let braille = |c: char| ('\u{2800}'..='\u{28ff}').contains(&c);
+        assert!(
+            rows.iter().any(|r| r.chars().any(braille)),
+            "the line is drawn:\n{screen}"
+        );
+        // the distance label alone: it hides no cell of the line, and a blank column either
+        // side keeps it from running into it
+        let alone = Plot {
+            labels: vec![label(4.8, 0.6, "D 2.52 m").clear_of_data()],
+            ..plot.clone()
+        };
+        let bare = Plot {
+            labels: vec![],
+            ..plot.clone()
+        };
+        let (with, without) = (draw(&alone, 40, 12), draw(&bare, 40, 12));
+        let screen = with.join("\n");
+        for (a, b) in with.iter().zip(&without) {
+            for (ca, cb) in a.chars().zip(b.chars()) {
+                assert!(!braille(cb) || ca == cb, "the line is hidden:\n{screen}");
+            }
+        }
+        let d = with
+            .iter()
+            .find(|r| r.contains("D 2.52 m"))
+            .expect("the distance label");
+        let (before, after) = d.split_once("D 2.52 m").expect("label");
+        assert!(
+            before.ends_with(' ') && after.starts_with(' '),
+            "the label runs into the line:\n{screen}"
+        );
     }
 }
