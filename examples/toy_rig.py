@@ -31,6 +31,7 @@ import struct
 import sys
 import threading
 import time
+import unicodedata
 
 PROTOCOL_VERSION = 1
 MAX_LINE_BYTES = 16 * 1024 * 1024  # protocol::MAX_LINE_BYTES
@@ -382,6 +383,22 @@ def log(text):
     print(f"toy rig: {text}", file=sys.stderr, flush=True)
 
 
+def read_token(path, ap):
+    """The shared secret of a --token-file: its content without surrounding whitespace, as
+    `swinglab rig serve` reads it (an empty secret would let any console in)."""
+    try:
+        with open(path, encoding="utf-8") as f:
+            token = f.read().strip()
+    except (OSError, UnicodeDecodeError) as e:
+        ap.error(f"cannot read the token file {path}: {e}")
+    if not token:
+        ap.error(f"token file {path}: expected a shared secret, found an empty file")
+    if any(unicodedata.category(c) == "Cc" for c in token):
+        ap.error(f"token file {path}: expected one line of text, found control characters "
+                 "or several lines")
+    return token
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--host", default="127.0.0.1")
@@ -392,12 +409,14 @@ def main():
     ap.add_argument("--arrays", choices=["json", "f64le"], default="json",
                     help="sample arrays as JSON numbers or as base64 little-endian doubles")
     a = ap.parse_args()
+    if a.name.strip().casefold() == "simulated":
+        ap.error("--name: `SIMULATED` is reserved for the console's in-process rig (the console "
+                 "refuses a hello with it)")
     if a.cycle < 0.4:
         ap.error("--cycle: expected at least 0.4 s (the record spans 0.16 s around mid-cycle)")
     token = None
     if a.token_file:
-        with open(a.token_file, encoding="utf-8") as f:
-            token = f.read().strip()
+        token = read_token(a.token_file, ap)
     elif a.host not in ("127.0.0.1", "::1", "localhost"):
         ap.error("a rig reachable from the network requires --token-file")
     rig = ToyHitter(a.name, a.cycle, a.arrays)

@@ -1,7 +1,8 @@
 //! The network client ([`NetLink`]) against fake rigs that misbehave on purpose (each test one
 //! way: silence, no `accepted`, no `result`, no `stopped`, a half-closed socket, garbage,
-//! `NaN`, an oversized line, a refusal before `hello`), and the engine over the served rig
-//! (in process): a rig lost mid-swing pauses the session, a reconnect continues it.
+//! `NaN`, an oversized line, a refusal before `hello`, an `accepted` beyond the longest motion,
+//! a malformed or reserved `hello`, a peer that is not a rig at all), and the engine over the
+//! served rig (in process): a rig lost mid-swing pauses the session, a reconnect continues it.
 //!
 //! The timeouts are the client's (`swinglab::rig::client`); the assertions are on the reasons
 //! given, never on how long anything took.
@@ -370,6 +371,154 @@ fn a_refused_result_ends_its_motion_with_the_reason() {
             RigEvent::Frame(f) => assert!(!matches!(f, FromRig::Result(_))),
         }
     }
+}
+
+#[test]
+fn an_accepted_beyond_the_longest_motion_ends_it_at_once() {
+    // a rig announcing a motion of years (then beating forever) must not hold the console
+    let addr = armed_fake(|f, v| {
+        if v["type"] == "swing" {
+            let id = v["id"].as_u64().unwrap();
+            let duration_s = [1e6, 1e300, 120.5][id as usize - 1];
+            f.send(json!({"type": "accepted", "id": id, "time_s": 0.0, "duration_s": duration_s}));
+        }
+    });
+    let (mut l, rx) = armed_link(&addr);
+    for (id, shown) in [(1, "1000000"), (2, "1e300"), (3, "120.5")] {
+        l.send(swing(id)).unwrap();
+        loop {
+            match rx.recv_timeout(Duration::from_secs(10)).unwrap() {
+                RigEvent::Refused { id: Some(i), text } if i == id => {
+                    assert!(
+                        text.contains(&format!(
+                            "refused a `accepted` (id {id}) from the rig (bad_message): \
+                             `accepted`: duration_s: expected 0 to {} s (the longest motion \
+                             of the protocol), found {shown}",
+                            protocol::MAX_MOTION_DURATION_S
+                        )),
+                        "{text}"
+                    );
+                    break;
+                }
+                RigEvent::Lost(why) => panic!("lost: {why}"),
+                RigEvent::Frame(FromRig::Accepted(a)) => panic!("{a:?} passed"),
+                _ => {}
+            }
+        }
+    }
+}
+
+/// The reason the link is lost when the fake answers the console's `hello` with `raw`, and
+/// every event before it.
+fn lost_after_hello(raw: Vec<u8>) -> (Vec<RigEvent>, String, String) {
+    let addr = fake(move |f| {
+        f.expect("hello", 5.0);
+        f.send_raw(&raw);
+        // a web server goes on talking
+        f.send_raw(b"<html>\n<body>\n");
+    });
+    let (_l, rx) = link(&addr);
+    let (seen, why) = until_lost(&rx);
+    (seen, why, addr)
+}
+
+#[test]
+fn a_hello_the_console_cannot_take_ends_the_link_at_once_with_its_error() {
+    let hello = |name: &str| {
+        json!({"type": "hello", "protocol": 1, "name": name, "kind": "hitter",
+        "simulated": false, "sensor_rate_hz": 5000.0,
+        "limits": {"impact_p_m": [0.5, 0.9], "joint_velocity_rad_s": 3.0},
+        "measures": ["torque_nm", "angle_rad"], "time_s": 0.0, "heartbeat_period_s": 0.5})
+    };
+    let line = |v: Value| format!("{v}\n").into_bytes();
+    for (raw, want) in [
+        (
+            line(json!({"type": "hello", "protocol": 1})),
+            "is refused (bad_message): missing field `name` (docs/rig-protocol.md §2)".to_string(),
+        ),
+        // the in-process rig's name, in any case: the operator could not tell the rigs apart
+        (
+            line(hello("Simulated")),
+            "is refused (bad_message): name: `Simulated` is reserved for the console's \
+             in-process rig"
+                .to_string(),
+        ),
+        (
+            line(hello(" SIMULATED ")),
+            "name: ` SIMULATED ` is reserved".to_string(),
+        ),
+        // another version's hello, whose fields are not ours
+        (
+            line(json!({"type": "hello", "protocol": 2, "identity": "lab-arm"})),
+            "speaks protocol version 2, this console version 1".to_string(),
+        ),
+    ] {
+        let (seen, why, addr) = lost_after_hello(raw);
+        assert!(why.contains(&want), "{why}");
+        if want.contains("refused") {
+            assert!(
+                why.starts_with(&format!("the `hello` of the rig at {addr} is refused")),
+                "{why}"
+            );
+        }
+        // at once: not the hello timeout, and no warning before
+        assert!(!why.contains("within"), "{why}");
+        assert!(seen.is_empty(), "{seen:?}");
+    }
+    // a well-named rig is taken
+    let addr = fake(move |f| {
+        f.expect("hello", 5.0);
+        f.send(hello("simulated-arm"));
+    });
+    let (_l, rx) = link(&addr);
+    wait_frame(
+        &rx,
+        |f| matches!(f, FromRig::Hello(h) if h.name == "simulated-arm"),
+    );
+}
+
+#[test]
+fn a_peer_that_is_not_a_rig_is_named_at_its_first_line() {
+    let mut big = vec![b'x'; MAX_LINE_BYTES + 1];
+    big.push(b'\n');
+    for (raw, sent) in [
+        (
+            b"HTTP/1.0 400 Bad request syntax ('{\"type\":\"hello\"}')\r\n".to_vec(),
+            "`HTTP/1.0 400 Bad request syntax ('{\"type\":\"hello\"}')` (bad_json)".to_string(),
+        ),
+        // a terminal's escape sequences are shown, not played
+        (
+            b"\x1b[2J-ERR unknown command\n".to_vec(),
+            "`\\u{1b}[2J-ERR unknown command` (bad_json)".to_string(),
+        ),
+        (
+            b"[1, 2, 3]\n".to_vec(),
+            "`[1, 2, 3]` (bad_json)".to_string(),
+        ),
+        (
+            big,
+            format!("a line of {} bytes (too_long)", MAX_LINE_BYTES + 1),
+        ),
+        (
+            b"\xff\xfe\n".to_vec(),
+            "a line that is not UTF-8 (bad_json)".to_string(),
+        ),
+    ] {
+        let (seen, why, addr) = lost_after_hello(raw);
+        assert_eq!(
+            why,
+            format!(
+                "the peer at {addr} does not speak the rig protocol: expected a rig `hello` \
+                 (docs/rig-protocol.md §2), it sent first {sent}: check the address and port"
+            )
+        );
+        // one reason, not a warning per line
+        assert!(seen.is_empty(), "{seen:?}");
+    }
+    // a long first line is abbreviated
+    let long = format!("{}\n", "A".repeat(500)).into_bytes();
+    let (_, why, _) = lost_after_hello(long);
+    assert!(why.contains(&format!("`{}…`", "A".repeat(80))), "{why}");
 }
 
 #[test]

@@ -11,7 +11,10 @@
 //!   clock between what the console saw and the swing's planned end (the wall-clock latency is
 //!   the benchmark's: `swinglab bench --only rig`);
 //! - security: a wrong or missing token is refused; a non-loopback address needs a token;
-//! - the Python example rig driven by the headless console.
+//! - the mid-motion faults on a throw (its flight is one long pacing step);
+//! - a replay of a network session drives the simulated rig, or only the `--rig` given;
+//! - the Python example rig driven by the headless console; it refuses an empty token file as
+//!   `rig serve` does.
 
 mod py_support;
 
@@ -558,4 +561,143 @@ fn the_python_example_rig_runs_a_headless_session() {
         text(&o)
     );
     mcap_doctor(&path);
+}
+
+/// The rig's log once it holds `want` (the rig writes it a moment after the console saw the
+/// effect), within 10 s.
+fn log_with(rig: &Rig, want: &str) -> String {
+    let end = Instant::now() + Duration::from_secs(10);
+    loop {
+        let log = rig.log();
+        if log.contains(want) || Instant::now() > end {
+            return log;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn mid_motion_faults_fire_on_a_throw_whose_flight_is_one_long_pacing_step() {
+    // the throw's flight, from the release (0.88 s) to the landing (2.5 s), is one pacing step
+    // across the motion's midpoint: the faults must fire inside it
+    let script = "profile pitchers/dlr-pitcher\nsolve\nthrow\n";
+    let mut rig = Rig::serve(
+        "pitchers/dlr-pitcher",
+        &["--speed", "10", "--fault", "kill-mid=1"],
+    );
+    let o = run(script, &["--rig", &rig.addr, "--no-record"]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(
+        text(&o).contains("throw halted: rig lost: rig `sim DLR pitcher` closed the connection"),
+        "{}",
+        text(&o)
+    );
+    let status = rig.ended(10.0).expect("the rig process did not exit");
+    assert_eq!(status.code(), Some(137));
+    let rig = Rig::serve(
+        "pitchers/dlr-pitcher",
+        &["--speed", "10", "--fault", "drop-mid=1"],
+    );
+    let o = run(script, &["--rig", &rig.addr, "--no-record"]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let log = log_with(&rig, "throw 1 stopped, rig clock ");
+    assert!(log.contains("closed (fault: drop mid-motion)"), "{log}");
+    // halted at the midpoint on the rig's clock (from 0: the rig's first motion), not at the
+    // landing; the console prints the announced duration to 0.1 s
+    let accepted_s: f64 = text(&o)
+        .split("started throw 1 of 1 (about ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| panic!("{}", text(&o)));
+    let halted_s: f64 = log
+        .split("throw 1 stopped, rig clock ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| panic!("{log}"));
+    assert!(
+        (halted_s - 0.5 * accepted_s).abs() < 0.06,
+        "{halted_s} s\n{log}"
+    );
+}
+
+#[test]
+fn a_replay_never_drives_the_recorded_rig() {
+    let rig = Rig::serve("bats/wood-rod", &["--speed", "1000"]);
+    let dir = tempfile::tempdir().unwrap();
+    let net = dir.path().join("net.mcap");
+    let o = run(
+        "profile bats/wood-rod\nseed 7\nswing 2\n",
+        &["--rig", &rig.addr, "--record", net.to_str().unwrap()],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let replay = |args: &[&str]| {
+        Command::new(bin())
+            .current_dir(root())
+            .arg("run")
+            .arg(&net)
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    // without --rig: the simulated rig, one warning; the served rig sees no second console
+    let sim = dir.path().join("replayed.mcap");
+    let o = replay(&["--record", sim.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let warning = format!(
+        "swinglab: warning: the recording drove {}; replayed on the simulated rig (give --rig \
+         ADDR to drive a rig)",
+        rig.addr
+    );
+    assert_eq!(text(&o).matches(&warning).count(), 1, "{}", text(&o));
+    assert_eq!(rig.log().matches(": connected").count(), 1, "{}", rig.log());
+    assert_eq!(hits_on(&sim, "SIMULATED"), hits_on(&net, "sim wood-rod"));
+    let cmds = messages(&sim, "/command");
+    assert!(
+        cmds.iter()
+            .all(|(_, c)| !c["line"].as_str().unwrap().starts_with("rig ")),
+        "{cmds:?}"
+    );
+    // with --rig: that rig is driven, connected once
+    let o = replay(&["--no-record", "--rig", &rig.addr]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains(&format!(
+            "the recording drove {}; replayed on {}",
+            rig.addr, rig.addr
+        )),
+        "{}",
+        text(&o)
+    );
+    let log = log_with(&rig, "swing 2 done, rig clock 12.000 s");
+    assert_eq!(log.matches(": connected").count(), 2, "{log}");
+    assert!(log.contains("swing 2 done, rig clock 12.000 s"), "{log}");
+}
+
+#[test]
+fn the_python_example_rig_refuses_an_empty_token_file_as_rig_serve_does() {
+    let dir = tempfile::tempdir().unwrap();
+    for (i, content) in ["", " \n\t\n"].iter().enumerate() {
+        let path = dir.path().join(format!("empty-{i}.token"));
+        std::fs::write(&path, content).unwrap();
+        let token = path.to_str().unwrap();
+        let toy = Command::new("python3")
+            .current_dir(root())
+            .args(["examples/toy_rig.py", "--port", "0", "--token-file", token])
+            .output()
+            .unwrap();
+        let served = Command::new(bin())
+            .current_dir(root())
+            .args(["rig", "serve", "bats/wood-rod", "--listen", "127.0.0.1:0"])
+            .args(["--token-file", token])
+            .output()
+            .unwrap();
+        let want = format!("token file {token}: expected a shared secret, found an empty file");
+        for (who, o) in [("toy rig", &toy), ("rig serve", &served)] {
+            assert!(!o.status.success(), "{who} {content:?}: {}", text(o));
+            assert!(text(o).contains(&want), "{who} {content:?}: {}", text(o));
+            assert!(!text(o).contains("listening"), "{who}: {}", text(o));
+        }
+    }
 }

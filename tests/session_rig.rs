@@ -1,8 +1,9 @@
 //! The engine against a rig it does not simulate: a scripted fake behind the `Connector` seam,
 //! driven frame by frame. Checks the rig's state machine as the engine sees it (hello → armed →
 //! moving → result), the limits checked before sending, the session's time axis (the rig's
-//! clock), stop, loss (the session pauses, hits are kept, `wait` reports the failure) and
-//! reconnecting to the same session.
+//! clock), stop, a refused `accepted` (the swing fails and the rig is told to stop), loss (the
+//! session pauses, hits are kept, `wait` reports the failure) and reconnecting to the same
+//! session.
 
 use std::sync::mpsc::{Receiver, Sender, channel};
 use std::sync::{Arc, Mutex};
@@ -239,6 +240,32 @@ fn stop_halts_the_batch_and_the_rest_is_not_sent() {
     let log = log.lock().unwrap();
     assert!(log.iter().any(|ev| matches!(&ev.kind,
         EventKind::MotionHalted { reason, .. } if reason.contains("operator"))));
+}
+
+#[test]
+fn a_refused_accepted_fails_the_swing_and_halts_the_rig() {
+    let (mut e, rig, log) = connected();
+    e.handle(&Command::Swing(3)).unwrap();
+    play_swing(&mut e, &rig, 100.0);
+    let ToRig::Swing(s) = rig.next(&mut e) else {
+        panic!("expected the second swing")
+    };
+    // what the network link reports for an `accepted` it refused (a duration of 1e300 s)
+    let why = "refused a `accepted` (id 2) from the rig (bad_message): `accepted`: duration_s: \
+               expected 0 to 120 s (the longest motion of the protocol), found 1e300";
+    (rig.sink)(RigEvent::Refused {
+        id: Some(s.id),
+        text: why.into(),
+    });
+    let err = e.wait().unwrap_err();
+    assert!(err.0.contains(why), "{err}");
+    // the rig may be moving on what it announced: the console halts it, and sends nothing else
+    assert!(matches!(rig.next(&mut e), ToRig::Stop(st) if st.id == Some(s.id)));
+    assert!(rig.sent.try_recv().is_err(), "no swing after the refusal");
+    assert_eq!(e.hitter().unwrap().hits.len(), 1);
+    let log = log.lock().unwrap();
+    assert!(log.iter().any(|ev| matches!(&ev.kind,
+        EventKind::MotionHalted { id, reason, .. } if *id == s.id && reason.contains("1e300"))));
 }
 
 #[test]

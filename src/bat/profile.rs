@@ -630,9 +630,9 @@ pub mod ranges {
     );
     pub const SWING_DURATION_S: Range = Range::new(
         0.1,
-        600.0,
+        crate::rig::protocol::MAX_MOTION_DURATION_S,
         "s",
-        "a simulated swing cycle: ~its sampled record (0.1 s) to a reset by hand (10 min)",
+        "a simulated swing cycle: ~its sampled record (0.1 s) to the protocol's longest motion",
     );
     pub const CUTOFF_HZ: Range = Range::new(
         0.1,

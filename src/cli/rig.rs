@@ -10,7 +10,8 @@
 //!
 //! `--live [ADDR]` serves what the rig sends to Foxglove while it runs (`/rig/samples` and
 //! `/rig/result` as a console records them, the other frames as `/event` lines, all on the
-//! rig's clock): the robot's side of a session, watched without the console.
+//! rig's clock): the robot's side of a session, watched without the console. The live server
+//! advertises every topic of a recording, as the console's does; the other topics stay empty.
 
 use crate::rig::fault::Fault;
 use crate::rig::server::{ServeOptions, Server};

@@ -13,6 +13,10 @@
 //!   command (recorded like any other); a rig that cannot be reached fails the run before the
 //!   script starts, and a rig lost mid-script fails the command that was running (every hit
 //!   completed before is recorded).
+//! - Replay (`SCRIPT.mcap`): the recording's `/command` lines, going on after a command that
+//!   fails. A recorded `rig connect ADDR` never connects to ADDR (that would move a robot no one
+//!   asked to move): the replay runs on the simulated rig, or on the `--rig` given, with one
+//!   warning naming what the recording drove ([`script::Replay`]).
 //! - Exit status: 0 all good, 1 a command failed (or the script does not parse, the recording
 //!   failed, or the rig was lost), 2 an `expect` failed, 3 a replayed recording was truncated or damaged
 //!   (the commands it still held were replayed, with a warning).
@@ -52,7 +56,8 @@ pub struct RunArgs {
     #[arg(long, value_name = "N", requires = "live")]
     pub live_wait: Option<usize>,
     /// Drive a network rig (docs/rig-protocol.md): `rig connect ADDR` runs (and is recorded)
-    /// before the script's first line.
+    /// before the script's first line. A replay drives only this rig: without it, a recorded
+    /// `rig connect` replays on the simulated rig.
     #[arg(long, value_name = "tcp://HOST:PORT")]
     pub rig: Option<String>,
     /// The shared secret the rig requires, sent in the hello (with --rig).
@@ -188,12 +193,27 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         l.wait_for_viewers(n);
         errln!("live: {n} viewer(s) subscribed; the session starts");
     }
+    // a replay never connects to the rig it recorded (it would move a robot unasked)
+    let replay = replay.then(|| script::Replay { rig: a.rig.clone() });
+    let recorded_rigs = script::rig_addresses(&parsed);
+    if let (Some(r), false) = (&replay, recorded_rigs.is_empty()) {
+        let drove = recorded_rigs.join(", ");
+        match &r.rig {
+            Some(rig) => {
+                errln!("swinglab: warning: the recording drove {drove}; replayed on {rig}")
+            }
+            None => errln!(
+                "swinglab: warning: the recording drove {drove}; replayed on the simulated rig \
+                 (give --rig ADDR to drive a rig)"
+            ),
+        }
+    }
     let outcome = match &connected {
         Ok(()) => script::run_with(
             &mut engine,
             &parsed,
             &mut |r| errln!("{}:{}: {r}", name, r.line),
-            replay,
+            replay.as_ref(),
         ),
         Err(_) => script::Outcome::default(),
     };
@@ -207,7 +227,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         .filter(|e| is_failure(&e.message))
         .count();
     for e in outcome.skipped.iter().filter(|e| !is_failure(&e.message)) {
-        errln!("swinglab: warning: replayed command failed (as in the recording?): {e}");
+        errln!("swinglab: warning: replayed command failed: {e}");
     }
     if let Some(e) = &outcome.error {
         errln!("swinglab: error: {e}");

@@ -9,7 +9,9 @@
 //!   queue (it goes out right after the line being written, if any).
 //! - **The first exchange.** The console's `hello` (protocol version, client name, the token from
 //!   `--token-file`) is the first line; the rig must answer its `hello` (or an `error`, which is
-//!   final: wrong token, another version, busy) within [`HELLO_TIMEOUT_S`].
+//!   final: wrong token, another version, busy) within [`HELLO_TIMEOUT_S`]. A refused `hello`
+//!   (a missing field, the reserved name `SIMULATED`) or a line that is not the protocol before
+//!   it (the peer is a web server, or the wrong port) ends the link at once, with the reason.
 //! - **Every frame is checked** by [`protocol::decode_line`] before the engine sees it. A line
 //!   the console cannot take (bad JSON, unknown type, a non-finite number, a line over
 //!   [`protocol::MAX_LINE_BYTES`], not UTF-8) is answered with an `error` frame (never for a
@@ -24,7 +26,7 @@
 //! | the rig's `hello` | [`HELLO_TIMEOUT_S`] = 5 s | the rig answers from its own state, no motion involved; silence means the port is not a rig |
 //! | `armed` / `disarmed` | [`ARM_TIMEOUT_S`] = 10 s | enabling drives (releasing brakes, closing the servo loops) takes 1–3 s on industrial arms; 10 s leaves room without hiding a hung driver |
 //! | `accepted` after `swing`/`throw` | [`ACCEPT_TIMEOUT_S`] = 5 s | the rig checks and plans the motion before it starts; planning a few-second motion is well under a second |
-//! | `result`/`stopped`/`error` after `accepted` | `duration_s` + max([`MOTION_GRACE_MIN_S`] = 2 s, [`MOTION_GRACE_FRACTION`] = 25 % of it) | the rig declared the duration itself; the grace absorbs its estimate being off and the transfer of a large result |
+//! | `result`/`stopped`/`error` after `accepted` | `duration_s` + max([`MOTION_GRACE_MIN_S`] = 2 s, [`MOTION_GRACE_FRACTION`] = 25 % of it), at most 150 s | the rig declared the duration itself; the grace absorbs its estimate being off and the transfer of a large result; an `accepted` beyond [`protocol::MAX_MOTION_DURATION_S`] = 120 s is refused (and the wait capped there), so no rig holds the console longer |
 //! | `stopped` after `stop` | [`STOP_TIMEOUT_S`] = 1 s | a controlled stop (IEC 60204-1 category 1) of a light arm takes a few hundred ms; a rig that does not confirm within 1 s must be treated as out of control |
 //! | silence from the rig | [`protocol::HEARTBEAT_TIMEOUT_PERIODS`] = 4 × the rig's `heartbeat_period_s` | any bytes count (a long result line keeps the link alive while it arrives); 4 periods tolerate a lost heartbeat or two |
 //! | a blocked write | [`WRITE_TIMEOUT_S`] = 5 s | a peer that stops reading fills the socket buffers; 5 s is longer than any result takes on a LAN |
@@ -230,11 +232,54 @@ impl Shared {
         self.epoch + Duration::from_nanos(self.last_rx_ns.load(Ordering::Relaxed))
     }
 
+    fn greeted(&self) -> bool {
+        lock(&self.hello).is_some()
+    }
+
     fn on_line(&self, line: &str) {
         match protocol::decode_line::<FromRig>(line) {
             Ok(f) => self.on_frame(f),
+            Err(e) if !self.greeted() => {
+                // another version's hello may well not decode as ours: say the version
+                let version = serde_json::from_str::<serde_json::Value>(line)
+                    .ok()
+                    .and_then(|v| v.get("protocol").and_then(serde_json::Value::as_u64))
+                    .filter(|&v| v != u64::from(PROTOCOL_VERSION));
+                if let (Some(v), Some("hello")) = (version, e.message_type.as_deref()) {
+                    return self.lose(format!(
+                        "the rig at {} speaks protocol version {v}, this console version \
+                         {PROTOCOL_VERSION}",
+                        self.address
+                    ));
+                }
+                let sent = format!("`{}`", printable(&protocol::abbreviate(line.trim(), 80)));
+                self.refuse_before_hello(&e, &sent)
+            }
             Err(e) => self.refuse(e),
         }
+    }
+
+    /// A line the console cannot take before the rig's `hello`: the connection is over at once.
+    /// A refused `hello` (a missing field, a reserved name) is the rig's mistake, said as such;
+    /// anything else means the peer does not speak the protocol (a web server, a database, the
+    /// wrong port): waiting for a `hello` after it, or warning about each of its lines, helps no
+    /// one. `sent` says what it sent (the line, abbreviated).
+    fn refuse_before_hello(&self, e: &DecodeError, sent: &str) {
+        if e.message_type.as_deref() == Some("hello") {
+            let why = e.text.strip_prefix("`hello`: ").unwrap_or(&e.text);
+            return self.lose(format!(
+                "the `hello` of the rig at {} is refused ({}): {} (docs/rig-protocol.md §2)",
+                self.address,
+                e.code.name(),
+                protocol::abbreviate(why, 300)
+            ));
+        }
+        self.lose(format!(
+            "the peer at {} does not speak the rig protocol: expected a rig `hello` \
+             (docs/rig-protocol.md §2), it sent first {sent} ({}): check the address and port",
+            self.address,
+            e.code.name()
+        ));
     }
 
     fn on_frame(&self, f: FromRig) {
@@ -288,12 +333,18 @@ impl Shared {
                     });
                 }
                 FromRig::Accepted(a) if Some(a.id) == watched => {
-                    let grace = MOTION_GRACE_MIN_S.max(MOTION_GRACE_FRACTION * a.duration_s);
+                    // decode_line refused a duration outside 0..=MAX_MOTION_DURATION_S; the cap
+                    // holds whatever reaches here, so no rig can make the console wait longer
+                    let max = protocol::MAX_MOTION_DURATION_S;
+                    // (not `clamp`: a NaN must become the cap, not a panic in `secs`)
+                    let duration = if a.duration_s <= max {
+                        a.duration_s.max(0.0)
+                    } else {
+                        max
+                    };
                     if let Some(m) = w.motion.as_mut() {
                         m.accepted = true;
-                        // duration_s is checked finite and >= 0; the cap keeps Instant arithmetic
-                        // in range for a rig declaring years
-                        m.deadline = Instant::now() + secs((a.duration_s + grace).min(1e7));
+                        m.deadline = Instant::now() + secs(duration + motion_grace_s(duration));
                     }
                 }
                 FromRig::Result(r) if Some(r.id) == watched => w.motion = None,
@@ -372,6 +423,25 @@ impl Shared {
             });
         }
     }
+}
+
+/// The grace after a motion's announced duration before the console gives up on its end, s.
+pub fn motion_grace_s(duration_s: f64) -> f64 {
+    MOTION_GRACE_MIN_S.max(MOTION_GRACE_FRACTION * duration_s)
+}
+
+/// A peer's text with control characters (a terminal's escape sequences) written as escapes.
+fn printable(s: &str) -> String {
+    s.chars()
+        .flat_map(|c| {
+            let e: Vec<char> = if c.is_control() {
+                c.escape_default().collect()
+            } else {
+                vec![c]
+            };
+            e
+        })
+        .collect()
 }
 
 /// An `error` frame as the console sends it.
@@ -524,7 +594,15 @@ fn run_io(sh: Arc<Shared>, hostport: String) {
             Ok(Some(Line::Text(t))) => sh.on_line(&t),
             Ok(Some(other)) => {
                 if let Some(e) = DecodeError::of_line(&other) {
-                    sh.refuse(e);
+                    if sh.greeted() {
+                        sh.refuse(e);
+                    } else {
+                        let sent = match other {
+                            Line::TooLong(n) => format!("a line of {n} bytes"),
+                            _ => "a line that is not UTF-8".into(),
+                        };
+                        sh.refuse_before_hello(&e, &sent);
+                    }
                 }
             }
             Ok(None) => return sh.lose(format!("{} closed the connection", sh.who())),

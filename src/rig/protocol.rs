@@ -55,6 +55,18 @@ pub const MIN_HEARTBEAT_PERIOD_S: f64 = 0.01;
 /// for longer than an operator waits.
 pub const MAX_HEARTBEAT_PERIOD_S: f64 = 5.0;
 
+/// Longest motion a rig may announce (`accepted.duration_s`), s, and so the longest the console
+/// waits for a motion's end (plus the grace of [`super::client`]). The protocol's motions are a
+/// swing cycle (approach, swing through the ball, return: a few seconds; the simulated rig's
+/// default is 3 s) and a throw until the ball lands (the pitching paper's horizon is 2 s, a
+/// long throw flies 2–3 s more); 120 s is ten times the longest of them, while a rig announcing
+/// more (a typo, `1e300`, a unit error of ms for s) cannot hold the console for longer.
+pub const MAX_MOTION_DURATION_S: f64 = 120.0;
+
+/// The name of the in-process rig on the console's status line; no network rig may take it
+/// (in any case), so the operator always knows whether a real robot moves.
+pub const RESERVED_RIG_NAME: &str = "SIMULATED";
+
 /// Slack of the reach check, m: a nanometre, far below any robot's positioning accuracy, so that
 /// `0.55 + 0.3 = 0.8500000000000001` is inside a declared reach ending at 0.85.
 pub const REACH_TOLERANCE_M: f64 = 1e-9;
@@ -538,7 +550,7 @@ impl FromRig {
         }
         match self {
             FromRig::Hello(h) => check_hello(h),
-            FromRig::Accepted(a) => positive_or_zero("duration_s", a.duration_s),
+            FromRig::Accepted(a) => motion_duration("duration_s", a.duration_s),
             FromRig::Samples(c) => {
                 finite("t0_s", c.t0_s)?;
                 positive("rate_hz", c.rate_hz)?;
@@ -604,6 +616,13 @@ impl FromRig {
 }
 
 fn check_hello(h: &RigHello) -> Result<(), String> {
+    if h.name.trim().eq_ignore_ascii_case(RESERVED_RIG_NAME) {
+        return Err(format!(
+            "name: `{}` is reserved for the console's in-process rig: expected the rig's own \
+             name, e.g. `KUKA-lab-3`",
+            abbreviate(&h.name, 40)
+        ));
+    }
     positive("sensor_rate_hz", h.sensor_rate_hz)?;
     positive("heartbeat_period_s", h.heartbeat_period_s)?;
     if !(MIN_HEARTBEAT_PERIOD_S..=MAX_HEARTBEAT_PERIOD_S).contains(&h.heartbeat_period_s) {
@@ -646,6 +665,9 @@ fn check_hello(h: &RigHello) -> Result<(), String> {
             need("torque_rate_nm_per_s", l.torque_rate_nm_per_s)?;
             need("motor_speed_rad_s", l.motor_speed_rad_s)?;
             need("throw_duration_s", l.throw_duration_s)?;
+            if let Some(d) = l.throw_duration_s {
+                motion_duration("limits.throw_duration_s", d)?;
+            }
             range("dt_s", l.dt_s)?;
             channels::PITCHER_REQUIRED
         }
@@ -763,11 +785,25 @@ fn positive(name: &str, v: f64) -> Result<(), String> {
     }
 }
 
-fn positive_or_zero(name: &str, v: f64) -> Result<(), String> {
-    if v.is_finite() && v >= 0.0 {
+/// A motion's duration: finite, 0 to [`MAX_MOTION_DURATION_S`].
+fn motion_duration(name: &str, v: f64) -> Result<(), String> {
+    if (0.0..=MAX_MOTION_DURATION_S).contains(&v) {
         Ok(())
     } else {
-        Err(format!("{name}: expected a finite number >= 0, found {v}"))
+        Err(format!(
+            "{name}: expected 0 to {MAX_MOTION_DURATION_S} s (the longest motion of the \
+             protocol), found {}",
+            short_number(v)
+        ))
+    }
+}
+
+/// `v` as a person reads it: `1e300`, not three hundred digits.
+fn short_number(v: f64) -> String {
+    if v.abs() < 1e9 {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
     }
 }
 
@@ -1481,5 +1517,92 @@ mod tests {
         let mut no_angle = hello.clone();
         no_angle.measures = vec!["torque_nm".into()];
         assert!(FromRig::Hello(no_angle).check().is_err());
+    }
+
+    #[test]
+    fn a_motion_longer_than_the_protocol_allows_is_refused_naming_the_value() {
+        let accepted =
+            |d: f64| format!(r#"{{"type":"accepted","id":3,"time_s":1.0,"duration_s":{d:e}}}"#);
+        for ok in [0.0, 2.5, MAX_MOTION_DURATION_S] {
+            assert!(decode_line::<FromRig>(&accepted(ok)).is_ok(), "{ok}");
+        }
+        for (bad, shown) in [
+            (120.001, "120.001"),
+            (1e6, "1000000"),
+            (1e300, "1e300"),
+            (-1.0, "-1"),
+        ] {
+            let e = decode_line::<FromRig>(&accepted(bad)).unwrap_err();
+            assert_eq!((e.code, e.id), (ErrorCode::BadMessage, Some(3)));
+            assert_eq!(
+                e.text,
+                format!(
+                    "`accepted`: duration_s: expected 0 to 120 s (the longest motion of the \
+                     protocol), found {shown}"
+                )
+            );
+        }
+        // a pitcher may not declare throws longer than that either
+        let mut l = RigLimits {
+            torque_nm: Some(5.0),
+            torque_rate_nm_per_s: Some(100.0),
+            motor_speed_rad_s: Some(4.0),
+            throw_duration_s: Some(2.0),
+            dt_s: Some([1e-3, 1e-2]),
+            ..RigLimits::default()
+        };
+        let pitcher = |l: &RigLimits| {
+            FromRig::Hello(RigHello {
+                protocol: PROTOCOL_VERSION,
+                name: "arm".into(),
+                kind: RigKind::Pitcher,
+                simulated: false,
+                sensor_rate_hz: 400.0,
+                limits: l.clone(),
+                measures: channels::PITCHER_REQUIRED
+                    .iter()
+                    .map(|c| c.to_string())
+                    .collect(),
+                time_s: 0.0,
+                heartbeat_period_s: 0.5,
+            })
+            .check()
+        };
+        assert!(pitcher(&l).is_ok());
+        l.throw_duration_s = Some(3600.0);
+        let e = pitcher(&l).unwrap_err();
+        assert!(
+            e.starts_with("limits.throw_duration_s: expected 0 to 120 s"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn no_network_rig_may_call_itself_simulated() {
+        let hello = |name: &str| RigHello {
+            protocol: PROTOCOL_VERSION,
+            name: name.into(),
+            kind: RigKind::Hitter,
+            simulated: true,
+            sensor_rate_hz: 5000.0,
+            limits: RigLimits {
+                impact_p_m: Some([0.5, 0.8]),
+                joint_velocity_rad_s: Some(3.0),
+                ..RigLimits::default()
+            },
+            measures: vec!["torque_nm".into(), "angle_rad".into()],
+            time_s: 0.0,
+            heartbeat_period_s: 0.5,
+        };
+        for name in ["SIMULATED", "simulated", "Simulated", " SIMULATED\t"] {
+            let e = FromRig::Hello(hello(name)).check().unwrap_err();
+            assert!(
+                e.contains("is reserved for the console's in-process rig"),
+                "{name:?}: {e}"
+            );
+        }
+        for name in ["sim wood-rod", "SIMULATED-2", "simulator"] {
+            assert!(FromRig::Hello(hello(name)).check().is_ok(), "{name}");
+        }
     }
 }

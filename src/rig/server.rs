@@ -692,33 +692,55 @@ fn run_rig(mut rig: SimRig, rx: Receiver<Job>, sh: Arc<Shared>, faults: Faults, 
                 }
             }
         };
-        let mut pace = |secs: f64| -> Pace {
-            if faults.borrow().acts_mid_motion() && elapsed_s.get() >= 0.5 * duration_s.get() {
-                match faults.borrow_mut().mid_motion() {
-                    Some(Action::Kill) => {
-                        (sh.log)("fault kill-mid: the rig process exits mid-motion");
-                        std::process::exit(137);
-                    }
-                    Some(Action::Drop) => {
-                        if let Some(c) = &conn {
-                            c.close("fault: drop mid-motion");
-                        }
-                    }
-                    None => {}
+        let acts_mid = faults.borrow().acts_mid_motion();
+        // the motion passes its midpoint: the mid-motion faults (each fires once)
+        let mid_motion = || match faults.borrow_mut().mid_motion() {
+            Some(Action::Kill) => {
+                (sh.log)("fault kill-mid: the rig process exits mid-motion");
+                std::process::exit(137);
+            }
+            Some(Action::Drop) => {
+                if let Some(c) = &conn {
+                    c.close("fault: drop mid-motion");
                 }
             }
+            None => {}
+        };
+        // sleeps `secs` of modelled time; `Some(modelled s)` when a stop came first
+        let sleep = |secs: f64| -> Option<f64> {
             let wall = if speed.is_finite() {
                 Duration::from_secs_f64((secs / speed).clamp(0.0, 1e7))
             } else {
                 Duration::ZERO
             };
-            match sh.stop.sleep(wall) {
-                Some(after) => Pace::Stopped(after.as_secs_f64() * speed.min(1e12)),
-                None => {
-                    elapsed_s.set(elapsed_s.get() + secs);
-                    Pace::Elapsed
+            sh.stop
+                .sleep(wall)
+                .map(|after| after.as_secs_f64() * speed.min(1e12))
+        };
+        let mut pace = |secs: f64| -> Pace {
+            let start = elapsed_s.get();
+            let to_mid = 0.5 * duration_s.get() - start;
+            if acts_mid && to_mid <= 0.0 {
+                mid_motion();
+            }
+            // a step across the midpoint (it may be long: a throw's whole flight after the
+            // release is one) is slept in two, the mid-motion faults in between
+            let first = if acts_mid && to_mid > 0.0 && to_mid < secs {
+                to_mid
+            } else {
+                secs
+            };
+            if let Some(after) = sleep(first) {
+                return Pace::Stopped(after);
+            }
+            if first < secs {
+                mid_motion();
+                if let Some(after) = sleep(secs - first) {
+                    return Pace::Stopped(first + after);
                 }
             }
+            elapsed_s.set(start + secs);
+            Pace::Elapsed
         };
         let what = job.msg.type_name();
         let id = job.msg.motion_id();

@@ -665,12 +665,13 @@ mod tests {
         assert!(matches!(got.last(), Some(FromRig::Result(r)) if r.time_s == 7.5));
         // out of range: file, line, key, value and the range with its unit
         let line = text.lines().count() + 3;
-        for bad in ["0.01", "1e4", "nan"] {
+        // (at most the protocol's longest motion: a served rig must not announce more)
+        for bad in ["0.01", "121", "1e4", "nan"] {
             let e = with(bad).unwrap_err().to_string();
             assert!(
                 e.contains(&format!("wood-rod.toml:{line}:"))
                     && e.contains("rig.swing_duration_s")
-                    && e.contains("600 s"),
+                    && e.contains("≤ 120 s"),
                 "{e}"
             );
         }

@@ -1064,6 +1064,12 @@ impl Engine {
                     Some(p) if id == Some(p.id) => {
                         let (what, id) = (p.what.name(), p.id);
                         self.pending = None;
+                        // a refused `accepted` leaves the rig moving on what it announced (an
+                        // hour-long motion): halt it; after a refused `result` nothing moves
+                        // and the `stop` only gets its own `stopped`
+                        if let Some(l) = self.link.as_mut() {
+                            let _ = l.send(ToRig::Stop(protocol::StopCommand { id: Some(id) }));
+                        }
                         self.emit(EventKind::MotionHalted {
                             what,
                             id,

@@ -10,8 +10,8 @@
 //! [`MAX_LINE_CHARS`](super::command::MAX_LINE_CHARS) characters; parsing is linear in the
 //! text. A UTF-8 byte-order mark at the start is skipped.
 
-use super::command::{Command, ParseError, check_line_length, parse_number, words};
-use super::{Engine, QUANTITIES, QuantityError, quantity_names};
+use super::command::{Command, ParseError, RigCommand, check_line_length, parse_number, words};
+use super::{Engine, QUANTITIES, QuantityError, RigMode, quantity_names};
 use crate::profile::show;
 use std::fmt;
 use std::io::Read;
@@ -410,22 +410,74 @@ pub fn run(
     script: &Script,
     on_expect: &mut dyn FnMut(&ExpectResult),
 ) -> Outcome {
-    run_with(engine, script, on_expect, false)
+    run_with(engine, script, on_expect, None)
 }
 
-/// [`run`], optionally going on after a failed command (replays: a command that failed in the
-/// recorded session — e.g. a typo at the console — fails again and is reported in
-/// [`Outcome::skipped`], as the original session went on too).
+/// How a replay of a recorded session runs its commands.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Replay {
+    /// The rig the replay drives (`--rig`) in place of every recorded `rig connect`; `None`:
+    /// the simulated rig. A replay never connects to the address it recorded: replaying a file
+    /// must not move a robot no one asked it to move.
+    pub rig: Option<String>,
+}
+
+impl Replay {
+    /// What a recorded `rig connect` becomes: the replay's own rig, unless the engine is on it
+    /// already (`None`: nothing to do).
+    fn rig_command(&self, engine: &Engine) -> Option<Command> {
+        let mode = &engine.rig().mode;
+        match &self.rig {
+            Some(a) if *mode == RigMode::Network(a.clone()) => None,
+            Some(a) => Some(Command::Rig(RigCommand::Connect(a.clone()))),
+            None if *mode == RigMode::Simulated => None,
+            None => Some(Command::Rig(RigCommand::Sim)),
+        }
+    }
+}
+
+/// The addresses a script's `rig connect` commands name, each once, in order (a replay warns
+/// that it does not drive them).
+pub fn rig_addresses(script: &Script) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    for l in &script.lines {
+        if let Item::Command(Command::Rig(RigCommand::Connect(a))) = &l.item
+            && !out.contains(a)
+        {
+            out.push(a.clone());
+        }
+    }
+    out
+}
+
+/// [`run`], or with `replay` a replay: it goes on after a failed command (a command that failed
+/// in the recorded session — e.g. a typo at the console — fails again and is reported in
+/// [`Outcome::skipped`], as the original session went on too), and each recorded `rig connect`
+/// drives the replay's rig instead ([`Replay`]).
 pub fn run_with(
     engine: &mut Engine,
     script: &Script,
     on_expect: &mut dyn FnMut(&ExpectResult),
-    keep_going: bool,
+    replay: Option<&Replay>,
 ) -> Outcome {
+    let keep_going = replay.is_some();
     let mut out = Outcome::default();
     for l in &script.lines {
         match &l.item {
             Item::Command(c) => {
+                let instead;
+                let c = match (replay, c) {
+                    (Some(r), Command::Rig(RigCommand::Connect(_))) => {
+                        match r.rig_command(engine) {
+                            Some(cmd) => {
+                                instead = cmd;
+                                &instead
+                            }
+                            None => continue,
+                        }
+                    }
+                    _ => c,
+                };
                 // the command, then whatever long work it started (swings, a throw, a solve)
                 let r = engine.handle(c);
                 let w = engine.wait();
