@@ -1483,13 +1483,13 @@ mod tests {
         assert!(e.text.contains("rate_hz"), "{}", e.text);
     }
 
-    #[test]
-    fn limits_are_checked_with_the_rig_named() {
-        let hello = RigHello {
+    /// A hitter rig's hello with limits, named `name`.
+    fn hitter_hello(name: &str, simulated: bool) -> RigHello {
+        RigHello {
             protocol: PROTOCOL_VERSION,
-            name: "lab".into(),
+            name: name.into(),
             kind: RigKind::Hitter,
-            simulated: false,
+            simulated,
             sensor_rate_hz: 5000.0,
             limits: RigLimits {
                 impact_p_m: Some([0.5, 0.8]),
@@ -1499,7 +1499,12 @@ mod tests {
             measures: vec!["torque_nm".into(), "angle_rad".into()],
             time_s: 0.0,
             heartbeat_period_s: 0.5,
-        };
+        }
+    }
+
+    #[test]
+    fn limits_are_checked_with_the_rig_named() {
+        let hello = hitter_hello("lab", false);
         assert!(FromRig::Hello(hello.clone()).check().is_ok());
         let s = |p, w| SwingCommand {
             id: 1,
@@ -1579,21 +1584,7 @@ mod tests {
 
     #[test]
     fn no_network_rig_may_call_itself_simulated() {
-        let hello = |name: &str| RigHello {
-            protocol: PROTOCOL_VERSION,
-            name: name.into(),
-            kind: RigKind::Hitter,
-            simulated: true,
-            sensor_rate_hz: 5000.0,
-            limits: RigLimits {
-                impact_p_m: Some([0.5, 0.8]),
-                joint_velocity_rad_s: Some(3.0),
-                ..RigLimits::default()
-            },
-            measures: vec!["torque_nm".into(), "angle_rad".into()],
-            time_s: 0.0,
-            heartbeat_period_s: 0.5,
-        };
+        let hello = |name: &str| hitter_hello(name, true);
         for name in ["SIMULATED", "simulated", "Simulated", " SIMULATED\t"] {
             let e = FromRig::Hello(hello(name)).check().unwrap_err();
             assert!(
