@@ -320,7 +320,7 @@ fn bad_frames_are_answered_and_reported_and_the_link_goes_on() {
         texts[3]
     );
     assert!(texts[4].contains("line is not UTF-8"), "{}", texts[4]);
-    assert!(texts[5].contains("refused a `error`"), "{}", texts[5]);
+    assert!(texts[5].contains("refused an `error`"), "{}", texts[5]);
     // the rig got one `error` per refused line but the `error` it sent
     let mut codes = Vec::new();
     while let Ok(v) = answers.recv_timeout(Duration::from_secs(3)) {
@@ -391,7 +391,7 @@ fn an_accepted_beyond_the_longest_motion_ends_it_at_once() {
                 RigEvent::Refused { id: Some(i), text } if i == id => {
                     assert!(
                         text.contains(&format!(
-                            "refused a `accepted` (id {id}) from the rig (bad_message): \
+                            "refused an `accepted` (id {id}) from the rig (bad_message): \
                              `accepted`: duration_s: expected 0 to {} s (the longest motion \
                              of the protocol), found {shown}",
                             protocol::MAX_MOTION_DURATION_S

@@ -592,6 +592,12 @@ fn mid_motion_faults_fire_on_a_throw_whose_flight_is_one_long_pacing_step() {
         "{}",
         text(&o)
     );
+    // a pitcher session keeps its throws, not hits
+    assert!(
+        text(&o).contains("0 completed throw(s) kept"),
+        "{}",
+        text(&o)
+    );
     let status = rig.ended(10.0).expect("the rig process did not exit");
     assert_eq!(status.code(), Some(137));
     let rig = Rig::serve(

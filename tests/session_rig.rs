@@ -251,7 +251,7 @@ fn a_refused_accepted_fails_the_swing_and_halts_the_rig() {
         panic!("expected the second swing")
     };
     // what the network link reports for an `accepted` it refused (a duration of 1e300 s)
-    let why = "refused a `accepted` (id 2) from the rig (bad_message): `accepted`: duration_s: \
+    let why = "refused an `accepted` (id 2) from the rig (bad_message): `accepted`: duration_s: \
                expected 0 to 120 s (the longest motion of the protocol), found 1e300";
     (rig.sink)(RigEvent::Refused {
         id: Some(s.id),

@@ -400,9 +400,17 @@ impl Shared {
                 _ => None,
             }
         };
+        // "an `accepted`", "a `result`"
+        let article = |t: &str| {
+            if t.starts_with(['a', 'e', 'i', 'o', 'u']) {
+                "an"
+            } else {
+                "a"
+            }
+        };
         let what = match (ty, e.id) {
-            (Some(t), Some(i)) => format!("a `{t}` (id {i})"),
-            (Some(t), None) => format!("a `{t}`"),
+            (Some(t), Some(i)) => format!("{} `{t}` (id {i})", article(t)),
+            (Some(t), None) => format!("{} `{t}`", article(t)),
             _ => "a line".into(),
         };
         if fatal.is_some() || n < REFUSALS_REPORTED {

@@ -1088,7 +1088,17 @@ impl Engine {
                 self.link = None;
                 self.rig.hello = None;
                 self.origin = None;
-                let kept = self.hitter.as_ref().map_or(0, |h| h.hits.len());
+                // what is kept is the active experiment's work: hits, or throws
+                let kept = match self.active {
+                    Some(Experiment::Pitcher) => {
+                        let n = self.pitcher.as_ref().map_or(0, |p| p.throws.len());
+                        format!("{n} completed throw(s)")
+                    }
+                    _ => {
+                        let n = self.hitter.as_ref().map_or(0, |h| h.hits.len());
+                        format!("{n} completed hit(s)")
+                    }
+                };
                 if let Some(p) = self.pending.take() {
                     self.emit(EventKind::MotionHalted {
                         what: p.what.name(),
@@ -1098,7 +1108,7 @@ impl Engine {
                 }
                 self.set_rig_status(RigStatus::Lost(why.clone()), format!("lost: {why}"));
                 let text = format!(
-                    "rig lost: {why}. The session is paused; {kept} completed hit(s) kept. \
+                    "rig lost: {why}. The session is paused; {kept} kept. \
                      Reconnect with `rig connect ADDRESS`, or `rig sim`"
                 );
                 if self.job.is_some() {
