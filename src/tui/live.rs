@@ -281,11 +281,16 @@ impl Live {
         app.rig.simulated = rig.mode == RigMode::Simulated;
         app.rig.status = rig.status.clone();
         let motion = rig.motion.as_ref().map(|m| m.id);
+        let expected_s = rig.motion.as_ref().and_then(|m| m.expected_duration_s);
         if motion != self.seen_motion {
             self.seen_motion = motion;
             app.rig.motion_since = motion.map(|_| Instant::now());
+        } else if motion.is_some() && app.rig.expected_s.is_none() && expected_s.is_some() {
+            // the rig accepted the motion (its duration comes with the `accepted`): the motion
+            // runs from here, not from the request (a slow rig read `moving 4.3 s of 3.0 s`)
+            app.rig.motion_since = Some(Instant::now());
         }
-        app.rig.expected_s = rig.motion.as_ref().and_then(|m| m.expected_duration_s);
+        app.rig.expected_s = expected_s;
     }
 
     fn sync_hitter(&mut self, app: &mut App) {
