@@ -23,6 +23,10 @@ fn secs(s: f64) -> String {
     }
 }
 
+/// The most characters of a rig's name on the status line: with `rig `, the name and `moving
+/// 10.0 s of 10.0 s`, 52 of the 80 columns, the rest for the running work.
+const RIG_NAME_CHARS: usize = 24;
+
 /// The rig segment: `SIMULATED`, or the rig's name, with its state; in review the rig the
 /// recording was made with, `(recorded)`.
 pub fn rig_text(app: &App) -> (String, Role) {
@@ -32,6 +36,10 @@ pub fn rig_text(app: &App) -> (String, Role) {
         "no rig" => "none",
         n => n,
     };
+    // a lab's long rig name must not push the running work off the line (the full name is in
+    // the log's `rig: connected to …` and the recording's /session)
+    let cut_name = crate::tui::widgets::cut(name, RIG_NAME_CHARS, &app.theme);
+    let name = cut_name.as_str();
     if app.review.is_some() {
         return (format!("rig {name} (recorded)"), Role::Dim);
     }
@@ -214,4 +222,29 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App) {
         Paragraph::new(line).style(Style::default().add_modifier(Modifier::REVERSED)),
         area,
     );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tui::theme::Theme;
+
+    /// A long rig name is cut on the status line; its state stays whole.
+    #[test]
+    fn a_long_rig_name_is_cut_and_its_state_kept() {
+        let mut app = App::new(Theme::monochrome());
+        app.rig.name = "KUKA lab 3 west wing hitter cell with a long rig name".into();
+        app.rig.simulated = false;
+        app.rig.status = RigStatus::Moving;
+        app.rig.expected_s = Some(3.0);
+        let (text, _) = rig_text(&app);
+        assert!(text.starts_with("rig KUKA lab 3 west wing h"), "{text}");
+        assert!(text.ends_with("moving"), "{text}");
+        assert!(
+            text.chars().count() <= 4 + RIG_NAME_CHARS + 1 + "moving".len(),
+            "{text}"
+        );
+        app.rig.name = "lab-3".into();
+        assert_eq!(rig_text(&app).0, "rig lab-3 moving");
+    }
 }
