@@ -28,8 +28,11 @@ pub use writer::{Compression, RecordOptions, Recorder, default_log_path};
 use std::path::{Path, PathBuf};
 
 /// Are `a` and `b` one file, whatever their names (a hard link, `./x` and `x`, a symlink)?
-/// False when either does not exist.
+/// Two paths that do not exist are one file only if they are the same path.
 pub fn same_file(a: &Path, b: &Path) -> bool {
+    if a == b {
+        return true;
+    }
     let (Ok(ma), Ok(mb)) = (std::fs::metadata(a), std::fs::metadata(b)) else {
         return false;
     };

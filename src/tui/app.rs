@@ -13,7 +13,7 @@ use crate::session::command::{COMMAND_WORDS, words};
 use crate::session::script::ScriptError;
 use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
 use ratatui::layout::Rect;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 /// Which view is in front.
@@ -293,14 +293,6 @@ fn console_error(line: &str) -> Option<String> {
     Some(e.to_string())
 }
 
-fn same_file(a: &Path, b: &Path) -> bool {
-    a == b
-        || match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
-            (Ok(x), Ok(y)) => x == y,
-            _ => false,
-        }
-}
-
 impl App {
     pub fn new(theme: Theme) -> Self {
         Self {
@@ -395,7 +387,7 @@ impl App {
                 self.picker
                     .visible()
                     .iter()
-                    .position(|e| same_file(&e.path, &p))
+                    .position(|e| crate::record::same_file(&e.path, &p))
             })
             .unwrap_or(0);
     }
@@ -762,7 +754,7 @@ impl App {
                 let is_current = self
                     .profile_path
                     .as_ref()
-                    .is_some_and(|p| same_file(&e.path, p));
+                    .is_some_and(|p| crate::record::same_file(&e.path, p));
                 if is_current && let Some(what) = self.work_of_current(e.kind) {
                     self.overlay = Some(Overlay::Confirm(Confirm::Reopen { line, what, screen }));
                     return Some(Vec::new());
