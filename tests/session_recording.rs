@@ -340,15 +340,70 @@ fn a_replay_goes_on_after_a_command_that_failed_in_the_session() {
     );
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
-        err.contains(
-            "tui.mcap#/command:3:5: expected an impact coordinate x in [0, 0.3] m (the profile's range), found 7"
-        ),
+        err.contains("warning: replayed command failed (as in the recording): ")
+            && err.contains(
+                "tui.mcap#/command:3:5: expected an impact coordinate x in [0, 0.3] m (the \
+                 profile's range), found 7"
+            ),
         "{err}"
     );
     let a: Value = serde_json::from_str(&py(&["hits", mcap.to_str().unwrap()])).unwrap();
     let b: Value = serde_json::from_str(&py(&["hits", replayed.to_str().unwrap()])).unwrap();
     assert_eq!(a.as_array().unwrap().len(), 4);
     assert_eq!(a, b);
+}
+
+#[test]
+fn a_replay_whose_commands_fail_where_the_session_did_not_exits_1() {
+    // The recording's profile file is gone: its `profile` and `swing` lines, which succeeded in
+    // the session, fail in the replay. The replay goes on (it may still do some of the work),
+    // names both, and exits 1: it did not reproduce the session. The typo that failed in the
+    // session too is only a warning.
+    let dir = tempfile::tempdir().unwrap();
+    let profile = dir.path().join("rod.toml");
+    std::fs::copy(root().join("profiles/bats/wood-rod.toml"), &profile).unwrap();
+    let script = dir.path().join("s.swl");
+    std::fs::write(&script, "profile ./rod.toml\nswing 1\n").unwrap();
+    let mcap = dir.path().join("s.mcap");
+    let run = |args: &[&std::ffi::OsStr]| {
+        Command::new(bin())
+            .current_dir(dir.path())
+            .arg("run")
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    let out = run(&[script.as_os_str(), "--record".as_ref(), mcap.as_os_str()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // as recorded, it replays with exit 0
+    let out = run(&[mcap.as_os_str(), "--no-record".as_ref()]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::fs::remove_file(&profile).unwrap();
+    let out = run(&[mcap.as_os_str(), "--no-record".as_ref()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("replayed command failed (it succeeded in the recording): ")
+            && err.contains("s.mcap#/command:1:9: profile `./rod.toml` not found")
+            && err.contains("s.mcap#/command:2:1: this command needs a bat profile"),
+        "{err}"
+    );
+    assert!(
+        err.contains(
+            "the replay did not reproduce the recording: 2 command(s) that succeeded when \
+             recorded failed"
+        ),
+        "{err}"
+    );
 }
 
 // ---------------------------------------------------------------------------------------------

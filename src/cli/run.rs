@@ -18,7 +18,7 @@
 //!   asked to move): the replay runs on the simulated rig, or on the `--rig` given, with one
 //!   warning naming what the recording drove ([`script::Replay`]).
 //! - Exit status: 0 all good, 1 a command failed (or the script does not parse, the recording
-//!   failed, or the rig was lost), 2 an `expect` failed, 3 a replayed recording was truncated or damaged
+//!   failed, the rig was lost, or a replayed command failed that succeeded in the recording), 2 an `expect` failed, 3 a replayed recording was truncated or damaged
 //!   (the commands it still held were replayed, with a warning).
 
 use crate::session::files::fs_loader;
@@ -67,6 +67,7 @@ pub struct RunArgs {
 
 pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     let mut replay_problem: Option<String> = None;
+    let mut failed_when_recorded: Vec<bool> = Vec::new();
     // Scripts are read with a size cap (`script::read_script`): stdin or a FIFO may not end.
     let (name, text) = if a.script == "-" {
         match script::read_script(std::io::stdin().lock(), "-") {
@@ -86,6 +87,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
             );
         }
         replay_problem = r.problem;
+        failed_when_recorded = r.failed_when_recorded;
         (format!("{}#/command", a.script), r.text)
     } else {
         if std::fs::metadata(&a.script).is_ok_and(|m| m.is_dir()) {
@@ -226,8 +228,20 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         .iter()
         .filter(|e| is_failure(&e.message))
         .count();
+    // a replayed command that succeeded in the recorded session but fails now: the replay does
+    // not reproduce the session (a profile file gone or changed, say)
+    let mut diverged = 0;
     for e in outcome.skipped.iter().filter(|e| !is_failure(&e.message)) {
-        errln!("swinglab: warning: replayed command failed: {e}");
+        let as_recorded = failed_when_recorded
+            .get(e.line.wrapping_sub(1))
+            .copied()
+            .unwrap_or(false);
+        if as_recorded {
+            errln!("swinglab: warning: replayed command failed (as in the recording): {e}");
+        } else {
+            diverged += 1;
+            errln!("swinglab: error: replayed command failed (it succeeded in the recording): {e}");
+        }
     }
     if let Some(e) = &outcome.error {
         errln!("swinglab: error: {e}");
@@ -268,11 +282,17 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         return Ok(ExitCode::from(1));
     }
     let code = outcome.exit_code();
-    let code = if recording_failed && code == 0 {
+    let code = if (recording_failed || diverged > 0) && code == 0 {
         1
     } else {
         code
     };
+    if diverged > 0 {
+        errln!(
+            "swinglab: the replay did not reproduce the recording: {diverged} command(s) that \
+             succeeded when recorded failed"
+        );
+    }
     if code == 0 && replay_problem.is_some() {
         errln!(
             "swinglab: warning: {}: the replay is incomplete (the recording is truncated or \
@@ -290,6 +310,8 @@ pub struct ReplayScript {
     /// The `/command` lines, one per line (line N is the N-th command).
     pub text: String,
     pub commands: usize,
+    /// For each command (index N − 1 for line N): did it fail in the recorded session?
+    pub failed_when_recorded: Vec<bool>,
     /// Why the replay may be incomplete (the file is truncated, unfinished or damaged), one
     /// line; `None` for an intact recording.
     pub problem: Option<String>,
@@ -302,13 +324,31 @@ pub fn commands_of_recording(path: &str) -> anyhow::Result<ReplayScript> {
         .map_err(|e| anyhow::anyhow!("cannot replay {path}: {e}"))?;
     let mut text = String::new();
     let mut commands = 0;
-    for m in rec.iter(Some("/command")) {
-        let (_, _, v) = m.map_err(|e| anyhow::anyhow!("cannot replay {path}: {e}"))?;
+    let mut failed_when_recorded = Vec::new();
+    // a command failed in the recorded session if an error notice follows it before the next
+    // command (the engine emits the command, then its failure; long work's failure comes before
+    // the next command of a script, and of a console, which refuses commands while it runs)
+    let error_level = crate::record::topics::LOG_LEVELS
+        .iter()
+        .find(|(n, _)| *n == "ERROR")
+        .map(|(_, v)| *v);
+    for m in rec.iter_topics(&["/command", "/event"]) {
+        let (topic, _, v) = m.map_err(|e| anyhow::anyhow!("cannot replay {path}: {e}"))?;
+        if topic == "/event" {
+            if v.get("name").and_then(|n| n.as_str()) == Some("notice")
+                && v.get("level").and_then(|l| l.as_u64()) == error_level
+                && let Some(f) = failed_when_recorded.last_mut()
+            {
+                *f = true;
+            }
+            continue;
+        }
         match v.get("line").and_then(|l| l.as_str()) {
             Some(l) => {
                 text.push_str(l);
                 text.push('\n');
                 commands += 1;
+                failed_when_recorded.push(false);
             }
             None => anyhow::bail!("cannot replay {path}: a /command message has no `line`: {v}"),
         }
@@ -337,6 +377,7 @@ pub fn commands_of_recording(path: &str) -> anyhow::Result<ReplayScript> {
     Ok(ReplayScript {
         text,
         commands,
+        failed_when_recorded,
         problem,
     })
 }

@@ -797,6 +797,29 @@ impl Recording {
             Some(t) => self.by_topic.get(t).cloned().unwrap_or_default(),
             None => (0..self.messages.len()).collect(),
         };
+        self.iter_indices(idx)
+    }
+
+    /// [`Recording::iter`] over several topics, interleaved in the file's order (a command and
+    /// the events it caused, say).
+    pub fn iter_topics(
+        &self,
+        topics: &[&str],
+    ) -> impl Iterator<Item = Result<(&str, u64, Value), ReadError>> + '_ {
+        let mut idx: Vec<usize> = topics
+            .iter()
+            .flat_map(|t| self.by_topic.get(*t).cloned().unwrap_or_default())
+            .collect();
+        idx.sort_unstable();
+        idx.dedup();
+        self.iter_indices(idx)
+    }
+
+    /// The messages at these indices of `messages`, decoded one at a time with one open file.
+    fn iter_indices(
+        &self,
+        idx: Vec<usize>,
+    ) -> impl Iterator<Item = Result<(&str, u64, Value), ReadError>> + '_ {
         let mut reader: Option<Result<RawReader, ()>> = None;
         idx.into_iter().map(move |i| {
             let m = &self.messages[i];
