@@ -795,8 +795,9 @@ impl App {
                     if self.history.last() != Some(&line) {
                         self.history.push(line.clone());
                     }
-                    // the console's own commands (CONSOLE_COMMANDS, with their aliases)
-                    match line.as_str() {
+                    // the console's own commands (CONSOLE_COMMANDS, with their aliases), a
+                    // comment after them ignored as in the script language
+                    match line.split('#').next().unwrap_or("").trim() {
                         "q" | "quit" => return self.on_action(Action::Quit),
                         "help" | "?" => return self.on_action(Action::Help),
                         "log" | "messages" => return self.on_action(Action::Log),
@@ -1041,6 +1042,13 @@ mod tests {
         assert_eq!(app.overlay, Some(Overlay::Log { scroll: 1 }));
         app.on_key(press(KeyCode::Esc));
         assert_eq!(app.overlay, None);
+        // with a comment after it, as in a script, it is still the console's own command
+        app.on_key(press(KeyCode::Char(':')));
+        for c in " log   # what happened".chars() {
+            app.on_key(press(KeyCode::Char(c)));
+        }
+        assert!(app.on_key(press(KeyCode::Enter)).is_empty());
+        assert_eq!(app.overlay, Some(Overlay::Log { scroll: 0 }));
     }
 
     #[test]
