@@ -282,14 +282,11 @@ impl Live {
         app.rig.status = rig.status.clone();
         let motion = rig.motion.as_ref().map(|m| m.id);
         let expected_s = rig.motion.as_ref().and_then(|m| m.expected_duration_s);
-        if motion != self.seen_motion {
-            self.seen_motion = motion;
+        let accepted = (app.rig.expected_s.is_some(), expected_s.is_some());
+        if motion_timer_starts(self.seen_motion, motion, accepted) {
             app.rig.motion_since = motion.map(|_| Instant::now());
-        } else if motion.is_some() && app.rig.expected_s.is_none() && expected_s.is_some() {
-            // the rig accepted the motion (its duration comes with the `accepted`): the motion
-            // runs from here, not from the request (a slow rig read `moving 4.3 s of 3.0 s`)
-            app.rig.motion_since = Some(Instant::now());
         }
+        self.seen_motion = motion;
         app.rig.expected_s = expected_s;
     }
 
@@ -450,5 +447,34 @@ impl Shell for Live {
         }
         let h = self.recording.as_ref()?;
         Some(h.finish_line(false).0)
+    }
+}
+
+/// Does the operator's motion timer (`moving 0.8 s of 3.0 s`) start again at this poll? At a
+/// new motion (or none: it stops), and when the rig accepts the motion it was asked for (the
+/// duration comes with the `accepted`): the motion runs from there, not from the request (a rig
+/// 3 s slow to accept read `moving 4.3 s of 3.0 s`). `accepted`: (at the last poll, now).
+fn motion_timer_starts(seen: Option<u64>, motion: Option<u64>, accepted: (bool, bool)) -> bool {
+    motion != seen || (motion.is_some() && accepted == (false, true))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::motion_timer_starts;
+
+    #[test]
+    fn the_motion_timer_starts_at_the_request_and_again_at_the_accepted() {
+        // motion 1 requested, not yet accepted: the timer starts
+        assert!(motion_timer_starts(None, Some(1), (false, false)));
+        // still waiting for the rig: it runs on
+        assert!(!motion_timer_starts(Some(1), Some(1), (false, false)));
+        // the rig accepted it: from zero again
+        assert!(motion_timer_starts(Some(1), Some(1), (false, true)));
+        // moving: it runs on
+        assert!(!motion_timer_starts(Some(1), Some(1), (true, true)));
+        // the next motion, and the end of all motion
+        assert!(motion_timer_starts(Some(1), Some(2), (true, false)));
+        assert!(motion_timer_starts(Some(2), None, (true, false)));
+        assert!(!motion_timer_starts(None, None, (false, false)));
     }
 }
