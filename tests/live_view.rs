@@ -91,7 +91,8 @@ fn a_hitter_session_live_is_its_recording_and_a_late_viewer_gets_the_fit() {
     let n_hits = r["counts"]["/hitter/hit"].as_u64().unwrap();
     // 3 swings and a hit, then auto up to 4 hits in all
     assert_eq!(n_hits, 4, "{r:#}");
-    assert_eq!(r["counts"]["/hitter/fit"], n_hits);
+    // a fit per hit from the third distinct position on
+    assert_eq!(r["counts"]["/hitter/fit"], n_hits - 2);
     assert!(r["counts"]["/hitter/sample"].as_u64().unwrap() > 100 * n_hits);
     assert_eq!(r["join_equal"], true, "{r:#}");
     assert_eq!(join_topics(&r), ["/hitter/fit", "/session"]);

@@ -71,8 +71,9 @@ fn python_reads_a_recorded_session() {
     for t in ["/hitter/signal", "/hitter/spectrum"] {
         assert_eq!(counts[t].as_u64(), Some(hits), "{t}: {s}");
     }
-    // One fit per hit, plus the refit after `set alpha`.
-    assert_eq!(counts["/hitter/fit"].as_u64(), Some(hits + 1), "{s}");
+    // One fit per hit from the third distinct position on (hits 3..), plus the refit after
+    // `set alpha`.
+    assert_eq!(counts["/hitter/fit"].as_u64(), Some(hits - 2 + 1), "{s}");
     assert_eq!(
         counts["/pitcher/iterate"].as_u64(),
         Some(pitch_steps),

@@ -111,6 +111,16 @@ pub struct Plan {
     pub stop: Option<StopReason>,
 }
 
+/// How many of `xs` differ by at least [`SAME_POSITION_M`] from each other.
+fn distinct_positions(xs: &[f64]) -> usize {
+    let mut v = xs.to_vec();
+    v.sort_by(f64::total_cmp);
+    v.windows(2)
+        .filter(|w| w[1] - w[0] >= SAME_POSITION_M)
+        .count()
+        + usize::from(!v.is_empty())
+}
+
 /// The controller's state: every hit since the last reset.
 #[derive(Clone, Debug)]
 pub struct SweetSpotController {
@@ -123,6 +133,10 @@ pub struct SweetSpotController {
 
 /// Number of fixed opening hits (Sec. IV-D).
 pub const OPENING_HITS: usize = 3;
+
+/// Impact points closer than this are the same position for the fit's information (1 µm: far
+/// below any arm's repeatability), m.
+pub const SAME_POSITION_M: f64 = 1e-6;
 
 impl SweetSpotController {
     pub fn new(config: ControllerConfig) -> Self {
@@ -237,15 +251,27 @@ impl SweetSpotController {
         let l = self.config.range_length_m;
         let costs = self.costs();
         let cost = costs.last().copied().unwrap_or(f64::NAN);
+        let xs: Vec<f64> = self.hits.iter().map(|h| h.x_m).collect();
+        // The sweet-spot estimate needs the fit over as many distinct positions as the opening
+        // design gives (its three points are what Sec. IV-D fits first): over fewer, the
+        // minimum-norm cubic's minimum is no estimate (hits all at one x put it at a range
+        // end never hit), so there is none, and the plan goes to an opening position not hit.
+        let missing = (0..OPENING_HITS)
+            .map(|k| self.opening_x(k))
+            .find(|x| !xs.iter().any(|h| (h - x).abs() < SAME_POSITION_M));
+        let determined = distinct_positions(&xs) >= OPENING_HITS;
         let (fit, x_min) = if n == 0 {
             (None, None)
         } else {
-            let xs: Vec<f64> = self.hits.iter().map(|h| h.x_m).collect();
             let c = Cubic::fit(&xs, &costs)?;
-            (Some(c), Some(c.argmin_on(0.0, l)))
+            (Some(c), determined.then(|| c.argmin_on(0.0, l)))
         };
-        let (next, step) = if n < OPENING_HITS {
-            (self.opening_x(n), None)
+        let (next, step) = if n < OPENING_HITS || !determined {
+            // the opening design in its order, skipping a position hit already (`hit X`)
+            (
+                missing.unwrap_or(self.opening_x(n.min(OPENING_HITS - 1))),
+                None,
+            )
         } else {
             let x_min = x_min.unwrap_or(0.0);
             let last = self.hits[n - 1].x_m;
@@ -303,6 +329,38 @@ mod tests {
             tolerance_m: 0.002,
             max_swings: 12,
         }
+    }
+
+    #[test]
+    fn no_estimate_until_three_positions_are_hit() {
+        // hits all at one x: the minimum-norm cubic's minimum would be a range end never hit
+        let mut c = SweetSpotController::new(cfg());
+        let obs = |x: f64| Observation {
+            x_m: x,
+            jerk: 10.0 * (1.0 - x),
+            tau_ratio: 3.0 - 50.0 * (x - 0.2) * (x - 0.2),
+        };
+        for k in 0..5 {
+            let p = c.record(obs(0.15)).unwrap();
+            assert_eq!(p.x_min_m, None, "hit {k}");
+            assert_eq!(p.step_m, None, "hit {k}");
+            assert_eq!(p.stop, None, "hit {k}");
+            // from the third hit on, the plan goes to the first opening position not hit
+            if k >= 2 {
+                assert_eq!(p.next_x_m, 0.0, "hit {k}");
+            }
+        }
+        // two positions: still none; the plan goes to the one of the opening design missing
+        c.record(obs(0.0)).unwrap();
+        let p = c.record(obs(0.0)).unwrap();
+        assert_eq!((p.x_min_m, p.next_x_m), (None, 0.3));
+        // the third position: the estimate is the fit's minimum, as in the opening design
+        let p = c.record(obs(0.3)).unwrap();
+        let x = p.x_min_m.expect("an estimate over three positions");
+        assert!((x - 0.205).abs() < 0.02, "{x}");
+        assert_eq!(p.next_x_m, x);
+        assert_eq!(distinct_positions(&[0.1, 0.1 + 1e-7, 0.2]), 2);
+        assert_eq!(distinct_positions(&[]), 0);
     }
 
     #[test]
