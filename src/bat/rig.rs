@@ -51,6 +51,18 @@ pub enum RigError {
     Budget(String),
 }
 
+impl RigError {
+    /// The error with the profile file it concerns first (`PATH: …`), unless it names its
+    /// `file:line: key` already (then once is enough: the console's message line is 80
+    /// columns).
+    pub fn in_file(&self, path: &std::path::Path) -> String {
+        match self {
+            RigError::Profile(e) => e.to_string(),
+            e => format!("{}: {e}", path.display()),
+        }
+    }
+}
+
 /// One simulated hit.
 #[derive(Debug, Clone)]
 pub struct HitOutcome {
@@ -293,6 +305,35 @@ impl Rig {
                 k + 1,
             ))
         }
+    }
+
+    /// [`Rig::check_rate`] read as a bound on the cut-off, for a cut-off changed at a given
+    /// rate: the first mode above the cut-off lies below the Nyquist frequency rate/2 when the
+    /// cut-off lies below the highest mode under it, so the error names that mode.
+    pub fn check_cutoff_at_rate(&self, cutoff_hz: f64, rate_hz: f64) -> Result<(), String> {
+        if self.check_rate(rate_hz, cutoff_hz).is_ok() {
+            return Ok(());
+        }
+        let nyquist_hz = rate_hz / 2.0;
+        let highest = self
+            .freqs_hz
+            .iter()
+            .enumerate()
+            .rfind(|(_, f)| **f < nyquist_hz);
+        Err(match highest {
+            Some((k, fk)) if k > 0 => format!(
+                "expected a cut-off below f{} = {fk:.1} Hz at the sample rate {} Hz: the first \
+                 mode above the cut-off must lie below the Nyquist frequency {nyquist_hz:.1} Hz, \
+                 or τ_ratio's high band (eq. 31) holds no mode",
+                k + 1,
+                crate::profile::number(rate_hz),
+            ),
+            _ => format!(
+                "no cut-off works at the sample rate {} Hz: it samples no mode above f1 (the \
+                 Nyquist frequency is {nyquist_hz:.1} Hz); raise the rate first (`set rate`)",
+                crate::profile::number(rate_hz),
+            ),
+        })
     }
 
     /// (pre-impact samples, samples, fine samples) of one hit with `sensor`.

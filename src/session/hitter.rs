@@ -214,7 +214,7 @@ pub fn inertia_model(profile: &BatProfile, rig: &Rig) -> InertiaModel {
 
 impl HitterState {
     pub fn new(profile: Arc<BatProfile>, seed: u64) -> Result<Self, String> {
-        let rig = Rig::new(&profile).map_err(|e| format!("{}: {e}", profile.path.display()))?;
+        let rig = Rig::new(&profile).map_err(|e| e.in_file(&profile.path))?;
         Ok(Self::with_rig(profile, rig, seed))
     }
 
@@ -485,7 +485,9 @@ impl HitterState {
             }
             Param::Cutoff => {
                 self.rig.check_cutoff(v).map_err(at)?;
-                self.rig.check_rate(self.sensor.rate_hz, v).map_err(at)?;
+                self.rig
+                    .check_cutoff_at_rate(v, self.sensor.rate_hz)
+                    .map_err(at)?;
                 self.rig.set_cutoff_hz(v);
                 self.rig_summary.cutoff_hz = self.rig.cutoff_hz();
             }

@@ -134,7 +134,7 @@ fn median(v: &mut [f64]) -> f64 {
 
 /// Run the study for one bat. The rig is built once.
 pub fn study(profile: Arc<BatProfile>, opts: StudyOptions) -> Result<StudyRow, String> {
-    let rig = Rig::new(&profile).map_err(|e| format!("{}: {e}", profile.path.display()))?;
+    let rig = Rig::new(&profile).map_err(|e| e.in_file(&profile.path))?;
     let (p_ball, p_tau) = true_sweet_spots(&profile, &rig);
     let mut sim = crate::rig::sim::SimRig::hitter_from(
         rig.clone(),
