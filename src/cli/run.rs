@@ -332,13 +332,23 @@ pub fn commands_of_recording(path: &str) -> anyhow::Result<ReplayScript> {
         .iter()
         .find(|(n, _)| *n == "ERROR")
         .map(|(_, v)| *v);
+    let warning_level = crate::record::topics::LOG_LEVELS
+        .iter()
+        .find(|(n, _)| *n == "WARNING")
+        .map(|(_, v)| *v);
     for m in rec.iter_topics(&["/command", "/event"]) {
         let (topic, _, v) = m.map_err(|e| anyhow::anyhow!("cannot replay {path}: {e}"))?;
         if topic == "/event" {
-            if v.get("name").and_then(|n| n.as_str()) == Some("notice")
-                && v.get("level").and_then(|l| l.as_u64()) == error_level
-                && let Some(f) = failed_when_recorded.last_mut()
-            {
+            // an error notice; or a solve that ended unconverged (recordings before 2026-12-24
+            // have no error notice for it, only the `solved` line's warning)
+            let name = v.get("name").and_then(|n| n.as_str());
+            let level = v.get("level").and_then(|l| l.as_u64());
+            let failure = match name {
+                Some("notice") => level == error_level,
+                Some("solved") => level.is_some() && level >= warning_level,
+                _ => false,
+            };
+            if failure && let Some(f) = failed_when_recorded.last_mut() {
                 *f = true;
             }
             continue;

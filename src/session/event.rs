@@ -243,10 +243,11 @@ impl Event {
                 swings,
                 p_min_m,
             } => match p_min_m {
-                Some(p) => {
-                    format!("stopped ({reason}) after {swings} swings: sweet spot p = {p:.4} m")
-                }
-                None => format!("stopped ({reason}) after {swings} swings"),
+                // `auto` stops here; `swing N` goes on (it ignores the stop rule)
+                Some(p) => format!(
+                    "stop rule met ({reason}) after {swings} swings: sweet spot p = {p:.4} m"
+                ),
+                None => format!("stop rule met ({reason}) after {swings} swings"),
             },
             EventKind::SolveStarted {
                 exact,

@@ -526,7 +526,18 @@ impl Engine {
                 }
                 // A previous stop (e.g. budget) is re-evaluated with the new settings.
                 h.refresh_stop();
-                if h.stopped.is_some() {
+                if let Some(r) = h.stopped {
+                    let (n, max) = (h.hits.len(), h.controller.config.max_swings);
+                    let tol = h.controller.config.tolerance_m;
+                    self.notice(
+                        "info",
+                        format!(
+                            "auto: no swing: the stop rule is met already ({} after {n} swings; \
+                             max={max}, tol={} m)",
+                            hitter::stop_name(r),
+                            crate::profile::number(tol)
+                        ),
+                    );
                     return Ok(());
                 }
                 self.start_job(JobKind::Swings {
@@ -1505,21 +1516,33 @@ impl Engine {
                 };
                 let kinds = p.on_worker(msg);
                 for k in kinds {
-                    if let EventKind::Solved { status, .. } = &k
-                        && status != "converged"
-                        && status != "continue"
-                        && !status.contains("cancelled")
-                    {
-                        self.outcome = Some(EngineError(format!(
-                            "the optimiser ended without converging ({status})"
-                        )));
-                    }
+                    // a solve that ended without converging failed its command: the reason is an
+                    // error notice (the console's message line, the recording, a replay's
+                    // comparison with it) and the script's error
+                    let failed = match &k {
+                        EventKind::Solved {
+                            status, solution, ..
+                        } if status != "converged"
+                            && status != "continue"
+                            && !status.contains("cancelled") =>
+                        {
+                            Some(format!(
+                                "the optimiser ended without converging ({status}): {}",
+                                solution.stop_reason
+                            ))
+                        }
+                        _ => None,
+                    };
                     if let EventKind::Notice { level, text } = &k
                         && level == "error"
                     {
                         self.outcome = Some(EngineError(text.clone()));
                     }
                     self.emit(k);
+                    if let Some(text) = failed {
+                        self.notice("error", text.clone());
+                        self.outcome = Some(EngineError(text));
+                    }
                 }
             }
         }

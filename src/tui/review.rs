@@ -345,7 +345,11 @@ impl Review {
                         hv.fit = None;
                         hv.converged = false;
                         hv.stop_reason = None;
-                    } else if let Some(rest) = text.strip_prefix("stopped (") {
+                    } else if let Some(rest) = text
+                        .strip_prefix("stop rule met (")
+                        .or_else(|| text.strip_prefix("stopped ("))
+                    // recordings before 2026-12-24
+                    {
                         let reason = rest.split(')').next().unwrap_or("").to_string();
                         hv.converged = reason == "converged";
                         hv.stop_reason = Some(reason);
