@@ -324,23 +324,65 @@ fn a_solutions_and_a_throws_warnings_come_as_notices_after_them() {
     let EventKind::Thrown(rec) = &log[at].kind else {
         unreachable!()
     };
-    let broken: Vec<&str> = rec
-        .margins
-        .iter()
-        .filter(|m| m.margin < 0.0)
-        .map(|m| m.name.as_str())
-        .collect();
+    let mut broken: Vec<_> = rec.margins.iter().filter(|m| m.margin < 0.0).collect();
     assert!(!broken.is_empty(), "{:?}", rec.margins);
+    // the worst first, each by its name for the operator
+    broken.sort_by(|a, b| b.overshoot().total_cmp(&a.overshoot()));
     let notices = warnings_after(&log, at);
     assert_eq!(notices.len(), broken.len(), "{notices:?}");
-    for (n, name) in notices.iter().zip(&broken) {
+    for (n, m) in notices.iter().zip(&broken) {
+        let (label, unit) = m.label();
         assert!(
             n.starts_with(&format!(
-                "throw 1: the measured {name} broke its limit: peak"
+                "throw 1: the measured motion broke a limit: {label} peak {:.4} of {:.4} {unit}",
+                m.peak, m.limit
             )),
             "{n}"
         );
     }
+}
+
+/// A throw whose plan breaks the limits in force is refused before the robot moves: the
+/// Q_max 3.787 optimum (peak q̇m 3.68 rad/s) after `set qmax 2`. Under looser limits the same
+/// plan is thrown.
+#[test]
+fn a_throw_that_breaks_the_limits_in_force_is_refused() {
+    let (mut e, log) = engine();
+    cmd(&mut e, "profile pitchers/dlr-pitcher");
+    cmd(&mut e, "solve");
+    cmd(&mut e, "set qmax 2");
+    let r = e.handle(&Command::parse("throw").unwrap()).and(e.wait());
+    let err = r.expect_err("a throw over the motor speed limit").0;
+    assert!(
+        err.starts_with(
+            "throw refused: the plan was made under other limits and breaks those in force: \
+             motor speed q̇m peak 3.6"
+        ) && err.contains("of 2.0000 rad/s (over by 8"),
+        "{err}"
+    );
+    assert!(
+        !log.lock()
+            .unwrap()
+            .iter()
+            .any(|ev| matches!(ev.kind, EventKind::MotionStarted { .. })),
+        "no motion"
+    );
+    cmd(&mut e, "set qmax 6");
+    cmd(&mut e, "throw");
+    assert_eq!(e.pitcher().unwrap().throws.len(), 1);
+}
+
+/// `step` after a converged solve goes on from the optimum (μ0 the barrier it converged at):
+/// with IPOPT's μ0 = 0.1 five steps took row 1 from 13.476 to 13.40 m.
+#[test]
+fn steps_after_a_converged_solve_keep_the_optimum() {
+    let (mut e, _log) = engine();
+    cmd(&mut e, "profile pitchers/dlr-pitcher");
+    cmd(&mut e, "solve");
+    let solved = e.pitcher().unwrap().last.as_ref().unwrap().distance_m;
+    cmd(&mut e, "step 5");
+    let stepped = e.pitcher().unwrap().last.as_ref().unwrap().distance_m;
+    assert!(stepped >= solved - 1e-3, "{solved} → {stepped}");
 }
 
 /// After a change of limits, `solve` solves afresh, as `swinglab pitch solve` does for those

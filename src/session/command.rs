@@ -493,7 +493,7 @@ impl Command {
                                 column: c,
                                 expected: format!(
                                     "expected at most {MAX_STEPS_PER_COMMAND} iterations per \
-                                     command (a solve converges in < 1000), found {n}"
+                                     command (a cold Table 2 solve takes 200–2000), found {n}"
                                 ),
                             });
                         }

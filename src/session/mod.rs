@@ -1350,21 +1350,18 @@ impl Engine {
                     Ok(rec) => {
                         // a limit the measured motion broke (the rig's tracking, the plan's
                         // rounding) is said, not only drawn in the margins view
-                        let broken: Vec<EventKind> = rec
-                            .margins
+                        // rounding, the worst breach first (the message line shows one)
+                        let mut over: Vec<_> =
+                            rec.margins.iter().filter(|m| m.margin < 0.0).collect();
+                        over.sort_by(|a, b| b.overshoot().total_cmp(&a.overshoot()));
+                        let broken: Vec<EventKind> = over
                             .iter()
-                            .filter(|m| m.margin < 0.0)
                             .map(|m| EventKind::Notice {
                                 level: "warning".into(),
                                 text: format!(
-                                    "throw {}: the measured {} broke its limit: peak {:.4} of \
-                                     {:.4} (over by {:.2} %) at t = {:.3} s",
+                                    "throw {}: the measured motion broke a limit: {}",
                                     rec.throw,
-                                    m.name,
-                                    m.peak,
-                                    m.limit,
-                                    100.0 * (m.peak - m.limit) / m.limit.abs().max(1e-300),
-                                    m.worst_time_s
+                                    m.breach_text()
                                 ),
                             })
                             .collect();

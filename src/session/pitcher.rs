@@ -136,9 +136,10 @@ pub fn solution_line(s: &Solution) -> String {
             (a.margin / a.limit.abs().max(1e-12)).total_cmp(&(b.margin / b.limit.abs().max(1e-12)))
         })
         .map(|m| {
+            let (label, unit) = m.label();
             format!(
-                ", tightest {} margin {:.3} at {:.3} s",
-                m.name, m.margin, m.worst_time_s
+                ", tightest margin: {label} {:.3} {unit} at {:.3} s",
+                m.margin, m.worst_time_s
             )
         })
         .unwrap_or_default();
@@ -264,13 +265,20 @@ impl PitcherState {
             Some(n) => match self.optimizer.take() {
                 Some(o) => (Job::Steps(o, n), true),
                 None => {
-                    let o = Optimizer::new(
-                        &self.profile,
-                        &self.limits,
-                        self.warm.as_ref(),
-                        self.options(),
-                    )
-                    .map_err(|e| format!("cannot start the optimiser: {e}"))?;
+                    // from a converged solution for these limits: μ0 the barrier it converged
+                    // at (the interior point's floor, a tenth of the complementarity
+                    // tolerance), so the steps go on from the optimum; IPOPT's μ0 = 0.1 pushed
+                    // it back into the interior (5 steps: 13.476 → 13.40 m; exact Q_max 6:
+                    // 22.46 → 22.21 m), and even 1e-4 cost 13.476 → 13.467 m
+                    let from_optimum = self.warm.is_some()
+                        && self.warm_fits()
+                        && self.last_status.as_deref() == Some("converged");
+                    let mut opts = self.options();
+                    if from_optimum && opts.initial_mu.is_none() {
+                        opts.initial_mu = Some(opts.complementarity_tolerance / 10.0);
+                    }
+                    let o = Optimizer::new(&self.profile, &self.limits, self.warm.as_ref(), opts)
+                        .map_err(|e| format!("cannot start the optimiser: {e}"))?;
                     self.iterations = 0;
                     self.progress.clear();
                     (Job::Steps(Box::new(o), n), self.warm.is_some())
@@ -456,6 +464,35 @@ impl PitcherState {
         if !sol.distance_m.is_finite() {
             return Err("throw: the last solution cannot be simulated; `solve` again".into());
         }
+        // the plan must meet the limits in force (the motor's): a plan made for others, or an
+        // iterate that breaks them, is refused before the robot moves
+        let now = if self.solution_is_stale() {
+            crate::pitch::simulate(&self.profile, &sol.controls, &self.limits)
+                .map_err(|e| format!("throw: the plan cannot be simulated: {e}"))?
+                .margins
+        } else {
+            sol.margins.clone()
+        };
+        let mut over: Vec<_> = now
+            .iter()
+            .filter(|m| m.overshoot() > PLAN_LIMIT_SLACK)
+            .collect();
+        over.sort_by(|a, b| b.overshoot().total_cmp(&a.overshoot()));
+        if let Some(worst) = over.first() {
+            let made_for = if self.solution_is_stale() {
+                "the plan was made under other limits and breaks those in force"
+            } else {
+                "the plan breaks the limits in force"
+            };
+            return Err(format!(
+                "throw refused: {made_for}: {}{}; `solve` for them first",
+                worst.breach_text(),
+                match over.len() {
+                    1 => String::new(),
+                    n => format!(" (and {} more limit(s))", n - 1),
+                }
+            ));
+        }
         let tau = crate::pitch::ocp::tau_from_eta(self.profile.initial.tau0_nm, &sol.controls.eta);
         let dt = self.profile.discretisation.dt_s;
         let tail = (THROW_TAIL_S / dt).ceil() as usize;
@@ -531,6 +568,11 @@ impl PitcherState {
         }
     }
 }
+
+/// How far over a limit a plan may peak and still be thrown, relative to the limit: the
+/// optimiser meets the limits pointwise to rounding (its Lᵖ repairs aim 0.2 % inside them), so
+/// this only absorbs the last digits of a simulation.
+pub const PLAN_LIMIT_SLACK: f64 = 1e-9;
 
 /// How far past the planned release the torque profile sent to the rig goes, s: a measured
 /// release that comes later than planned (tracking error) still happens inside the profile.

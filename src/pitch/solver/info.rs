@@ -129,6 +129,36 @@ impl Margin {
         })
     }
 
+    /// What the operator reads for this margin's quantity, and its unit: `motor speed q̇m`,
+    /// `rad/s` for `qm_dot` (the names of [`Margin::all`]).
+    pub fn label(&self) -> (&'static str, &'static str) {
+        match self.name.as_str() {
+            "qm_dot" => ("motor speed q̇m", "rad/s"),
+            "power" => ("power τ·q̇m", "W"),
+            "tau" => ("torque τ", "N·m"),
+            "tau_rate" => ("torque rate τ̇", "N·m/s"),
+            "spring_range" => ("spring deflection |qm − q1|", "rad"),
+            _ => ("limit", ""),
+        }
+    }
+
+    /// By how much the peak is over the limit, relative to it (≤ 0: within it).
+    pub fn overshoot(&self) -> f64 {
+        (self.peak - self.limit) / self.limit.abs().max(f64::MIN_POSITIVE)
+    }
+
+    /// `motor speed q̇m peak 3.6887 of 2.0000 rad/s (over by 84.44 %) at t = 0.807 s`.
+    pub fn breach_text(&self) -> String {
+        let (label, unit) = self.label();
+        format!(
+            "{label} peak {:.4} of {:.4} {unit} (over by {:.2} %) at t = {:.3} s",
+            self.peak,
+            self.limit,
+            100.0 * self.overshoot(),
+            self.worst_time_s
+        )
+    }
+
     /// The five margins of a motion, planned or measured, in their fixed order: motor speed
     /// (eq. 10), power (11), torque (8), torque rate (9), spring range, each from its
     /// (peak, time) pair; `fitted_range_rad` when the limits leave the spring range unset.
