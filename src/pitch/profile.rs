@@ -542,6 +542,8 @@ impl PitcherProfile {
             }
         }
         let p = c.range("discretisation.p", d.p, &r::P)?;
+        // after the grid checks: a stiff elbow is the step size's problem first
+        check_at_rest(&c, &arm, &initial)?;
         Ok(Self {
             name,
             path: path.to_path_buf(),
@@ -557,6 +559,63 @@ impl PitcherProfile {
             },
         })
     }
+}
+
+/// The robot starts at rest, τ0 holding it there (the profile's [initial], eq. 44, ERRATA 1):
+/// the motor's torque balances the shoulder spring's, and the links' spring and gravity torques
+/// balance. The paper's rounded values leave 0.12 N·m at the motor and link accelerations of
+/// 0.32 and 0.47 rad/s²; the tolerances are four times that, so a typo is caught and the
+/// paper's start passes.
+const AT_REST_MOTOR_TOLERANCE_NM: f64 = 0.5;
+const AT_REST_LINK_TOLERANCE_RAD_S2: f64 = 2.0;
+
+fn check_at_rest(c: &Checker, arm: &ArmParams, i: &InitialState) -> Result<(), ProfileError> {
+    use crate::profile::number;
+    let model = super::model::Model::new(arm);
+    let delta = i.qm_rad - i.q1_rad;
+    let (spring_nm, _) = model.spring_torque(delta);
+    if (i.tau0_nm - spring_nm).abs() > AT_REST_MOTOR_TOLERANCE_NM {
+        return Err(c.error(
+            "initial.tau0_nm",
+            i.tau0_nm,
+            &format!(
+                "expected the torque that holds the motor at rest: the shoulder spring's \
+                 τ_s(qm − q1) = τ_s({}) = {} N·m (eq. 42) within ±{AT_REST_MOTOR_TOLERANCE_NM} \
+                 N·m; the robot starts at rest (eq. 44, ERRATA 1)",
+                number((delta * 1e4).round() / 1e4),
+                number((spring_nm * 1e3).round() / 1e3),
+            ),
+        ));
+    }
+    let f = model.rhs(&[i.qm_rad, i.q1_rad, i.q2_rad, 0.0, 0.0, 0.0], i.tau0_nm);
+    let (q1_dd, q2_dd) = (f[4], f[5]);
+    if q1_dd.abs().max(q2_dd.abs()) > AT_REST_LINK_TOLERANCE_RAD_S2 {
+        let key = if q2_dd.abs() > q1_dd.abs() {
+            "initial.q2_rad"
+        } else {
+            "initial.q1_rad"
+        };
+        let v = if key == "initial.q2_rad" {
+            i.q2_rad
+        } else {
+            i.q1_rad
+        };
+        return Err(c.error(
+            key,
+            v,
+            &format!(
+                "expected a start at rest (eq. 44, ERRATA 1): at q1 = {}, q2 = {}, qm = {} rad \
+                 the spring and gravity torques leave the links accelerating at q̈1 = {}, \
+                 q̈2 = {} rad/s² (at most {AT_REST_LINK_TOLERANCE_RAD_S2} rad/s² each)",
+                number(i.q1_rad),
+                number(i.q2_rad),
+                number(i.qm_rad),
+                number((q1_dd * 100.0).round() / 100.0),
+                number((q2_dd * 100.0).round() / 100.0),
+            ),
+        ));
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -601,6 +660,27 @@ mod tests {
         assert_eq!(e.key.as_deref(), Some("discretisation.dt_s"), "{e}");
         assert_eq!(e.value.as_deref(), Some("\"abc\""), "{e}");
         assert!(e.line.is_some(), "{e}");
+    }
+
+    #[test]
+    fn a_start_that_is_not_at_rest_is_refused() {
+        // τ0 for another posture: the motor would accelerate at 45 rad/s²
+        let t = text().replace("tau0_nm = 8.213", "tau0_nm = 50.0");
+        let e = PitcherProfile::from_toml(&t, Path::new("x.toml")).unwrap_err();
+        assert_eq!(e.key.as_deref(), Some("initial.tau0_nm"), "{e}");
+        assert!(
+            e.expected
+                .contains("the shoulder spring's τ_s(qm − q1) = τ_s(0.07) = 8.09 N·m"),
+            "{e}"
+        );
+        // an elbow angle its spring and gravity do not hold
+        let t = text().replace("q2_rad = -0.172", "q2_rad = -0.5");
+        let e = PitcherProfile::from_toml(&t, Path::new("x.toml")).unwrap_err();
+        assert_eq!(e.key.as_deref(), Some("initial.q2_rad"), "{e}");
+        assert!(e.expected.contains("q̈2 = 38.51 rad/s²"), "{e}");
+        // the paper's start (44), rounded as printed, is at rest within the tolerances
+        let t = text().replace("tau0_nm = 8.213", "tau0_nm = 8.09");
+        PitcherProfile::from_toml(&t, Path::new("x.toml")).unwrap();
     }
 
     #[test]

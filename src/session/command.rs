@@ -394,16 +394,6 @@ impl Command {
                 let mut max = None;
                 let mut tol = None;
                 for &(c, w) in &ws[1..] {
-                    let key = w.split('=').next().unwrap_or("");
-                    if (key == "max" && max.is_some()) || (key == "tol" && tol.is_some()) {
-                        return Err(ParseError {
-                            column: c,
-                            expected: format!(
-                                "expected `{key}=` once, found it again (`{}`)",
-                                show(w)
-                            ),
-                        });
-                    }
                     if let Some(v) = w.strip_prefix("max=") {
                         let m = parse_count(c + 4, v, "a swing budget after max=")?;
                         in_range(c + 4, m as f64, v, "max", Param::MaxSwings.range())?;
@@ -681,9 +671,14 @@ mod tests {
         assert_eq!(e.column, 5);
         let e = Command::parse("auto max=x").unwrap_err();
         assert_eq!(e.column, 10);
-        let e = Command::parse("auto max=3 tol=0 max=7").unwrap_err();
-        assert_eq!(e.column, 18);
-        assert_eq!(e.expected, "expected `max=` once, found it again (`max=7`)");
+        // a key given twice: the last counts (as options do on most command lines)
+        assert_eq!(
+            Command::parse("auto max=3 tol=0 max=7").unwrap(),
+            Command::Auto {
+                max: Some(7),
+                tol: Some(0.0)
+            }
+        );
         let e = Command::parse("hit").unwrap_err();
         assert_eq!(e.column, 4);
         let e = Command::parse("swing 10001").unwrap_err();
