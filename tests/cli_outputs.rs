@@ -2,7 +2,7 @@
 //! using the commands as a lab's scripts do): never over the input (also through a hard link),
 //! never over an existing file without `--overwrite`, nothing written when the command has no
 //! result; a budget too large for the clock, a console option before a subcommand, a profile
-//! of the other kind.
+//! of the other kind, a negative number (`--points -1`) refused by the option's own check.
 
 use std::path::Path;
 use std::process::Command as Process;
@@ -256,4 +256,80 @@ fn the_summary_of_a_damaged_file_says_damaged_and_its_seed_is_a_string() {
         out.lines().next().unwrap().ends_with("flip.mcap: damaged"),
         "{out}"
     );
+}
+
+#[test]
+fn a_negative_number_reaches_the_options_own_check() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path();
+    // (arguments, exit status, what the option's own check says)
+    let cases: [(&[&str], i32, &str); 12] = [
+        (
+            &["bat", "sweep", "wood-rod", "--points", "-1"],
+            1,
+            "--points -1: expected 3 ≤ points ≤ 100000",
+        ),
+        (
+            &["bat", "sweep", "wood-rod", "--points=-1"],
+            1,
+            "--points -1: expected 3 ≤ points ≤ 100000",
+        ),
+        (
+            &["bat", "sweep", "wood-rod", "--cutoff-hz", "-3"],
+            1,
+            "--cutoff-hz -3: expected 0.1 ≤ cutoff-hz ≤ 50000 Hz",
+        ),
+        (
+            &["bat", "modes", "wood-rod", "--count", "-1"],
+            1,
+            "--count -1: expected 1 ≤ count ≤ 60",
+        ),
+        (
+            &["bat", "sweep", "wood-rod", "--seed", "-1"],
+            2,
+            "invalid value '-1' for '--seed <SEED>': expected a whole number from 0 to \
+             18446744073709551615",
+        ),
+        (
+            &["pitch", "solve", "dlr-pitcher", "--qmax", "-3"],
+            1,
+            "--qmax -3: expected 1 ≤ qmax ≤ 20 rad/s",
+        ),
+        (
+            &["pitch", "solve", "dlr-pitcher", "--pmax", "-3"],
+            1,
+            "--pmax -3: expected 1 ≤ pmax ≤ 10000 W",
+        ),
+        (
+            &["pitch", "solve", "dlr-pitcher", "--max-seconds", "-1"],
+            1,
+            "--max-seconds -1: expected a wall-clock budget",
+        ),
+        (
+            &["pitch", "solve", "dlr-pitcher", "--threads", "-1"],
+            1,
+            "--threads -1: expected at least 1 thread",
+        ),
+        (
+            &["pitch", "table", "dlr-pitcher", "--threads", "-2"],
+            1,
+            "--threads -2: expected at least 1 thread",
+        ),
+        (
+            &["rig", "serve", "wood-rod", "--speed", "-2"],
+            1,
+            "--speed -2: expected a number > 0",
+        ),
+        (
+            &["run", "-", "--live", "--live-wait", "-1"],
+            2,
+            "invalid value '-1' for '--live-wait <N>': expected a whole number from 0",
+        ),
+    ];
+    for (args, code, expected) in cases {
+        let (got, out, err) = swinglab(args, d);
+        assert_eq!(got, Some(code), "{args:?}: {out}{err}");
+        assert!(err.contains(expected), "{args:?}: {err}");
+        assert!(!err.contains("unexpected argument"), "{args:?}: {err}");
+    }
 }

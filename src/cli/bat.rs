@@ -60,8 +60,9 @@ pub struct ModesArgs {
     #[arg(long)]
     pub analytic: bool,
     /// Number of modes, 1–60 (default: the profile's `[features] modes`).
-    #[arg(long)]
-    pub count: Option<usize>,
+    // signed, and `-1` taken as a value: a negative count reaches the range check (COUNT)
+    #[arg(long, allow_hyphen_values = true)]
+    pub count: Option<i64>,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -76,8 +77,9 @@ pub struct SweepArgs {
     pub profile: String,
     /// Number of impact positions from 2 % of the length to the tip (3–100000, and within the
     /// sweep's work budget).
-    #[arg(long, default_value_t = 101)]
-    pub points: usize,
+    // signed, and `-1` taken as a value: a negative count reaches the range check (POINTS)
+    #[arg(long, default_value_t = 101, allow_hyphen_values = true)]
+    pub points: i64,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
@@ -85,10 +87,10 @@ pub struct SweepArgs {
     #[arg(long, value_enum)]
     pub source: Option<SourceArg>,
     /// Seed of the sensor noise for `--source sampled`.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = crate::cli::whole_number, allow_hyphen_values = true)]
     pub seed: u64,
     /// Override the cut-off frequency of eq. (31), Hz.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub cutoff_hz: Option<f64>,
 }
 
@@ -124,7 +126,8 @@ fn modes(a: ModesArgs) -> anyhow::Result<ExitCode> {
         check_option("count", n as f64, &COUNT)?;
     }
     let p = load(&a.profile)?;
-    let n = a.count.unwrap_or(p.features.modes);
+    // within COUNT (1–60): the cast is exact
+    let n = a.count.map_or(p.features.modes, |n| n as usize);
     let model = if a.fe {
         ModelKind::FiniteElement
     } else if a.analytic {
@@ -202,6 +205,8 @@ fn modes(a: ModesArgs) -> anyhow::Result<ExitCode> {
 fn sweep(a: SweepArgs) -> anyhow::Result<ExitCode> {
     // Options first: a typo costs no model build.
     check_option("points", a.points as f64, &POINTS)?;
+    // within POINTS (3–100000): the cast is exact
+    let points = a.points as usize;
     if let Some(c) = a.cutoff_hz {
         check_option("cutoff-hz", c, &crate::bat::profile::ranges::CUTOFF_HZ)?;
     }
@@ -222,8 +227,8 @@ fn sweep(a: SweepArgs) -> anyhow::Result<ExitCode> {
         rig.set_cutoff_hz(c);
     }
     let s = rig
-        .sweep(a.points, source, a.seed)
-        .map_err(|e| anyhow::anyhow!("--points {}: {e}", a.points))?;
+        .sweep(points, source, a.seed)
+        .map_err(|e| anyhow::anyhow!("--points {points}: {e}"))?;
     if a.json {
         let v = serde_json::json!({
             "profile": p.name,

@@ -39,6 +39,15 @@ macro_rules! out {
 }
 pub(crate) use {out, outln};
 
+/// Value parser of an option that takes a whole number and has no range of its own (`--seed`,
+/// `--live-wait`): `-1` (taken as a value, `allow_hyphen_values`) is refused with the bounds,
+/// not with the standard library's "invalid digit found in string". Options with a range take
+/// a signed number and check it themselves, so their message gives the range and its reason.
+pub fn whole_number(s: &str) -> Result<u64, String> {
+    s.parse::<u64>()
+        .map_err(|_| format!("expected a whole number from 0 to {}", u64::MAX))
+}
+
 /// Is `e` (or its cause) a write to a closed pipe?
 pub fn is_broken_pipe(e: &anyhow::Error) -> bool {
     e.chain().any(|c| {

@@ -58,8 +58,9 @@ pub struct SolveArgs {
     pub max_seconds: f64,
     /// Threads for independent runs (the starts of the multi-start side by side); the result
     /// does not depend on it.
-    #[arg(long, default_value_t = default_threads())]
-    pub threads: usize,
+    // signed, and `-1` taken as a value: a negative count reaches `check_budget`
+    #[arg(long, default_value_t = default_threads() as i64, allow_hyphen_values = true)]
+    pub threads: i64,
 }
 
 #[derive(Args, Debug)]
@@ -85,8 +86,9 @@ pub struct TableArgs {
     pub max_seconds: f64,
     /// Threads for independent runs (the first row's starts; with --exact the Lᵖ rows one
     /// row ahead of the exact ones); the result does not depend on it.
-    #[arg(long, default_value_t = default_threads())]
-    pub threads: usize,
+    // signed, and `-1` taken as a value: a negative count reaches `check_budget`
+    #[arg(long, default_value_t = default_threads() as i64, allow_hyphen_values = true)]
+    pub threads: i64,
 }
 
 /// Exit code of a command whose result is not a result (a row not converged): the output is
@@ -114,18 +116,19 @@ fn short(v: f64) -> String {
 /// longest run, takes minutes (DEFAULT_TABLE_BUDGET_S); a larger value is a typo, not a budget.
 const MAX_BUDGET_S: f64 = 86_400.0;
 
-/// Refuse a wall-clock budget that cannot be met (or is no budget), and a thread count of 0.
-fn check_budget(max_seconds: f64, threads: usize) -> anyhow::Result<()> {
+/// Refuse a wall-clock budget that cannot be met (or is no budget), and a thread count below 1;
+/// the thread count as a `usize`.
+fn check_budget(max_seconds: f64, threads: i64) -> anyhow::Result<usize> {
     if !(max_seconds.is_finite() && max_seconds > 0.0 && max_seconds <= MAX_BUDGET_S) {
         anyhow::bail!(
             "--max-seconds {}: expected a wall-clock budget 0 < s ≤ {MAX_BUDGET_S} s (one day)",
             short(max_seconds)
         );
     }
-    if threads == 0 {
-        anyhow::bail!("--threads 0: expected at least 1 thread");
-    }
-    Ok(())
+    usize::try_from(threads)
+        .ok()
+        .filter(|&n| n >= 1)
+        .ok_or_else(|| anyhow::anyhow!("--threads {threads}: expected at least 1 thread"))
 }
 
 pub fn run(c: PitchCommand) -> anyhow::Result<ExitCode> {
@@ -204,11 +207,11 @@ fn run_solve(a: SolveArgs) -> anyhow::Result<ExitCode> {
     if a.no_spring_range {
         limits.spring_range_rad = None;
     }
-    check_budget(a.max_seconds, a.threads)?;
+    let threads = check_budget(a.max_seconds, a.threads)?;
     let opts = SolveOptions {
         exact: a.exact,
         wall_clock_limit_s: Some(a.max_seconds),
-        threads: a.threads,
+        threads,
         ..SolveOptions::default()
     };
     let t0 = Instant::now();
@@ -295,13 +298,13 @@ fn run_table(a: TableArgs) -> anyhow::Result<ExitCode> {
     if a.no_spring_range {
         limits.spring_range_rad = None;
     }
-    check_budget(a.max_seconds, a.threads)?;
+    let threads = check_budget(a.max_seconds, a.threads)?;
     // a closed output (`pitch table | head -3`) stops the solve at its next iteration
     let cancel = Arc::new(AtomicBool::new(false));
     let opts = SolveOptions {
         exact: a.exact,
         wall_clock_limit_s: Some(a.max_seconds),
-        threads: a.threads,
+        threads,
         cancel: Some(cancel.clone()),
         ..SolveOptions::default()
     };

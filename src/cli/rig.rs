@@ -42,7 +42,12 @@ pub struct ServeArgs {
     pub token_file: Option<PathBuf>,
     /// Run modelled time this many times faster than real time (tests: 1000). The swing cycle
     /// is the profile's `[rig] swing_duration_s` (default 3 s).
-    #[arg(long, value_name = "X", default_value_t = 1.0)]
+    #[arg(
+        long,
+        value_name = "X",
+        default_value_t = 1.0,
+        allow_hyphen_values = true
+    )]
     pub speed: f64,
     /// How sample arrays are sent: `f64le` (base64 of little-endian doubles: exact, about half
     /// the size, fast to read) or `json` (arrays of numbers, for reading the traffic).

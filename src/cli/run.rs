@@ -53,8 +53,8 @@ pub struct RunArgs {
     #[command(flatten)]
     pub live: crate::live::LiveArgs,
     /// With --live: hold the script until N viewers are subscribed to every topic.
-    #[arg(long, value_name = "N", requires = "live")]
-    pub live_wait: Option<usize>,
+    #[arg(long, value_name = "N", requires = "live", value_parser = crate::cli::whole_number, allow_hyphen_values = true)]
+    pub live_wait: Option<u64>,
     /// Drive a network rig (docs/rig-protocol.md): `rig connect ADDR` runs (and is recorded)
     /// before the script's first line. A replay drives only this rig: without it, a recorded
     /// `rig connect` replays on the simulated rig.
@@ -192,7 +192,8 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     };
     if let (Some(l), Some(n), Ok(())) = (&live, a.live_wait, &connected) {
         errln!("live: waiting for {n} viewer(s) subscribed to every topic");
-        l.wait_for_viewers(n);
+        // more viewers than a usize holds never come: waiting for them is waiting for ever
+        l.wait_for_viewers(usize::try_from(n).unwrap_or(usize::MAX));
         errln!("live: {n} viewer(s) subscribed; the session starts");
     }
     // a replay never connects to the rig it recorded (it would move a robot unasked)
