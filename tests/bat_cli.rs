@@ -79,3 +79,44 @@ fn human_tables_and_helpful_errors() {
     let (ok, _, err) = run(&["bat", "modes", "no-such-bat"]);
     assert!(!ok && err.contains("no-such-bat"), "{err}");
 }
+
+#[test]
+fn seed_is_refused_for_modal_features_and_seeds_sampled_ones() {
+    let code_err = |args: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_swinglab"))
+            .args(args)
+            .output()
+            .expect("run swinglab");
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    // wood-rod's features are modal (the profile's default): a seed would change nothing
+    for args in [
+        &["bat", "sweep", "wood-rod", "--seed", "5"][..],
+        &[
+            "bat", "sweep", "wood-rod", "--seed", "5", "--source", "modal",
+        ],
+    ] {
+        let (code, err) = code_err(args);
+        assert_eq!(code, Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains("--seed 5 applies to `--source sampled` only"),
+            "{args:?}: {err}"
+        );
+    }
+    // with sampled features the seed is the noise's: another seed, other numbers; none, seed 1
+    let sampled = |seed: Option<&str>| {
+        let mut args = vec![
+            "bat", "sweep", "wood-rod", "--points", "5", "--source", "sampled", "--json",
+        ];
+        if let Some(s) = seed {
+            args.extend(["--seed", s]);
+        }
+        json(&args)["tau_total"].clone()
+    };
+    let (one, five) = (sampled(Some("1")), sampled(Some("5")));
+    assert_ne!(one, five, "the seed draws the sensor noise");
+    assert_eq!(sampled(None), one, "the default seed is 1");
+}

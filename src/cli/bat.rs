@@ -19,6 +19,10 @@ const PROFILE_HELP: &str = concat!(
     "/profiles)"
 );
 
+/// Seed of the sensor noise of a sampled sweep without `--seed`: 1, the value `bat sweep` has
+/// always used (another default would change every sampled sweep run without `--seed`).
+const DEFAULT_SEED: u64 = 1;
+
 /// `--count` of `bat modes`.
 const COUNT: Range = Range::new(
     1.0,
@@ -86,9 +90,10 @@ pub struct SweepArgs {
     /// Features from modal amplitudes or through the simulated sensor (default: profile).
     #[arg(long, value_enum)]
     pub source: Option<SourceArg>,
-    /// Seed of the sensor noise for `--source sampled`.
-    #[arg(long, default_value_t = 1, value_parser = crate::cli::whole_number, allow_hyphen_values = true)]
-    pub seed: u64,
+    /// Seed of the sensor noise for `--source sampled` (default 1); refused with modal
+    /// features, which have no noise.
+    #[arg(long, value_parser = crate::cli::whole_number, allow_hyphen_values = true)]
+    pub seed: Option<u64>,
     /// Override the cut-off frequency of eq. (31), Hz.
     #[arg(long, allow_hyphen_values = true)]
     pub cutoff_hz: Option<f64>,
@@ -211,12 +216,29 @@ fn sweep(a: SweepArgs) -> anyhow::Result<ExitCode> {
         check_option("cutoff-hz", c, &crate::bat::profile::ranges::CUTOFF_HZ)?;
     }
     let p = load(&a.profile)?;
-    let mut rig = Rig::new(&p).map_err(|e| anyhow::anyhow!("{e}"))?;
     let source = match a.source {
         Some(SourceArg::Modal) => FeatureSource::Modal,
         Some(SourceArg::Sampled) => FeatureSource::Sampled,
         None => p.features.source,
     };
+    // the seed of modal features would be ignored: refused, as an option the command does not take
+    if let (Some(seed), FeatureSource::Modal) = (a.seed, source) {
+        errln!(
+            "swinglab: error: --seed {seed} applies to `--source sampled` only (it seeds the \
+             sensor noise); the features of this sweep are modal, without noise ({})",
+            if a.source.is_some() {
+                "--source modal".to_string()
+            } else {
+                format!(
+                    "features.source of {}, modal by default; give --source sampled for sensor \
+                     noise",
+                    p.path.display()
+                )
+            }
+        );
+        return Ok(ExitCode::from(crate::cli::EXIT_USAGE));
+    }
+    let mut rig = Rig::new(&p).map_err(|e| anyhow::anyhow!("{e}"))?;
     if let Some(c) = a.cutoff_hz {
         rig.check_cutoff(c)
             .and_then(|()| match source {
@@ -227,7 +249,7 @@ fn sweep(a: SweepArgs) -> anyhow::Result<ExitCode> {
         rig.set_cutoff_hz(c);
     }
     let s = rig
-        .sweep(points, source, a.seed)
+        .sweep(points, source, a.seed.unwrap_or(DEFAULT_SEED))
         .map_err(|e| anyhow::anyhow!("--points {points}: {e}"))?;
     if a.json {
         let v = serde_json::json!({

@@ -20,6 +20,9 @@ pub mod run;
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+/// Exit status of options the command does not take (also clap's, for options it refuses).
+pub const EXIT_USAGE: u8 = 2;
+
 /// Exit status when stdout was closed before the output was written (see the module docs).
 pub const EXIT_BROKEN_PIPE: u8 = 141;
 
@@ -170,7 +173,7 @@ pub fn main() -> ExitCode {
              for a subcommand give its own options after it (e.g. `swinglab run SCRIPT \
              --no-record`; see `swinglab SUBCOMMAND --help`)"
         );
-        return ExitCode::from(2);
+        return ExitCode::from(EXIT_USAGE);
     }
     let result = match cli.command {
         Some(Command::Bat(c)) => bat::run(c),
