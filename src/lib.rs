@@ -23,15 +23,6 @@ macro_rules! errln {
         let _ = writeln!(std::io::stderr().lock(), $($arg)*);
     }};
 }
-/// `eprint!` that never panics (see [`errln!`]).
-macro_rules! errprint {
-    ($($arg:tt)*) => {{
-        use std::io::Write as _;
-        let mut e = std::io::stderr().lock();
-        let _ = write!(e, $($arg)*);
-        let _ = e.flush();
-    }};
-}
 
 pub mod bat;
 pub mod cli;

@@ -2,7 +2,8 @@
 //! using the commands as a lab's scripts do): never over the input (also through a hard link),
 //! never over an existing file without `--overwrite`, nothing written when the command has no
 //! result; a budget too large for the clock, a console option before a subcommand, a profile
-//! of the other kind, a negative number (`--points -1`) refused by the option's own check.
+//! of the other kind, a negative number (`--points -1`) refused by the option's own check;
+//! progress into a log without carriage returns.
 
 use std::path::Path;
 use std::process::Command as Process;
@@ -332,4 +333,42 @@ fn a_negative_number_reaches_the_options_own_check() {
         assert!(err.contains(expected), "{args:?}: {err}");
         assert!(!err.contains("unexpected argument"), "{args:?}: {err}");
     }
+}
+
+/// `pitch solve … 2>err.txt`: stderr a file or a pipe, not a terminal. A log gets whole lines
+/// (the last iteration of each solve or row), no carriage returns; the results are unchanged.
+#[test]
+fn progress_into_a_log_has_no_carriage_returns() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path();
+    let (code, out, err) = swinglab(&["pitch", "solve", "dlr-pitcher"], d);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(!err.contains('\r'), "{err:?}");
+    assert!(
+        !err.is_empty() && err.lines().all(|l| l.starts_with("  iteration ")),
+        "{err}"
+    );
+    assert!(
+        out.contains("  distance    ") && out.contains("converged: true"),
+        "{out}"
+    );
+    let (code, out, err) = swinglab(&["pitch", "table", "dlr-pitcher", "--threads", "1"], d);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(!err.contains('\r'), "{err:?}");
+    // each row named, then its last iteration
+    let rows: Vec<&str> = err.lines().filter(|l| l.starts_with("Q_max = ")).collect();
+    assert_eq!(rows.len(), 7, "{err}");
+    assert!(rows[0] == "Q_max = 3.787 rad/s", "{err}");
+    for row in err.split("Q_max = ").skip(1) {
+        assert!(
+            row.lines()
+                .nth(1)
+                .is_some_and(|l| l.starts_with("  iteration ")),
+            "{err}"
+        );
+    }
+    assert!(
+        out.starts_with("Table 2, Lᵖ constraints") && out.contains("total "),
+        "{out}"
+    );
 }

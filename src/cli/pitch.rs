@@ -1,5 +1,6 @@
 //! `swinglab pitch ...` (pitcher-core issue): solve one optimal control problem or the paper's
-//! Table 2, headless. Progress goes to stderr; results to stdout (human or `--json`). Limits
+//! Table 2, headless. Progress goes to stderr (on a terminal a line rewritten in place, into a
+//! file or a pipe whole lines, see [`ProgressLine`]); results to stdout (human or `--json`). Limits
 //! outside their physical range (the profile key's, see `pitch::profile::ranges`) and budgets
 //! that cannot be met are refused before any work (exit 1); a result that is not one (not
 //! converged) is printed and exits 2.
@@ -146,23 +147,86 @@ fn load(arg: &str) -> anyhow::Result<PitcherProfile> {
     Ok(PitcherProfile::load(&found.path)?)
 }
 
-fn progress_printer() -> impl FnMut(&Progress) {
-    let mut last = Instant::now();
-    move |p: &Progress| {
-        if last.elapsed().as_secs_f64() > 0.2 || p.iteration == 1 {
-            last = Instant::now();
-            errprint!(
-                "\r  iteration {:4}  D = {:7.3} m  violation {:.1e}  step {:.2e}  μ {:.1e}  KKT {:.1e}   ",
-                p.iteration,
-                p.distance_m,
-                p.constraint_violation,
-                p.step_size,
-                p.mu,
-                p.kkt_error
-            );
-            let _ = std::io::stderr().flush();
+/// How often the in-place progress line on a terminal is redrawn at most, s: 5 times a second,
+/// as fast as a reader follows the numbers (every iteration would flood a slow SSH link).
+const TERMINAL_PERIOD_S: f64 = 0.2;
+
+/// How often a progress line goes to stderr at most when stderr is a file or a pipe, s: a long
+/// solve (the budgets are DEFAULT_SOLVE_BUDGET_S and DEFAULT_TABLE_BUDGET_S) shows that it is
+/// alive with 12 lines a minute, and a solve of a second or two writes only its last line.
+const LOG_PERIOD_S: f64 = 5.0;
+
+/// The iterations' progress on stderr. On a terminal one line rewritten in place (`\r`) at
+/// most every [`TERMINAL_PERIOD_S`]; into a file or a pipe (a log) no carriage returns, only
+/// whole lines: one at most every [`LOG_PERIOD_S`], and at [`ProgressLine::end`] (a solve or a
+/// table row ends) the last iteration, which is the line a terminal leaves visible.
+struct ProgressLine<W: Write> {
+    out: W,
+    terminal: bool,
+    /// When the last line was written (at first: when the progress started).
+    last: Instant,
+    /// Terminal: an in-place line is on the screen, unended.
+    open: bool,
+    /// Log: the newest iteration not written yet.
+    pending: Option<Progress>,
+}
+
+impl ProgressLine<std::io::Stderr> {
+    fn stderr() -> Self {
+        let terminal = std::io::stderr().is_terminal();
+        Self::new(std::io::stderr(), terminal, Instant::now())
+    }
+}
+
+impl<W: Write> ProgressLine<W> {
+    fn new(out: W, terminal: bool, now: Instant) -> Self {
+        Self {
+            out,
+            terminal,
+            last: now,
+            open: false,
+            pending: None,
         }
     }
+
+    /// One iteration at time `now`.
+    fn report(&mut self, p: &Progress, now: Instant) {
+        let since = now.duration_since(self.last).as_secs_f64();
+        if self.terminal {
+            if since > TERMINAL_PERIOD_S || p.iteration == 1 {
+                self.last = now;
+                self.open = true;
+                let _ = write!(self.out, "\r{}   ", progress_text(p));
+                let _ = self.out.flush();
+            }
+        } else if since >= LOG_PERIOD_S {
+            self.last = now;
+            self.pending = None;
+            let _ = writeln!(self.out, "{}", progress_text(p));
+        } else {
+            self.pending = Some(p.clone());
+        }
+    }
+
+    /// The solve (or the table row) ended: end the terminal's line, or write the log's last
+    /// iteration.
+    fn end(&mut self) {
+        if self.open {
+            self.open = false;
+            let _ = writeln!(self.out);
+        }
+        if let Some(p) = self.pending.take() {
+            let _ = writeln!(self.out, "{}", progress_text(&p));
+        }
+    }
+}
+
+/// One iteration as the progress line shows it.
+fn progress_text(p: &Progress) -> String {
+    format!(
+        "  iteration {:4}  D = {:7.3} m  violation {:.1e}  step {:.2e}  μ {:.1e}  KKT {:.1e}",
+        p.iteration, p.distance_m, p.constraint_violation, p.step_size, p.mu, p.kkt_error
+    )
 }
 
 fn solution_json(s: &Solution, solve_time_s: f64) -> serde_json::Value {
@@ -215,10 +279,13 @@ fn run_solve(a: SolveArgs) -> anyhow::Result<ExitCode> {
         ..SolveOptions::default()
     };
     let t0 = Instant::now();
-    let mut pr = progress_printer();
-    let sol = solve(&profile, &limits, None, opts, &mut pr)?;
+    let mut pr = ProgressLine::stderr();
+    let sol = solve(&profile, &limits, None, opts, &mut |p| {
+        pr.report(p, Instant::now())
+    });
+    pr.end();
+    let sol = sol?;
     let dt = t0.elapsed().as_secs_f64();
-    errln!();
     if a.json {
         outln!(
             "{}",
@@ -317,14 +384,16 @@ fn run_table(a: TableArgs) -> anyhow::Result<ExitCode> {
     let mut write_error: Option<std::io::Error> = None;
     let mut done = 0;
     let t0 = Instant::now();
-    let mut pr = progress_printer();
+    // the row callback ends the previous row's progress line before naming the new row
+    let pr = std::cell::RefCell::new(ProgressLine::stderr());
     let rows = solve_table(
         &profile,
         &limits,
         &TABLE2_QMAX,
         opts,
         &mut |q| {
-            errln!("\nQ_max = {q} rad/s");
+            pr.borrow_mut().end();
+            errln!("Q_max = {q} rad/s");
         },
         &mut |row| {
             if stream
@@ -336,8 +405,9 @@ fn run_table(a: TableArgs) -> anyhow::Result<ExitCode> {
             }
             done += 1;
         },
-        &mut pr,
+        &mut |p| pr.borrow_mut().report(p, Instant::now()),
     );
+    pr.borrow_mut().end();
     if let Some(e) = write_error {
         return Err(e.into());
     }
@@ -346,7 +416,6 @@ fn run_table(a: TableArgs) -> anyhow::Result<ExitCode> {
     }
     drop(watch);
     let rows = rows?;
-    errln!();
     let total = t0.elapsed().as_secs_f64();
     if a.json {
         let v: Vec<_> = rows
@@ -494,4 +563,69 @@ fn print_table_row(
         );
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::Duration;
+
+    fn iteration(i: u64) -> Progress {
+        Progress {
+            iteration: i as usize,
+            distance_m: 13.0,
+            ..Progress::default()
+        }
+    }
+
+    /// The iteration numbers of the lines written.
+    fn iterations(text: &str) -> Vec<usize> {
+        text.lines()
+            .map(|l| {
+                let rest = l.trim_start_matches('\r').trim_start();
+                let n = rest.strip_prefix("iteration").expect(l).split_whitespace();
+                n.into_iter().next().unwrap().parse().unwrap()
+            })
+            .collect()
+    }
+
+    /// `iterations` reports, one every 100 ms from `t0`, then the end.
+    fn run(terminal: bool, iterations: u64) -> String {
+        let t0 = Instant::now();
+        let mut pr = ProgressLine::new(Vec::new(), terminal, t0);
+        for i in 1..=iterations {
+            pr.report(&iteration(i), t0 + Duration::from_millis(100 * i));
+        }
+        pr.end();
+        String::from_utf8(pr.out).unwrap()
+    }
+
+    #[test]
+    fn into_a_log_whole_lines_every_log_period_and_the_last_iteration_at_the_end() {
+        // 12 s of iterations: a line at 5 s and 10 s, and the last one at the end
+        let log = run(false, 120);
+        assert!(!log.contains('\r'), "{log:?}");
+        assert_eq!(iterations(&log), [50, 100, 120], "{log}");
+        // the last iteration written already is not written again
+        assert_eq!(iterations(&run(false, 100)), [50, 100]);
+        // a short solve: its last line only
+        assert_eq!(iterations(&run(false, 7)), [7]);
+        assert_eq!(run(false, 0), "", "no iterations, no lines");
+    }
+
+    #[test]
+    fn on_a_terminal_one_line_rewritten_in_place_and_ended_at_the_end() {
+        let tty = run(true, 12);
+        // iteration 1 at once, then at most every TERMINAL_PERIOD_S (0.2 s: every 3rd report)
+        assert!(
+            tty.starts_with("\r  iteration    1  D =  13.000 m"),
+            "{tty:?}"
+        );
+        let shown: Vec<&str> = tty.split('\r').skip(1).collect();
+        assert_eq!(shown.len(), 4, "{tty:?}");
+        assert!(
+            tty.ends_with('\n') && tty.matches('\n').count() == 1,
+            "{tty:?}"
+        );
+    }
 }
