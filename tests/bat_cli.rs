@@ -120,3 +120,33 @@ fn seed_is_refused_for_modal_features_and_seeds_sampled_ones() {
     assert_ne!(one, five, "the seed draws the sensor noise");
     assert_eq!(sampled(None), one, "the default seed is 1");
 }
+
+#[test]
+fn sweep_table_names_the_units_of_tau_total_and_jerk() {
+    let (ok, out, err) = run(&["bat", "sweep", "wood-rod", "--points", "5"]);
+    assert!(ok, "{err}");
+    let mut lines = out.lines().skip(1);
+    let header = lines.next().unwrap();
+    for h in [
+        "p (m)",
+        "tau_total N²·m²",
+        "tau_ratio",
+        "jerk rad²/s⁶",
+        "ball m/s",
+    ] {
+        assert!(header.contains(h), "{header}");
+    }
+    // the columns hold the JSON's numbers (τ_total and Jerk as squared amplitudes)
+    let v = json(&["bat", "sweep", "wood-rod", "--points", "5", "--json"]);
+    for (i, row) in lines.take(5).enumerate() {
+        let cols: Vec<f64> = row.split_whitespace().map(|c| c.parse().unwrap()).collect();
+        for (col, key) in [(1, "tau_total"), (3, "jerk")] {
+            let want = v[key][i].as_f64().unwrap();
+            assert!(
+                ((cols[col] - want) / want).abs() < 1e-4,
+                "{key}[{i}]: table {} json {want}",
+                cols[col]
+            );
+        }
+    }
+}

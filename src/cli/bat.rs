@@ -84,7 +84,9 @@ pub struct SweepArgs {
     // signed, and `-1` taken as a value: a negative count reaches the range check (POINTS)
     #[arg(long, default_value_t = 101, allow_hyphen_values = true)]
     pub points: i64,
-    /// Print JSON.
+    /// Print JSON: per impact point `p_m` (m), `tau_total` (N²·m²) and `jerk` (rad²/s⁶), the
+    /// squared amplitudes of eq. (30) and (29), `tau_ratio` (dimensionless), and
+    /// `ball_speed_mps`, `bat_speed_mps`, `joint_velocity_rad_s`; the extrema's `…_m`.
     #[arg(long)]
     pub json: bool,
     /// Features from modal amplitudes or through the simulated sensor (default: profile).
@@ -285,19 +287,20 @@ fn sweep(a: SweepArgs) -> anyhow::Result<ExitCode> {
             .collect::<Vec<_>>()
             .join(" / ")
     );
+    // τ_total and Jerk are squared amplitudes (eq. 30, 29; `crate::signal`): (N·m)², (rad/s³)²
     outln!(
-        "{:>8} {:>12} {:>12} {:>12} {:>9} {:>9}",
+        "{:>8} {:>15} {:>12} {:>12} {:>9} {:>9}",
         "p (m)",
-        "tau_total",
+        "tau_total N²·m²",
         "tau_ratio",
-        "jerk",
+        "jerk rad²/s⁶",
         "ball m/s",
         "bat m/s"
     );
     let step = (s.p_m.len() / 25).max(1);
     for i in (0..s.p_m.len()).step_by(step) {
         outln!(
-            "{:>8.3} {:>12.4e} {:>12.4e} {:>12.4e} {:>9.3} {:>9.3}",
+            "{:>8.3} {:>15.4e} {:>12.4e} {:>12.4e} {:>9.3} {:>9.3}",
             s.p_m[i],
             s.tau_total[i],
             s.tau_ratio[i],
