@@ -150,3 +150,56 @@ fn sweep_table_names_the_units_of_tau_total_and_jerk() {
         }
     }
 }
+
+/// `--cutoff-hz C` is refused exactly when `features.cutoff_hz = C` in the profile would be (at
+/// load): below Nyquist, between f1 and the highest mode, the first mode above it sampled;
+/// with the modal features of wood-rod too, which do not sample.
+#[test]
+fn cutoff_override_is_held_to_the_profile_keys_rules() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/profiles/bats/wood-rod.toml"
+    ))
+    .unwrap();
+    assert!(
+        text.trim_end().ends_with("amplitude = \"energy\""),
+        "[features] is last"
+    );
+    // wood-rod: 5 kHz sensor (Nyquist 2500 Hz), f1 = 9.4 Hz, f7 = 1893 Hz, f8 = 2544 Hz
+    for (cutoff, refused) in [
+        ("100", false),
+        ("1500", false),
+        ("2000", true),
+        ("2499", true),
+        ("4000", true),
+        ("5", true),
+    ] {
+        let path = dir.path().join(format!("cut-{cutoff}.toml"));
+        std::fs::write(&path, format!("{text}cutoff_hz = {cutoff}.0\n")).unwrap();
+        let (profile_ok, _, profile_err) =
+            run(&["bat", "sweep", path.to_str().unwrap(), "--points", "5"]);
+        let (cli_ok, _, cli_err) = run(&[
+            "bat",
+            "sweep",
+            "wood-rod",
+            "--points",
+            "5",
+            "--cutoff-hz",
+            cutoff,
+        ]);
+        assert_eq!(profile_ok, !refused, "profile {cutoff}: {profile_err}");
+        assert_eq!(cli_ok, !refused, "--cutoff-hz {cutoff}: {cli_err}");
+        if refused {
+            assert!(
+                cli_err.contains(&format!("--cutoff-hz {cutoff}: expected")),
+                "{cli_err}"
+            );
+        }
+    }
+    let (_, _, err) = run(&["bat", "sweep", "wood-rod", "--cutoff-hz", "4000"]);
+    assert!(
+        err.contains("below the sensor's Nyquist frequency, sensor.rate_hz / 2 = 2500 Hz"),
+        "{err}"
+    );
+}

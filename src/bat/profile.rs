@@ -477,6 +477,20 @@ impl Default for ControllerSettings {
     }
 }
 
+/// The cross-check of `features.cutoff_hz` with `sensor.rate_hz` when a profile is read: the
+/// cut-off below the sensor's Nyquist frequency, or the high band of eq. (31) is not sampled.
+/// A cut-off given instead of the profile's is held to it too (`Rig::check_cutoff_override`).
+pub fn check_cutoff_below_nyquist(cutoff_hz: f64, rate_hz: f64) -> Result<(), String> {
+    if cutoff_hz >= rate_hz / 2.0 {
+        return Err(format!(
+            "expected a cut-off below the sensor's Nyquist frequency, sensor.rate_hz / 2 = {} Hz \
+             (the high band must be sampled)",
+            crate::profile::number(rate_hz / 2.0)
+        ));
+    }
+    Ok(())
+}
+
 /// The physical range of every numeric key of a bat profile, checked when the profile is read
 /// (`FILE:LINE: key KEY = VALUE: expected A ≤ KEY ≤ B UNIT (why)`). Keys whose bounds depend
 /// on other keys are cross-checked after their own range (see [`BatProfile::from_toml`]):
@@ -1030,18 +1044,9 @@ impl BatProfile {
             Some(v) => Some(c.range("features.window_s", v, &r::WINDOW_S)?),
             None => None,
         };
-        if let Some(cut) = cutoff_hz
-            && cut >= sensor.rate_hz / 2.0
-        {
-            return Err(c.error(
-                "features.cutoff_hz",
-                cut,
-                &format!(
-                    "expected a cut-off below the sensor's Nyquist frequency, sensor.rate_hz / 2 \
-                     = {} Hz (the high band must be sampled)",
-                    crate::profile::number(sensor.rate_hz / 2.0)
-                ),
-            ));
+        if let Some(cut) = cutoff_hz {
+            check_cutoff_below_nyquist(cut, sensor.rate_hz)
+                .map_err(|e| c.error("features.cutoff_hz", cut, &e))?;
         }
 
         Ok(BatProfile {

@@ -270,6 +270,17 @@ impl Rig {
         }
     }
 
+    /// A cut-off given instead of the profile's (`bat sweep --cutoff-hz`), held to every rule
+    /// of the profile's `features.cutoff_hz`, whatever the feature source: below the sensor's
+    /// Nyquist frequency ([`super::profile::check_cutoff_below_nyquist`], when the profile is
+    /// read), between f1 and the highest mode ([`Rig::check_cutoff`]) and the first mode above
+    /// it below Nyquist ([`Rig::check_rate`]), as `check_profile` checks them.
+    pub fn check_cutoff_override(&self, cutoff_hz: f64) -> Result<(), String> {
+        super::profile::check_cutoff_below_nyquist(cutoff_hz, self.sensor.rate_hz)?;
+        self.check_cutoff(cutoff_hz)?;
+        self.check_rate(self.sensor.rate_hz, cutoff_hz)
+    }
+
     /// The sensor samples the first mode above the cut-off: it lies below the Nyquist
     /// frequency rate/2, else τ_ratio's high band holds no mode (and the ratio is noise).
     pub fn check_rate(&self, rate_hz: f64, cutoff_hz: f64) -> Result<(), String> {

@@ -242,11 +242,8 @@ fn sweep(a: SweepArgs) -> anyhow::Result<ExitCode> {
     }
     let mut rig = Rig::new(&p).map_err(|e| anyhow::anyhow!("{e}"))?;
     if let Some(c) = a.cutoff_hz {
-        rig.check_cutoff(c)
-            .and_then(|()| match source {
-                FeatureSource::Sampled => rig.check_rate(p.sensor.rate_hz, c),
-                FeatureSource::Modal => Ok(()),
-            })
+        // the rules of the profile's features.cutoff_hz (its range is checked above)
+        rig.check_cutoff_override(c)
             .map_err(|e| anyhow::anyhow!("--cutoff-hz {}: {e}", number(c)))?;
         rig.set_cutoff_hz(c);
     }
