@@ -161,13 +161,62 @@ pub enum ProfilesSource {
 }
 
 impl ProfilesSource {
-    pub fn describe(self) -> &'static str {
-        match self {
-            ProfilesSource::Env => "$SWINGLAB_PROFILES",
-            ProfilesSource::Local => "./profiles",
-            ProfilesSource::BuildTree => "the build tree's profiles; there is no ./profiles here",
+    /// Where the directory came from, for messages, with what is wrong with
+    /// `$SWINGLAB_PROFILES` if anything ([`env_profiles_problem`], read now).
+    pub fn describe(self) -> String {
+        let problem = env_profiles_problem();
+        match (self, problem) {
+            (ProfilesSource::Env, Some(p)) => p,
+            (ProfilesSource::Env, None) => "$SWINGLAB_PROFILES".into(),
+            (other, problem) => {
+                let base = match other {
+                    ProfilesSource::Local => "./profiles",
+                    _ => "the build tree's profiles; there is no ./profiles here",
+                };
+                match problem {
+                    Some(p) => format!("{base}; {p}"),
+                    None => base.into(),
+                }
+            }
         }
     }
+}
+
+/// The environment variable that moves the profile directory.
+const PROFILES_ENV: &str = "SWINGLAB_PROFILES";
+
+/// `$SWINGLAB_PROFILES` when it names a directory to look in: set and not empty. An empty value
+/// is ignored, as the XDG Base Directory spec ignores an empty `$XDG_CONFIG_HOME`
+/// (`SWINGLAB_PROFILES=$UNSET_VAR` must not make every name relative to "").
+fn env_profiles_dir() -> Option<PathBuf> {
+    std::env::var_os(PROFILES_ENV)
+        .filter(|v| !v.is_empty())
+        .map(PathBuf::from)
+}
+
+/// What is wrong with `$SWINGLAB_PROFILES`, if anything: `SWINGLAB_PROFILES=/x: no such
+/// directory`, `…: not a directory`, or that it is empty and ignored. `None` when it is unset or
+/// names a directory.
+pub fn env_profiles_problem() -> Option<String> {
+    let value = std::env::var_os(PROFILES_ENV)?;
+    if value.is_empty() {
+        return Some(format!("{PROFILES_ENV} is set but empty: ignored"));
+    }
+    let dir = Path::new(&value);
+    let what = match std::fs::metadata(dir) {
+        Ok(m) if m.is_dir() => return None,
+        Ok(_) => "not a directory".to_string(),
+        Err(e)
+            if matches!(
+                e.kind(),
+                std::io::ErrorKind::NotFound | std::io::ErrorKind::NotADirectory
+            ) =>
+        {
+            "no such directory".to_string()
+        }
+        Err(e) => format!("cannot read it as a directory: {e}"),
+    };
+    Some(format!("{PROFILES_ENV}={}: {what}", dir.display()))
 }
 
 /// The build tree's profile directory (the last place a name is looked up).
@@ -175,11 +224,12 @@ pub const BUILD_TREE_PROFILES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/prof
 
 /// Directory holding `bats/`, `pitchers/` and `scripts/`, and where that came from.
 ///
-/// `SWINGLAB_PROFILES` wins; then `./profiles` if it exists; then the source tree's
-/// `profiles/` (so `cargo run` and the tests work from any directory).
+/// `SWINGLAB_PROFILES` wins (unless empty: [`env_profiles_dir`]); then `./profiles` if it
+/// exists; then the source tree's `profiles/` (so `cargo run` and the tests work from any
+/// directory).
 pub fn profiles_dir_with_source() -> (PathBuf, ProfilesSource) {
-    if let Some(dir) = std::env::var_os("SWINGLAB_PROFILES") {
-        return (PathBuf::from(dir), ProfilesSource::Env);
+    if let Some(dir) = env_profiles_dir() {
+        return (dir, ProfilesSource::Env);
     }
     let local = PathBuf::from("profiles");
     if local.is_dir() {
@@ -278,17 +328,25 @@ pub fn find(arg: &str, kind: &str) -> Result<Found, ProfileError> {
         }
     }
     let tried: Vec<String> = cands.iter().map(|p| p.display().to_string()).collect();
-    Err(ProfileError {
-        file: PathBuf::from(arg),
-        key: None,
-        line: None,
-        value: None,
-        expected: format!(
+    let expected = match (source, env_profiles_problem()) {
+        // the directory names are looked up in is not one: say that first
+        (ProfilesSource::Env, Some(problem)) => format!(
+            "profile not found: {problem} (names are looked up there); looked for {}",
+            tried.join(", ")
+        ),
+        _ => format!(
             "profile not found: expected a file, or a name under {} ({}); looked for {}",
             profiles_dir().display(),
             source.describe(),
             tried.join(", ")
         ),
+    };
+    Err(ProfileError {
+        file: PathBuf::from(arg),
+        key: None,
+        line: None,
+        value: None,
+        expected,
     })
 }
 

@@ -3,7 +3,8 @@
 //! never over an existing file without `--overwrite`, nothing written when the command has no
 //! result; a budget too large for the clock, a console option before a subcommand, a profile
 //! of the other kind, a negative number (`--points -1`) refused by the option's own check;
-//! progress into a log without carriage returns.
+//! progress into a log without carriage returns; a `SWINGLAB_PROFILES` that is empty, missing
+//! or a file.
 
 use std::path::Path;
 use std::process::Command as Process;
@@ -370,5 +371,67 @@ fn progress_into_a_log_has_no_carriage_returns() {
     assert!(
         out.starts_with("Table 2, Lᵖ constraints") && out.contains("total "),
         "{out}"
+    );
+}
+
+/// swinglab in `dir` with `SWINGLAB_PROFILES=value`.
+fn swinglab_profiles(args: &[&str], dir: &Path, value: &str) -> (Option<i32>, String) {
+    let out = Process::new(env!("CARGO_BIN_EXE_swinglab"))
+        .args(args)
+        .current_dir(dir)
+        .env("SWINGLAB_PROFILES", value)
+        .output()
+        .expect("run swinglab");
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn a_swinglab_profiles_that_is_no_directory_is_named_for_what_is_wrong() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path();
+    let missing = d.join("no-such-dir");
+    let file = d.join("a-file");
+    std::fs::write(&file, "").unwrap();
+    for (value, problem) in [
+        (missing.display().to_string(), "no such directory"),
+        (file.display().to_string(), "not a directory"),
+    ] {
+        let said = format!("SWINGLAB_PROFILES={value}: {problem}");
+        // a name looked up by the subcommands, and by a session (`run`)
+        for args in [
+            &["bat", "modes", "wood-rod"][..],
+            &["pitch", "solve", "dlr-pitcher"],
+        ] {
+            let (code, err) = swinglab_profiles(args, d, &value);
+            assert_eq!(code, Some(1), "{args:?}: {err}");
+            assert!(err.contains(&said), "{args:?}: {err}");
+        }
+        std::fs::write(d.join("s.swl"), "profile bats/wood-rod\n").unwrap();
+        let (code, err) = swinglab_profiles(&["run", "s.swl", "--no-record"], d, &value);
+        assert_eq!(code, Some(1), "{err}");
+        assert!(err.contains(&said), "{err}");
+        // a path is a path, whatever the variable says
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/profiles/bats/wood-rod.toml");
+        let (code, err) = swinglab_profiles(&["bat", "modes", path], d, &value);
+        assert_eq!(code, Some(0), "{err}");
+    }
+    // empty: ignored (not the directory ""), and said so where the lookup is reported; `d`
+    // has no ./profiles, so the name resolves in the build tree, with its note
+    let (code, err) = swinglab_profiles(&["bat", "modes", "wood-rod"], d, "");
+    assert_eq!(code, Some(0), "{err}");
+    assert!(
+        err.contains("from the build tree's profiles")
+            && err.contains("SWINGLAB_PROFILES is set but empty: ignored"),
+        "{err}"
+    );
+    let (code, err) = swinglab_profiles(&["bat", "modes", "no-such-bat"], d, "");
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("SWINGLAB_PROFILES is set but empty: ignored")
+            && !err.contains("name under  ("),
+        "{err}"
     );
 }

@@ -68,7 +68,7 @@ pub fn is_broken_pipe(e: &anyhow::Error) -> bool {
 robot.\n\nWith no subcommand, opens the operator console (TUI) on the default profile.",
     after_long_help = concat!(
         "Profiles: a path, or a name (wood-rod, bats/wood-rod, pitchers/dlr-pitcher) looked up \
-         in $SWINGLAB_PROFILES, else ./profiles, else the build tree's ",
+         in $SWINGLAB_PROFILES (ignored when empty), else ./profiles, else the build tree's ",
         env!("CARGO_MANIFEST_DIR"),
         "/profiles (a note on stderr says when that one was used).\n\n\
          Exit status: 0 success; 1 an error; 2 a failed `expect` (run), or options the \
