@@ -79,3 +79,127 @@ fn human_tables_and_helpful_errors() {
     let (ok, _, err) = run(&["bat", "modes", "no-such-bat"]);
     assert!(!ok && err.contains("no-such-bat"), "{err}");
 }
+
+#[test]
+fn seed_is_refused_for_modal_features_and_seeds_sampled_ones() {
+    let code_err = |args: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_swinglab"))
+            .args(args)
+            .output()
+            .expect("run swinglab");
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    // wood-rod's features are modal (the profile's default): a seed would change nothing
+    for args in [
+        &["bat", "sweep", "wood-rod", "--seed", "5"][..],
+        &[
+            "bat", "sweep", "wood-rod", "--seed", "5", "--source", "modal",
+        ],
+    ] {
+        let (code, err) = code_err(args);
+        assert_eq!(code, Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains("--seed 5 applies to `--source sampled` only"),
+            "{args:?}: {err}"
+        );
+    }
+    // with sampled features the seed is the noise's: another seed, other numbers; none, seed 1
+    let sampled = |seed: Option<&str>| {
+        let mut args = vec![
+            "bat", "sweep", "wood-rod", "--points", "5", "--source", "sampled", "--json",
+        ];
+        if let Some(s) = seed {
+            args.extend(["--seed", s]);
+        }
+        json(&args)["tau_total"].clone()
+    };
+    let (one, five) = (sampled(Some("1")), sampled(Some("5")));
+    assert_ne!(one, five, "the seed draws the sensor noise");
+    assert_eq!(sampled(None), one, "the default seed is 1");
+}
+
+#[test]
+fn sweep_table_names_the_units_of_tau_total_and_jerk() {
+    let (ok, out, err) = run(&["bat", "sweep", "wood-rod", "--points", "5"]);
+    assert!(ok, "{err}");
+    let mut lines = out.lines().skip(1);
+    let header = lines.next().unwrap();
+    for h in [
+        "p (m)",
+        "tau_total N²·m²",
+        "tau_ratio",
+        "jerk rad²/s⁶",
+        "ball m/s",
+    ] {
+        assert!(header.contains(h), "{header}");
+    }
+    // the columns hold the JSON's numbers (τ_total and Jerk as squared amplitudes)
+    let v = json(&["bat", "sweep", "wood-rod", "--points", "5", "--json"]);
+    for (i, row) in lines.take(5).enumerate() {
+        let cols: Vec<f64> = row.split_whitespace().map(|c| c.parse().unwrap()).collect();
+        for (col, key) in [(1, "tau_total"), (3, "jerk")] {
+            let want = v[key][i].as_f64().unwrap();
+            assert!(
+                ((cols[col] - want) / want).abs() < 1e-4,
+                "{key}[{i}]: table {} json {want}",
+                cols[col]
+            );
+        }
+    }
+}
+
+/// `--cutoff-hz C` is refused exactly when `features.cutoff_hz = C` in the profile would be (at
+/// load): below Nyquist, between f1 and the highest mode, the first mode above it sampled;
+/// with the modal features of wood-rod too, which do not sample.
+#[test]
+fn cutoff_override_is_held_to_the_profile_keys_rules() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/profiles/bats/wood-rod.toml"
+    ))
+    .unwrap();
+    assert!(
+        text.trim_end().ends_with("amplitude = \"energy\""),
+        "[features] is last"
+    );
+    // wood-rod: 5 kHz sensor (Nyquist 2500 Hz), f1 = 9.4 Hz, f7 = 1893 Hz, f8 = 2544 Hz
+    for (cutoff, refused) in [
+        ("100", false),
+        ("1500", false),
+        ("2000", true),
+        ("2499", true),
+        ("4000", true),
+        ("5", true),
+    ] {
+        let path = dir.path().join(format!("cut-{cutoff}.toml"));
+        std::fs::write(&path, format!("{text}cutoff_hz = {cutoff}.0\n")).unwrap();
+        let (profile_ok, _, profile_err) =
+            run(&["bat", "sweep", path.to_str().unwrap(), "--points", "5"]);
+        let (cli_ok, _, cli_err) = run(&[
+            "bat",
+            "sweep",
+            "wood-rod",
+            "--points",
+            "5",
+            "--cutoff-hz",
+            cutoff,
+        ]);
+        assert_eq!(profile_ok, !refused, "profile {cutoff}: {profile_err}");
+        assert_eq!(cli_ok, !refused, "--cutoff-hz {cutoff}: {cli_err}");
+        if refused {
+            assert!(
+                cli_err.contains(&format!("--cutoff-hz {cutoff}: expected")),
+                "{cli_err}"
+            );
+        }
+    }
+    let (_, _, err) = run(&["bat", "sweep", "wood-rod", "--cutoff-hz", "4000"]);
+    assert!(
+        err.contains("below the sensor's Nyquist frequency, sensor.rate_hz / 2 = 2500 Hz"),
+        "{err}"
+    );
+}

@@ -2,7 +2,9 @@
 //! using the commands as a lab's scripts do): never over the input (also through a hard link),
 //! never over an existing file without `--overwrite`, nothing written when the command has no
 //! result; a budget too large for the clock, a console option before a subcommand, a profile
-//! of the other kind.
+//! of the other kind, a negative number (`--points -1`) refused by the option's own check;
+//! progress into a log without carriage returns; a `SWINGLAB_PROFILES` that is empty, missing
+//! or a file.
 
 use std::path::Path;
 use std::process::Command as Process;
@@ -255,5 +257,181 @@ fn the_summary_of_a_damaged_file_says_damaged_and_its_seed_is_a_string() {
     assert!(
         out.lines().next().unwrap().ends_with("flip.mcap: damaged"),
         "{out}"
+    );
+}
+
+#[test]
+fn a_negative_number_reaches_the_options_own_check() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path();
+    // (arguments, exit status, what the option's own check says)
+    let cases: [(&[&str], i32, &str); 12] = [
+        (
+            &["bat", "sweep", "wood-rod", "--points", "-1"],
+            1,
+            "--points -1: expected 3 ≤ points ≤ 100000",
+        ),
+        (
+            &["bat", "sweep", "wood-rod", "--points=-1"],
+            1,
+            "--points -1: expected 3 ≤ points ≤ 100000",
+        ),
+        (
+            &["bat", "sweep", "wood-rod", "--cutoff-hz", "-3"],
+            1,
+            "--cutoff-hz -3: expected 0.1 ≤ cutoff-hz ≤ 50000 Hz",
+        ),
+        (
+            &["bat", "modes", "wood-rod", "--count", "-1"],
+            1,
+            "--count -1: expected 1 ≤ count ≤ 60",
+        ),
+        (
+            &["bat", "sweep", "wood-rod", "--seed", "-1"],
+            2,
+            "invalid value '-1' for '--seed <SEED>': expected a whole number from 0 to \
+             18446744073709551615",
+        ),
+        (
+            &["pitch", "solve", "dlr-pitcher", "--qmax", "-3"],
+            1,
+            "--qmax -3: expected 1 ≤ qmax ≤ 20 rad/s",
+        ),
+        (
+            &["pitch", "solve", "dlr-pitcher", "--pmax", "-3"],
+            1,
+            "--pmax -3: expected 1 ≤ pmax ≤ 10000 W",
+        ),
+        (
+            &["pitch", "solve", "dlr-pitcher", "--max-seconds", "-1"],
+            1,
+            "--max-seconds -1: expected a wall-clock budget",
+        ),
+        (
+            &["pitch", "solve", "dlr-pitcher", "--threads", "-1"],
+            1,
+            "--threads -1: expected at least 1 thread",
+        ),
+        (
+            &["pitch", "table", "dlr-pitcher", "--threads", "-2"],
+            1,
+            "--threads -2: expected at least 1 thread",
+        ),
+        (
+            &["rig", "serve", "wood-rod", "--speed", "-2"],
+            1,
+            "--speed -2: expected a number > 0",
+        ),
+        (
+            &["run", "-", "--live", "--live-wait", "-1"],
+            2,
+            "invalid value '-1' for '--live-wait <N>': expected a whole number from 0",
+        ),
+    ];
+    for (args, code, expected) in cases {
+        let (got, out, err) = swinglab(args, d);
+        assert_eq!(got, Some(code), "{args:?}: {out}{err}");
+        assert!(err.contains(expected), "{args:?}: {err}");
+        assert!(!err.contains("unexpected argument"), "{args:?}: {err}");
+    }
+}
+
+/// `pitch solve … 2>err.txt`: stderr a file or a pipe, not a terminal. A log gets whole lines
+/// (the last iteration of each solve or row), no carriage returns; the results are unchanged.
+#[test]
+fn progress_into_a_log_has_no_carriage_returns() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path();
+    let (code, out, err) = swinglab(&["pitch", "solve", "dlr-pitcher"], d);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(!err.contains('\r'), "{err:?}");
+    assert!(
+        !err.is_empty() && err.lines().all(|l| l.starts_with("  iteration ")),
+        "{err}"
+    );
+    assert!(
+        out.contains("  distance    ") && out.contains("converged: true"),
+        "{out}"
+    );
+    let (code, out, err) = swinglab(&["pitch", "table", "dlr-pitcher", "--threads", "1"], d);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(!err.contains('\r'), "{err:?}");
+    // each row named, then its last iteration
+    let rows: Vec<&str> = err.lines().filter(|l| l.starts_with("Q_max = ")).collect();
+    assert_eq!(rows.len(), 7, "{err}");
+    assert!(rows[0] == "Q_max = 3.787 rad/s", "{err}");
+    for row in err.split("Q_max = ").skip(1) {
+        assert!(
+            row.lines()
+                .nth(1)
+                .is_some_and(|l| l.starts_with("  iteration ")),
+            "{err}"
+        );
+    }
+    assert!(
+        out.starts_with("Table 2, Lᵖ constraints") && out.contains("total "),
+        "{out}"
+    );
+}
+
+/// swinglab in `dir` with `SWINGLAB_PROFILES=value`.
+fn swinglab_profiles(args: &[&str], dir: &Path, value: &str) -> (Option<i32>, String) {
+    let out = Process::new(env!("CARGO_BIN_EXE_swinglab"))
+        .args(args)
+        .current_dir(dir)
+        .env("SWINGLAB_PROFILES", value)
+        .output()
+        .expect("run swinglab");
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn a_swinglab_profiles_that_is_no_directory_is_named_for_what_is_wrong() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path();
+    let missing = d.join("no-such-dir");
+    let file = d.join("a-file");
+    std::fs::write(&file, "").unwrap();
+    for (value, problem) in [
+        (missing.display().to_string(), "no such directory"),
+        (file.display().to_string(), "not a directory"),
+    ] {
+        let said = format!("SWINGLAB_PROFILES={value}: {problem}");
+        // a name looked up by the subcommands, and by a session (`run`)
+        for args in [
+            &["bat", "modes", "wood-rod"][..],
+            &["pitch", "solve", "dlr-pitcher"],
+        ] {
+            let (code, err) = swinglab_profiles(args, d, &value);
+            assert_eq!(code, Some(1), "{args:?}: {err}");
+            assert!(err.contains(&said), "{args:?}: {err}");
+        }
+        std::fs::write(d.join("s.swl"), "profile bats/wood-rod\n").unwrap();
+        let (code, err) = swinglab_profiles(&["run", "s.swl", "--no-record"], d, &value);
+        assert_eq!(code, Some(1), "{err}");
+        assert!(err.contains(&said), "{err}");
+        // a path is a path, whatever the variable says
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/profiles/bats/wood-rod.toml");
+        let (code, err) = swinglab_profiles(&["bat", "modes", path], d, &value);
+        assert_eq!(code, Some(0), "{err}");
+    }
+    // empty: ignored (not the directory ""), and said so where the lookup is reported; `d`
+    // has no ./profiles, so the name resolves in the build tree, with its note
+    let (code, err) = swinglab_profiles(&["bat", "modes", "wood-rod"], d, "");
+    assert_eq!(code, Some(0), "{err}");
+    assert!(
+        err.contains("from the build tree's profiles")
+            && err.contains("SWINGLAB_PROFILES is set but empty: ignored"),
+        "{err}"
+    );
+    let (code, err) = swinglab_profiles(&["bat", "modes", "no-such-bat"], d, "");
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("SWINGLAB_PROFILES is set but empty: ignored")
+            && !err.contains("name under  ("),
+        "{err}"
     );
 }

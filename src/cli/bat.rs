@@ -19,6 +19,10 @@ const PROFILE_HELP: &str = concat!(
     "/profiles)"
 );
 
+/// Seed of the sensor noise of a sampled sweep without `--seed`: 1, the value `bat sweep` has
+/// always used (another default would change every sampled sweep run without `--seed`).
+const DEFAULT_SEED: u64 = 1;
+
 /// `--count` of `bat modes`.
 const COUNT: Range = Range::new(
     1.0,
@@ -60,8 +64,9 @@ pub struct ModesArgs {
     #[arg(long)]
     pub analytic: bool,
     /// Number of modes, 1–60 (default: the profile's `[features] modes`).
-    #[arg(long)]
-    pub count: Option<usize>,
+    // signed, and `-1` taken as a value: a negative count reaches the range check (COUNT)
+    #[arg(long, allow_hyphen_values = true)]
+    pub count: Option<i64>,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -76,19 +81,23 @@ pub struct SweepArgs {
     pub profile: String,
     /// Number of impact positions from 2 % of the length to the tip (3–100000, and within the
     /// sweep's work budget).
-    #[arg(long, default_value_t = 101)]
-    pub points: usize,
-    /// Print JSON.
+    // signed, and `-1` taken as a value: a negative count reaches the range check (POINTS)
+    #[arg(long, default_value_t = 101, allow_hyphen_values = true)]
+    pub points: i64,
+    /// Print JSON: per impact point `p_m` (m), `tau_total` (N²·m²) and `jerk` (rad²/s⁶), the
+    /// squared amplitudes of eq. (30) and (29), `tau_ratio` (dimensionless), and
+    /// `ball_speed_mps`, `bat_speed_mps`, `joint_velocity_rad_s`; the extrema's `…_m`.
     #[arg(long)]
     pub json: bool,
     /// Features from modal amplitudes or through the simulated sensor (default: profile).
     #[arg(long, value_enum)]
     pub source: Option<SourceArg>,
-    /// Seed of the sensor noise for `--source sampled`.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
+    /// Seed of the sensor noise for `--source sampled` (default 1); refused with modal
+    /// features, which have no noise.
+    #[arg(long, value_parser = crate::cli::whole_number, allow_hyphen_values = true)]
+    pub seed: Option<u64>,
     /// Override the cut-off frequency of eq. (31), Hz.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub cutoff_hz: Option<f64>,
 }
 
@@ -124,7 +133,8 @@ fn modes(a: ModesArgs) -> anyhow::Result<ExitCode> {
         check_option("count", n as f64, &COUNT)?;
     }
     let p = load(&a.profile)?;
-    let n = a.count.unwrap_or(p.features.modes);
+    // within COUNT (1–60): the cast is exact
+    let n = a.count.map_or(p.features.modes, |n| n as usize);
     let model = if a.fe {
         ModelKind::FiniteElement
     } else if a.analytic {
@@ -202,28 +212,44 @@ fn modes(a: ModesArgs) -> anyhow::Result<ExitCode> {
 fn sweep(a: SweepArgs) -> anyhow::Result<ExitCode> {
     // Options first: a typo costs no model build.
     check_option("points", a.points as f64, &POINTS)?;
+    // within POINTS (3–100000): the cast is exact
+    let points = a.points as usize;
     if let Some(c) = a.cutoff_hz {
         check_option("cutoff-hz", c, &crate::bat::profile::ranges::CUTOFF_HZ)?;
     }
     let p = load(&a.profile)?;
-    let mut rig = Rig::new(&p).map_err(|e| anyhow::anyhow!("{e}"))?;
     let source = match a.source {
         Some(SourceArg::Modal) => FeatureSource::Modal,
         Some(SourceArg::Sampled) => FeatureSource::Sampled,
         None => p.features.source,
     };
+    // the seed of modal features would be ignored: refused, as an option the command does not take
+    if let (Some(seed), FeatureSource::Modal) = (a.seed, source) {
+        errln!(
+            "swinglab: error: --seed {seed} applies to `--source sampled` only (it seeds the \
+             sensor noise); the features of this sweep are modal, without noise ({})",
+            if a.source.is_some() {
+                "--source modal".to_string()
+            } else {
+                format!(
+                    "features.source of {}, modal by default; give --source sampled for sensor \
+                     noise",
+                    p.path.display()
+                )
+            }
+        );
+        return Ok(ExitCode::from(crate::cli::EXIT_USAGE));
+    }
+    let mut rig = Rig::new(&p).map_err(|e| anyhow::anyhow!("{e}"))?;
     if let Some(c) = a.cutoff_hz {
-        rig.check_cutoff(c)
-            .and_then(|()| match source {
-                FeatureSource::Sampled => rig.check_rate(p.sensor.rate_hz, c),
-                FeatureSource::Modal => Ok(()),
-            })
+        // the rules of the profile's features.cutoff_hz (its range is checked above)
+        rig.check_cutoff_override(c)
             .map_err(|e| anyhow::anyhow!("--cutoff-hz {}: {e}", number(c)))?;
         rig.set_cutoff_hz(c);
     }
     let s = rig
-        .sweep(a.points, source, a.seed)
-        .map_err(|e| anyhow::anyhow!("--points {}: {e}", a.points))?;
+        .sweep(points, source, a.seed.unwrap_or(DEFAULT_SEED))
+        .map_err(|e| anyhow::anyhow!("--points {points}: {e}"))?;
     if a.json {
         let v = serde_json::json!({
             "profile": p.name,
@@ -258,19 +284,20 @@ fn sweep(a: SweepArgs) -> anyhow::Result<ExitCode> {
             .collect::<Vec<_>>()
             .join(" / ")
     );
+    // τ_total and Jerk are squared amplitudes (eq. 30, 29; `crate::signal`): (N·m)², (rad/s³)²
     outln!(
-        "{:>8} {:>12} {:>12} {:>12} {:>9} {:>9}",
+        "{:>8} {:>15} {:>12} {:>12} {:>9} {:>9}",
         "p (m)",
-        "tau_total",
+        "tau_total N²·m²",
         "tau_ratio",
-        "jerk",
+        "jerk rad²/s⁶",
         "ball m/s",
         "bat m/s"
     );
     let step = (s.p_m.len() / 25).max(1);
     for i in (0..s.p_m.len()).step_by(step) {
         outln!(
-            "{:>8.3} {:>12.4e} {:>12.4e} {:>12.4e} {:>9.3} {:>9.3}",
+            "{:>8.3} {:>15.4e} {:>12.4e} {:>12.4e} {:>9.3} {:>9.3}",
             s.p_m[i],
             s.tau_total[i],
             s.tau_ratio[i],

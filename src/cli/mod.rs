@@ -20,6 +20,9 @@ pub mod run;
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+/// Exit status of options the command does not take (also clap's, for options it refuses).
+pub const EXIT_USAGE: u8 = 2;
+
 /// Exit status when stdout was closed before the output was written (see the module docs).
 pub const EXIT_BROKEN_PIPE: u8 = 141;
 
@@ -39,6 +42,15 @@ macro_rules! out {
 }
 pub(crate) use {out, outln};
 
+/// Value parser of an option that takes a whole number and has no range of its own (`--seed`,
+/// `--live-wait`): `-1` (taken as a value, `allow_hyphen_values`) is refused with the bounds,
+/// not with the standard library's "invalid digit found in string". Options with a range take
+/// a signed number and check it themselves, so their message gives the range and its reason.
+pub fn whole_number(s: &str) -> Result<u64, String> {
+    s.parse::<u64>()
+        .map_err(|_| format!("expected a whole number from 0 to {}", u64::MAX))
+}
+
 /// Is `e` (or its cause) a write to a closed pipe?
 pub fn is_broken_pipe(e: &anyhow::Error) -> bool {
     e.chain().any(|c| {
@@ -56,7 +68,7 @@ pub fn is_broken_pipe(e: &anyhow::Error) -> bool {
 robot.\n\nWith no subcommand, opens the operator console (TUI) on the default profile.",
     after_long_help = concat!(
         "Profiles: a path, or a name (wood-rod, bats/wood-rod, pitchers/dlr-pitcher) looked up \
-         in $SWINGLAB_PROFILES, else ./profiles, else the build tree's ",
+         in $SWINGLAB_PROFILES (ignored when empty), else ./profiles, else the build tree's ",
         env!("CARGO_MANIFEST_DIR"),
         "/profiles (a note on stderr says when that one was used).\n\n\
          Exit status: 0 success; 1 an error; 2 a failed `expect` (run), or options the \
@@ -161,7 +173,7 @@ pub fn main() -> ExitCode {
              for a subcommand give its own options after it (e.g. `swinglab run SCRIPT \
              --no-record`; see `swinglab SUBCOMMAND --help`)"
         );
-        return ExitCode::from(2);
+        return ExitCode::from(EXIT_USAGE);
     }
     let result = match cli.command {
         Some(Command::Bat(c)) => bat::run(c),
