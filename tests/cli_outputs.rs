@@ -435,3 +435,36 @@ fn a_swinglab_profiles_that_is_no_directory_is_named_for_what_is_wrong() {
         "{err}"
     );
 }
+
+/// The console refuses a profile asked for by name that does not load or whose bat the rig
+/// cannot use, before it takes the terminal: the whole error on stderr, exit 1 (it opened on no
+/// profile with the error cut to the message line, and exited 0).
+#[test]
+fn the_console_refuses_a_profile_that_does_not_load() {
+    let dir = tempfile::tempdir().unwrap();
+    let rod = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("profiles/bats/wood-rod.toml"),
+    )
+    .unwrap();
+    // a range check of the reader, and a check that needs the bat's modes
+    let bad_e = rod.replace("youngs_modulus_pa = 13.0e9", "youngs_modulus_pa = -13.0e9");
+    std::fs::write(dir.path().join("neg.toml"), bad_e).unwrap();
+    let low_cut = rod.replace(
+        "amplitude = \"energy\"",
+        "amplitude = \"energy\"\ncutoff_hz = 5.0",
+    );
+    std::fs::write(dir.path().join("cut.toml"), low_cut).unwrap();
+    for (file, key) in [
+        ("./neg.toml", "key bat.youngs_modulus_pa = -13.0e9"),
+        (
+            "./cut.toml",
+            "key features.cutoff_hz = 5.0: expected f1 = 9.4 Hz < cut-off",
+        ),
+        ("./none.toml", "profile `./none.toml` not found"),
+    ] {
+        let (code, _, err) = swinglab(&["--profile", file, "--no-record"], dir.path());
+        assert_eq!(code, Some(1), "{file}: {err}");
+        assert!(err.contains(key), "{file}: {err}");
+        assert!(!err.contains("needs a terminal"), "{file}: {err}");
+    }
+}

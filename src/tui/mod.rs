@@ -86,6 +86,23 @@ pub fn run(opts: TuiOptions) -> anyhow::Result<ExitCode> {
         Some(p) => Some(crate::rig::client::read_token(p).map_err(anyhow::Error::msg)?),
         None => None,
     };
+    // A profile asked for by name (--profile, SWINGLAB_PROFILE) that does not load is refused
+    // here, with its whole error on stderr, as `run` and `bat` refuse it: the console would
+    // open on no profile with the error cut to one line, and exit 0.
+    let asked = opts.profile.clone().or_else(|| {
+        std::env::var("SWINGLAB_PROFILE")
+            .ok()
+            .filter(|p| !p.is_empty())
+    });
+    if let Some(name) = &asked {
+        // the engine's own `profile` command: the file, and what needs the bat's modes
+        let mut probe = Engine::new(fs_loader());
+        let r = probe.handle(&crate::session::Command::Profile(name.clone()));
+        probe.shutdown();
+        if let Err(e) = r {
+            anyhow::bail!("{e}");
+        }
+    }
     // Fails with a clear error (no panic, no file created) when there is no terminal.
     let guard = term::TerminalGuard::enter()?;
     let (tx, rx) = std::sync::mpsc::channel();
