@@ -265,3 +265,23 @@ fn features_table_is_validated() {
     let e = BatProfile::from_toml(&t, Path::new("bb.toml")).expect_err("must fail");
     assert_eq!(e.key.as_deref(), Some("features.model"), "{e}");
 }
+
+/// A second-moment override far from its section's own value (here 5000×) is a typo: refused
+/// at its key; the paper's 2× (polar for area moment, ERRATA 2) loads.
+#[test]
+fn a_second_moment_override_far_from_its_section_is_refused() {
+    let own = {
+        let p = BatProfile::from_toml(base(), Path::new("c.toml")).unwrap();
+        p.bat.section_at(0.0).1
+    };
+    let with =
+        |i: f64| base().replacen("[bat]\n", &format!("[bat]\nsecond_moment_m4 = {i:e}\n"), 1);
+    let text = with(5000.0 * own);
+    let (e, s) = err(&text);
+    assert_eq!(e.key.as_deref(), Some("bat.second_moment_m4"), "{s}");
+    assert_eq!(e.line, Some(line_of(&text, "second_moment_m4")), "{s}");
+    assert!(s.contains("expected an override within a factor 4"), "{s}");
+    assert!(s.contains("found 5000× it"), "{s}");
+    BatProfile::from_toml(&with(2.0 * own), Path::new("c.toml")).unwrap();
+    assert!(BatProfile::from_toml(&with(own / 5.0), Path::new("c.toml")).is_err());
+}

@@ -722,6 +722,17 @@ pub mod ranges {
 /// Thinnest tube wall: 0.1 mm, a drink can's (thinner is foil, not a bat).
 pub const MIN_WALL_M: f64 = 1e-4;
 
+/// `v` to 3 significant digits (for values in messages).
+pub(crate) fn sig3(v: f64) -> f64 {
+    format!("{v:.2e}").parse().unwrap_or(v)
+}
+
+/// How far `bat.second_moment_m4` may depart from its section's own value, as a factor either
+/// way: an override corrects the section's idealisation (the paper's 1 m bat uses the polar
+/// moment, 2× the area moment, ERRATA 2); beyond a factor 4 the numbers are mistyped (a 5000×
+/// override made `run` blame a valid `sensor.rate_hz` for the bat's 5 kHz f2).
+pub const MAX_SECOND_MOMENT_RATIO: f64 = 4.0;
+
 /// Longest `description`.
 pub const MAX_DESCRIPTION_CHARS: usize = 1000;
 
@@ -785,7 +796,28 @@ impl BatProfile {
                     "missing: expected a uniform [bat.section] or [[bat.stations]]",
                 ));
             }
-            (Some(s), None) => Geometry::Uniform(section(&c, s)?),
+            (Some(s), None) => {
+                let sec = section(&c, s)?;
+                if let Some(v) = i_override {
+                    let own = sec.second_moment_m4();
+                    let ratio = v / own;
+                    if !(1.0 / MAX_SECOND_MOMENT_RATIO..=MAX_SECOND_MOMENT_RATIO).contains(&ratio) {
+                        return Err(c.error(
+                            "bat.second_moment_m4",
+                            v,
+                            &format!(
+                                "expected an override within a factor {MAX_SECOND_MOMENT_RATIO} \
+                                 of the [bat.section]'s own second moment {} m⁴, found {}× it: \
+                                 the section or the override is mistyped (the paper's 1 m bat \
+                                 needs 2×, ERRATA 2)",
+                                crate::profile::number(sig3(own)),
+                                crate::profile::number(sig3(ratio)),
+                            ),
+                        ));
+                    }
+                }
+                Geometry::Uniform(sec)
+            }
             (None, Some(st)) => {
                 if let Some(v) = i_override {
                     return Err(c.error(

@@ -736,10 +736,7 @@ impl Rig {
     }
 }
 
-/// `v` to 3 significant digits (for estimates in messages).
-fn float_3(v: f64) -> f64 {
-    format!("{v:.2e}").parse().unwrap_or(v)
-}
+use super::profile::sig3 as float_3;
 
 /// The analytic beam of a uniform profile (EI with the `second_moment_m4` override).
 pub fn uniform_beam(profile: &BatProfile) -> Option<UniformBeam> {
