@@ -611,7 +611,7 @@ fn mid_motion_faults_fire_on_a_throw_whose_flight_is_one_long_pacing_step() {
     // halted at the midpoint on the rig's clock (from 0: the rig's first motion), not at the
     // landing; the console prints the announced duration to 0.1 s
     let accepted_s: f64 = text(&o)
-        .split("started throw 1 of 1 (about ")
+        .split("started throw 1 (about ")
         .nth(1)
         .and_then(|r| r.split(' ').next())
         .and_then(|t| t.parse().ok())

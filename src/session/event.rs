@@ -86,8 +86,11 @@ pub enum EventKind {
     MotionStarted {
         what: &'static str,
         id: u64,
+        /// This motion's place in its command's batch (1 of `total`; `auto`: no total).
         index: usize,
         total: Option<usize>,
+        /// The session's number of the swing or throw this motion makes (`swing  4: …`).
+        number: usize,
         expected_duration_s: f64,
     },
     /// A preview chunk of the running motion (for live views; the full samples come with the
@@ -187,9 +190,10 @@ impl Event {
                 id,
                 index,
                 total,
+                number,
                 expected_duration_s,
             } => json!({"what": what, "id": id, "index": index, "total": total,
-                        "expected_duration_s": expected_duration_s}),
+                        "number": number, "expected_duration_s": expected_duration_s}),
             EventKind::MotionSamples(c) => json!({"id": c.id, "t0_s": c.t0_s}),
             EventKind::MotionHalted { what, id, reason } => {
                 json!({"what": what, "id": id, "reason": reason})
@@ -284,11 +288,16 @@ impl Event {
                 what,
                 index,
                 total,
+                number,
                 expected_duration_s,
                 ..
             } => format!(
-                "started {what} {index}{} (about {expected_duration_s:.1} s)",
-                total.map(|t| format!(" of {t}")).unwrap_or_default()
+                "started {what} {number} ({}about {expected_duration_s:.1} s)",
+                match total {
+                    Some(1) => String::new(),
+                    Some(t) => format!("{index} of {t}, "),
+                    None => format!("{index} of this auto, "),
+                }
             ),
             EventKind::MotionSamples(c) => format!("samples of motion {}", c.id),
             EventKind::MotionHalted { what, reason, .. } => format!("{what} halted: {reason}"),

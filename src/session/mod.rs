@@ -1193,11 +1193,17 @@ impl Engine {
                 if let Some(p) = self.pending.as_mut() {
                     p.accepted = Some(a);
                 }
+                // the number the swing or throw will have in the session (`swing  4: …`)
+                let number = 1 + match what {
+                    "throw" => self.pitcher.as_ref().map_or(0, |p| p.throws.len()),
+                    _ => self.hitter.as_ref().map_or(0, |h| h.hits.len()),
+                };
                 self.emit(EventKind::MotionStarted {
                     what,
                     id,
                     index,
                     total,
+                    number,
                     expected_duration_s: duration,
                 });
             }
