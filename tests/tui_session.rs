@@ -1113,3 +1113,23 @@ fn the_header_says_when_there_is_no_rig() {
     assert!(top.contains("rig none"), "{top}");
     assert!(!top.contains("no rig"), "{top}");
 }
+
+/// A review step holds what was recorded up to its own message: the last iteration of a solve
+/// has no solution yet (it is written after it, as the next step).
+#[test]
+fn review_shows_no_solution_before_it_is_written() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("pitcher.mcap");
+    let (mut live, mut app) = pitcher_session(Some(&path));
+    live.finish(&mut app.clone());
+    let (rev, mut rapp) = review::review_app(&path, Theme::monochrome()).expect("review");
+    // steps: iterations 1, 2, 3, then the solution
+    assert_eq!(rapp.review.as_ref().map(|t| t.steps), Some(4));
+    rev.apply(2, &mut rapp);
+    assert_eq!(rapp.pitcher.progress.len(), 3);
+    assert!(rapp.pitcher.solution.is_none(), "a solution at iteration 3");
+    let s = render(&rapp, 80, 24);
+    assert!(!s.lines().next().unwrap_or("").contains(" m │"), "{s}");
+    rev.apply(3, &mut rapp);
+    assert!(rapp.pitcher.solution.is_some());
+}

@@ -31,6 +31,16 @@ enum StepKind {
     Trajectory,
 }
 
+/// The step a message of `topic` makes on the timeline, if it makes one.
+fn step_kind(topic: &str) -> Option<StepKind> {
+    match topic {
+        "/hitter/hit" => Some(StepKind::Hit),
+        "/pitcher/iterate" => Some(StepKind::Iterate),
+        "/pitcher/trajectory" => Some(StepKind::Trajectory),
+        _ => None,
+    }
+}
+
 /// A recording opened for review.
 pub struct Review {
     pub rec: Recording,
@@ -148,16 +158,12 @@ impl Review {
         if let Some(problem) = rec.origin.problem() {
             anyhow::bail!("{}: {problem}", path.display());
         }
-        let mut steps = Vec::new();
-        for (i, m) in rec.messages().iter().enumerate() {
-            let kind = match rec.topic_name(m) {
-                "/hitter/hit" => StepKind::Hit,
-                "/pitcher/iterate" => StepKind::Iterate,
-                "/pitcher/trajectory" => StepKind::Trajectory,
-                _ => continue,
-            };
-            steps.push((i, kind));
-        }
+        let steps = rec
+            .messages()
+            .iter()
+            .enumerate()
+            .filter_map(|(i, m)| Some((i, step_kind(rec.topic_name(m))?)))
+            .collect();
         Ok(Self {
             rec,
             steps,
@@ -176,15 +182,13 @@ impl Review {
         // Up to the step's message and what it caused (the fit, margins, a stop notice …):
         // everything before the next step or the next command.
         let msgs = self.rec.messages();
+        // The next step's message is never part of this one: a solve's last iteration is
+        // followed by its solution (`/pitcher/trajectory`, a step of its own), which did not
+        // exist yet at the iteration.
         let mut end = self.steps.get(step).map_or(msgs.len(), |s| s.0 + 1);
         while end < msgs.len() {
             let t = self.rec.topic_name(&msgs[end]);
-            if t == "/command" || t == "/hitter/hit" || t == "/pitcher/iterate" {
-                break;
-            }
-            if t == "/pitcher/trajectory"
-                && self.steps.get(step).map(|s| s.1) != Some(StepKind::Iterate)
-            {
+            if t == "/command" || step_kind(t).is_some() {
                 break;
             }
             end += 1;
