@@ -1120,7 +1120,7 @@ fn the_header_says_when_there_is_no_rig() {
 fn review_shows_no_solution_before_it_is_written() {
     let dir = tempfile::tempdir().expect("tempdir");
     let path = dir.path().join("pitcher.mcap");
-    let (mut live, mut app) = pitcher_session(Some(&path));
+    let (mut live, app) = pitcher_session(Some(&path));
     live.finish(&mut app.clone());
     let (rev, mut rapp) = review::review_app(&path, Theme::monochrome()).expect("review");
     // steps: iterations 1, 2, 3, then the solution
@@ -1132,4 +1132,43 @@ fn review_shows_no_solution_before_it_is_written() {
     assert!(!s.lines().next().unwrap_or("").contains(" m │"), "{s}");
     rev.apply(3, &mut rapp);
     assert!(rapp.pitcher.solution.is_some());
+}
+
+/// At a step inside a later solve the status is `running` (not how the solve before it
+/// ended), the iterations are that solve's own, numbered from 1, and the margins say they
+/// are the previous solution's.
+#[test]
+fn review_inside_a_later_solve_says_it_runs() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("pitcher.mcap");
+    let (mut live, mut app) = pitcher_session(Some(&path));
+    type_line(&mut app, &mut live, "step 3");
+    let _ = live.engine.wait();
+    live.finish(&mut app.clone());
+    let (rev, mut rapp) = review::review_app(&path, Theme::monochrome()).expect("review");
+    // iterations 1–3, a solution, the warm-started solve's iterations 1–3, its solution
+    assert_eq!(rapp.review.as_ref().map(|t| t.steps), Some(8));
+    rev.apply(5, &mut rapp);
+    let p = &rapp.pitcher;
+    assert_eq!(p.status, "running");
+    assert_eq!(p.progress.len(), 2, "the second solve's own iterations");
+    // a warm-started `step` goes on with the engine's iteration numbers, as live shows them
+    let it = p.progress.last().map_or(0, |x| x.iteration);
+    let label = rapp
+        .review
+        .as_ref()
+        .map(|t| t.label.clone())
+        .unwrap_or_default();
+    assert_eq!(label, format!("iteration {it} of run 1, solve 2"));
+    let s = render(&rapp, 120, 40);
+    let top = s.lines().next().unwrap_or_default();
+    assert!(top.contains(&format!("running run 1 it {it}")), "{top}");
+    let first = format!(
+        "D {:.2} m",
+        p.solution.as_ref().expect("solution").distance_m
+    );
+    assert!(!top.contains(&first), "the previous solution's D: {top}");
+    rapp.tab[1] = 5;
+    let s = render(&rapp, 80, 24);
+    assert_has(&s, &["a solve runs at this step"]);
 }

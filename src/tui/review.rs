@@ -203,6 +203,10 @@ impl Review {
         let mut traj_msg: Option<usize> = None;
         let mut margins: Option<Value> = None;
         let mut screen = app.screen;
+        // solves started up to the step, and whether the newest solution came after the
+        // newest start (else a solve runs at the step, or ended without a solution)
+        let mut solves = 0usize;
+        let mut solution_is_last = false;
         let mut warnings = Vec::new();
         // the rig the session drove at this step, named as the live status line names it
         let mut rig = super::app::RigLine::default();
@@ -211,6 +215,7 @@ impl Review {
             let Some(v) = self.rec.cached(m) else {
                 if topic == "/pitcher/trajectory" {
                     traj_msg = Some(i);
+                    solution_is_last = true;
                 }
                 continue;
             };
@@ -324,7 +329,10 @@ impl Review {
                     screen = Screen::Pitcher;
                 }
                 "/pitcher/margins" => margins = Some(v.clone()),
-                "/pitcher/trajectory" => traj_msg = Some(i),
+                "/pitcher/trajectory" => {
+                    traj_msg = Some(i);
+                    solution_is_last = true;
+                }
                 "/command" => {
                     let line = v.get("line").and_then(Value::as_str).unwrap_or("");
                     let mut w = line.split_whitespace();
@@ -364,10 +372,12 @@ impl Review {
                     } else if let Some(c) = text.strip_prefix("set cost = ") {
                         hv.cost_form = c.trim().to_string();
                     } else if text.starts_with("optimiser started") {
-                        if !text.contains("warm start") || pv.progress.is_empty() {
-                            pv.clear_progress();
-                        }
+                        // every solve starts its iterations anew, warm-started or not, as
+                        // the live console does (its runs are numbered from 1)
+                        pv.clear_progress();
                         pv.status = "running".into();
+                        solves += 1;
+                        solution_is_last = false;
                     } else if let Some(rest) = text.strip_prefix("optimiser ") {
                         pv.status = rest.split(':').next().unwrap_or("").to_string();
                     } else if warning {
@@ -447,19 +457,28 @@ impl Review {
                     _ => {}
                 }
             }
-            // How the run ended is not part of the recorded topics (only in the live
-            // `Solved` event); use it if a later schema records it.
-            if let Some(st) = t.get("status").and_then(Value::as_str) {
-                pv.status = st.to_string();
-            } else if pv.status == "running" {
-                pv.status = "recorded".to_string();
+            // How the solve ended, as the trajectory records it (since schema 2; `/event`
+            // says it in short). A solve started after this solution is the status: it
+            // runs at this step (the solution shown is the one before it).
+            let recorded = t.get("status").and_then(Value::as_str);
+            if solution_is_last {
+                if let Some(st) = recorded {
+                    pv.status = st.to_string();
+                } else if pv.status == "running" {
+                    pv.status = "recorded".to_string();
+                }
             }
             pv.limits_changed = false;
+            let iterations = if solution_is_last {
+                pv.iterations_total()
+            } else {
+                0
+            };
             pv.solution = Some(Arc::new(solution_from_json(
                 &t,
                 margins,
-                pv.iterations_total(),
-                pv.status == "converged",
+                iterations,
+                recorded == Some("converged"),
                 warnings,
             )));
         }
@@ -469,15 +488,24 @@ impl Review {
         pv.prepare_progress(None);
         let label = match self.steps.get(step).map(|s| s.1) {
             Some(StepKind::Hit) => format!("hit {}", hv.hits.last().map_or(0, |h| h.swing)),
-            Some(StepKind::Iterate) => match (pv.progress.last(), pv.runs.len()) {
-                (Some(p), n) if n > 1 => format!(
-                    "iteration {} of run {n} ({} in all)",
-                    p.iteration,
-                    pv.iterations_total()
-                ),
-                (Some(p), _) => format!("iteration {}", p.iteration),
-                (None, _) => "iteration".to_string(),
-            },
+            // like the live status line (`solving run 2 it 83`): the run always, the
+            // iterations of all runs when there are several, and which solve of the file
+            Some(StepKind::Iterate) => {
+                let solve = if solves > 0 {
+                    format!(", solve {solves}")
+                } else {
+                    String::new()
+                };
+                match (pv.progress.last(), pv.runs.len()) {
+                    (Some(p), n) if n > 1 => format!(
+                        "iteration {} of run {n} ({} in all){solve}",
+                        p.iteration,
+                        pv.iterations_total()
+                    ),
+                    (Some(p), _) => format!("iteration {} of run 1{solve}", p.iteration),
+                    (None, _) => "iteration".to_string(),
+                }
+            }
             Some(StepKind::Trajectory) => "trajectory".to_string(),
             None => "session".to_string(),
         };

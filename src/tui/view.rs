@@ -496,6 +496,12 @@ impl PitcherView {
         self.derived = d;
     }
 
+    /// A solve runs: live, or at the review step shown (status `running`). The solution
+    /// shown, if any, is the one from before it.
+    pub fn solve_running(&self) -> bool {
+        self.solving || self.status == "running"
+    }
+
     /// Iterations of the current solve, over all its runs.
     pub fn iterations_total(&self) -> usize {
         self.progress.len()

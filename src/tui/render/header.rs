@@ -165,8 +165,9 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App) {
                 &p.profile
             };
             segs.push(Segment::new(1, Span::raw(format!("pitcher {name}"))));
+            // a solve runs (live, or at the review step): the last solution's D is not its
             if let Some(s) = &p.solution
-                && !p.solving
+                && !p.solve_running()
             {
                 segs.push(Segment::new(
                     2,
@@ -183,6 +184,17 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App) {
                 segs.push(Segment::new(
                     2,
                     Span::styled("old limits: s solves", t.style(Role::Warn)),
+                ));
+            } else if !p.solving
+                && p.status == "running"
+                && let Some(last) = p.progress.last()
+            {
+                // review, a step inside a solve: where it is, as the live line says it
+                let it = format!("running run {} it {}", p.runs.len().max(1), last.iteration);
+                segs.push(Segment::new(1, Span::styled(it, t.style(Role::Warn))));
+                segs.push(Segment::new(
+                    3,
+                    Span::raw(format!("D {:.3} m", last.distance_m)),
                 ));
             } else if !p.solving {
                 let st = if p.status.is_empty() {

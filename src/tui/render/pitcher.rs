@@ -624,6 +624,21 @@ pub fn margin_lines(app: &App, width: usize) -> Vec<(String, Role, Option<f64>)>
         push(no_solution(app).into(), Role::Dim, None);
         return out;
     };
+    if p.solve_running() {
+        let at = if app.review.is_some() {
+            " at this step"
+        } else {
+            ""
+        };
+        push(
+            format!(
+                "a solve runs{at}: the margins of the solution before it (D {:.3} m)",
+                sol.distance_m
+            ),
+            Role::Warn,
+            None,
+        );
+    }
     if let Some(th) = &p.throw {
         let dist = match th.distance_m {
             Some(m) => format!(
