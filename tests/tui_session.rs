@@ -1172,3 +1172,42 @@ fn review_inside_a_later_solve_says_it_runs() {
     let s = render(&rapp, 80, 24);
     assert_has(&s, &["a solve runs at this step"]);
 }
+
+/// A throw is a step of its own, at its place in time, drawn as the live console draws it
+/// after the throw: measured over planned, the tracking errors, the throw's margins.
+#[test]
+fn review_has_a_step_per_throw() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("pitcher.mcap");
+    let (mut live, mut app) = pitcher_session(Some(&path));
+    press(key('t'), &mut app, &mut live);
+    poll_until(&mut app, &mut live, |a| a.pitcher.throw.is_some());
+    let th = app.pitcher.throw.clone().expect("the live throw");
+    app.message = None;
+    let live_s = render(&app, 160, 48);
+    live.finish(&mut app.clone());
+    let (rev, mut rapp) = review::review_app(&path, Theme::monochrome()).expect("review");
+    rapp.message = None;
+    // iterations 1–3, the solution, the throw
+    let tl = rapp.review.clone().expect("timeline");
+    assert_eq!((tl.steps, tl.step), (5, 4));
+    assert_eq!(tl.label, "throw 1");
+    let p = &rapp.pitcher;
+    let r = p.throw.as_ref().expect("the recorded throw");
+    assert_eq!(r.measured.t_s, th.measured.t_s);
+    assert_eq!(r.measured.power, th.measured.power);
+    assert_eq!(r.tracking, th.tracking);
+    assert_eq!(r.margins, th.margins);
+    assert_eq!(
+        (r.distance_m, r.release_time_s),
+        (th.distance_m, th.release_time_s)
+    );
+    assert_eq!(p.throws, 1);
+    let s = render(&rapp, 160, 49);
+    assert_has(&s, &["measured", "tracking rms", "throw 1 on"]);
+    assert_same_screen(&review_body(&s), &body(&live_s));
+    // the step before it: the solution alone
+    rev.apply(3, &mut rapp);
+    assert!(rapp.pitcher.throw.is_none());
+    assert!(!render(&rapp, 160, 49).contains("throw 1 on"));
+}

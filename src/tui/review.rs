@@ -1,11 +1,13 @@
 //! Review mode (issue 6): the live views drawn from a recording alone, with a timeline.
 //!
 //! The steps of the timeline are the recording's hits (`/hitter/hit`), optimiser iterations
-//! (`/pitcher/iterate`) and simulated throws (`/pitcher/trajectory`), in file order. The view at
+//! (`/pitcher/iterate`), solutions (`/pitcher/trajectory`: a solve's end, a `pitch`) and throws
+//! on the rig (`/pitcher/throw`), in file order. The view at
 //! step k is rebuilt by replaying the small, already-decoded topics up to that message
 //! (`/session`, `/hitter/hit`, `/pitcher/iterate`, `/pitcher/margins`, `/event`); the bulky
 //! ones (the selected hit's `/hitter/signal` and `/hitter/spectrum`, the current
-//! `/pitcher/trajectory`) are loaded from the file only for the step shown, so a 10 000-hit
+//! `/pitcher/trajectory` and the shown throw's `/pitcher/throw_signal`) are loaded from the
+//! file only for the step shown, so a 10 000-hit
 //! recording stays interactive. Nothing is re-simulated.
 //!
 //! The pitcher's solution, margins and iterations are built as the engine's own types
@@ -19,7 +21,9 @@ use super::runtime::Shell;
 use super::view::{HitRow, HitSignals, HitterView, PitcherView};
 use crate::pitch::{Controls, Limits, Margin, Progress, Solution, Trajectory};
 use crate::record::{Recording, Status, open};
-use crate::session::hitter::FitSummary;
+use crate::session::ThrowRecord;
+use crate::session::hitter::{FitSummary, MotionTimes};
+use crate::session::pitcher::{MeasuredThrow, Tracking};
 use serde_json::Value;
 use std::path::Path;
 use std::sync::Arc;
@@ -29,6 +33,7 @@ enum StepKind {
     Hit,
     Iterate,
     Trajectory,
+    Throw,
 }
 
 /// The step a message of `topic` makes on the timeline, if it makes one.
@@ -37,6 +42,7 @@ fn step_kind(topic: &str) -> Option<StepKind> {
         "/hitter/hit" => Some(StepKind::Hit),
         "/pitcher/iterate" => Some(StepKind::Iterate),
         "/pitcher/trajectory" => Some(StepKind::Trajectory),
+        "/pitcher/throw" => Some(StepKind::Throw),
         _ => None,
     }
 }
@@ -140,6 +146,86 @@ pub fn solution_from_json(
     }
 }
 
+/// The engine's names of the tracked channels and their units (`Tracking` holds static
+/// strings); a name a later schema adds is kept as `?`.
+fn tracking_from_json(t: &Value) -> Tracking {
+    const NAMES: [&str; 5] = [
+        "torque",
+        "motor speed",
+        "power",
+        "shoulder angle q1",
+        "elbow angle q2",
+    ];
+    const UNITS: [&str; 5] = ["N·m", "N m", "rad/s", "W", "rad"];
+    let pick = |key: &str, of: &[&'static str]| -> &'static str {
+        let v = t.get(key).and_then(Value::as_str).unwrap_or("");
+        of.iter().copied().find(|n| *n == v).unwrap_or("?")
+    };
+    Tracking {
+        name: pick("name", &NAMES),
+        unit: pick("unit", &UNITS),
+        rms: f(t, "rms"),
+        max_abs: f(t, "max_abs"),
+    }
+}
+
+/// A recorded throw (`/pitcher/throw`, and its `/pitcher/throw_signal` when it was read) as
+/// the engine's record of it, executing `planned` with the arm of `profile`. What the topics
+/// do not hold (the rig's raw frames) is left empty.
+pub fn throw_from_json(
+    th: &Value,
+    signal: Option<&Value>,
+    planned: Arc<Solution>,
+    profile: Arc<crate::pitch::PitcherProfile>,
+) -> ThrowRecord {
+    let u = |v: &Value, k: &str| v.get(k).and_then(Value::as_u64);
+    let empty = Value::Null;
+    let sig = signal.unwrap_or(&empty);
+    let measured = MeasuredThrow {
+        t_s: fvec(sig, "t_s"),
+        tau: fvec(sig, "tau_nm"),
+        qm: fvec(sig, "qm_rad"),
+        qm_dot: fvec(sig, "qm_dot_rad_s"),
+        q1: fvec(sig, "q1_rad"),
+        q2: fvec(sig, "q2_rad"),
+        q1_dot: fvec(sig, "q1_dot_rad_s"),
+        q2_dot: fvec(sig, "q2_dot_rad_s"),
+        power: fvec(sig, "power_w"),
+    };
+    let start_ns = u(th, "motion_start_ns").unwrap_or(0);
+    let list = |k: &str| {
+        th.get(k)
+            .and_then(Value::as_array)
+            .cloned()
+            .unwrap_or_default()
+    };
+    ThrowRecord {
+        throw: u(th, "throw").unwrap_or(0) as usize,
+        planned,
+        measured,
+        rate_hz: f(th, "rate_hz"),
+        release_time_s: th.get("release_time_s").and_then(Value::as_f64),
+        distance_m: th.get("distance_m").and_then(Value::as_f64),
+        margins: list("margins").iter().map(margin_from_json).collect(),
+        tracking: list("tracking").iter().map(tracking_from_json).collect(),
+        times: MotionTimes {
+            start_ns,
+            end_ns: u(th, "motion_end_ns").unwrap_or(start_ns),
+            event_ns: u(th, "release_ns"),
+            t0_ns: u(sig, "t0_ns").unwrap_or(start_ns),
+        },
+        rig_name: th.get("rig").and_then(Value::as_str).unwrap_or("").into(),
+        rig_result: Arc::new(crate::rig::protocol::MotionResult {
+            id: u(th, "motion_id").unwrap_or(0),
+            time_s: f64::NAN,
+            swing: None,
+            throw: None,
+        }),
+        rig_samples: Vec::new(),
+        profile,
+    }
+}
+
 /// A number from a profile's TOML text, e.g. `range.start_m`.
 fn toml_num(text: &str, dotted: &str) -> Option<f64> {
     let v: toml::Value = toml::from_str(text).ok()?;
@@ -207,6 +293,12 @@ impl Review {
         // newest start (else a solve runs at the step, or ended without a solution)
         let mut solves = 0usize;
         let mut solution_is_last = false;
+        // the newest throw of the solution shown (a new solution ends it, as live), the
+        // message of its measured signal, the throws so far, the pitcher profile's text
+        let mut throw: Option<Value> = None;
+        let mut throw_signal: Option<usize> = None;
+        let mut throws = 0usize;
+        let mut pitcher_text: Option<(String, String)> = None;
         let mut warnings = Vec::new();
         // the rig the session drove at this step, named as the live status line names it
         let mut rig = super::app::RigLine::default();
@@ -216,6 +308,10 @@ impl Review {
                 if topic == "/pitcher/trajectory" {
                     traj_msg = Some(i);
                     solution_is_last = true;
+                    throw = None;
+                    throw_signal = None;
+                } else if topic == "/pitcher/throw_signal" && throw.is_some() {
+                    throw_signal = Some(i);
                 }
                 continue;
             };
@@ -247,7 +343,12 @@ impl Review {
                             pv = PitcherView::default();
                             traj_msg = None;
                             margins = None;
+                            throw = None;
+                            throw_signal = None;
+                            throws = 0;
                         }
+                        let path = v.get("profile_path").and_then(Value::as_str).unwrap_or("");
+                        pitcher_text = Some((text.to_string(), path.to_string()));
                         pv.profile = name;
                         pv.link_lengths_m = (
                             toml_num(text, "arm.l1_m").unwrap_or(f64::NAN),
@@ -332,6 +433,14 @@ impl Review {
                 "/pitcher/trajectory" => {
                     traj_msg = Some(i);
                     solution_is_last = true;
+                    throw = None;
+                    throw_signal = None;
+                }
+                "/pitcher/throw" => {
+                    throws += 1;
+                    throw = Some(v.clone());
+                    throw_signal = None;
+                    screen = Screen::Pitcher;
                 }
                 "/command" => {
                     let line = v.get("line").and_then(Value::as_str).unwrap_or("");
@@ -482,6 +591,25 @@ impl Review {
                 warnings,
             )));
         }
+        // the throw that executed the solution shown: planned against measured, as live
+        pv.throws = throws;
+        if let (Some(th), Some(sol), Some((text, path))) = (&throw, &pv.solution, &pitcher_text) {
+            let signal = throw_signal.and_then(|i| self.rec.load(&self.rec.messages()[i]).ok());
+            match crate::pitch::PitcherProfile::from_toml(text, Path::new(path)) {
+                Ok(profile) => {
+                    pv.throw = Some(Arc::new(throw_from_json(
+                        th,
+                        signal.as_ref(),
+                        sol.clone(),
+                        Arc::new(profile),
+                    )));
+                }
+                Err(e) => app.say(
+                    Level::Warn,
+                    format!("throw not shown: the recorded profile does not load: {e}"),
+                ),
+            }
+        }
         let shown = sel;
         hv.prepare(shown);
         pv.prepare();
@@ -506,7 +634,11 @@ impl Review {
                     (None, _) => "iteration".to_string(),
                 }
             }
-            Some(StepKind::Trajectory) => "trajectory".to_string(),
+            Some(StepKind::Trajectory) => "solution".to_string(),
+            Some(StepKind::Throw) => match &pv.throw {
+                Some(t) => format!("throw {}", t.throw),
+                None => format!("throw {throws}"),
+            },
             None => "session".to_string(),
         };
         app.hitter = hv;
