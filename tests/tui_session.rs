@@ -615,6 +615,25 @@ fn review_export_key_writes_the_views_topic_as_csv() {
     assert!(header.starts_with("log_time_ns,swing,x_m,p_m"), "{header}");
     assert_eq!(lines.count(), swings, "one row per recorded hit");
     assert!(render(&rapp, 80, 24).contains("exported /hitter/hit"));
+    // a second E replaces nothing: the file stays, the message names it and the command
+    std::fs::write(&csv_path, "kept\n").expect("write");
+    let reqs = rapp.on_key(match key('E') {
+        Msg::Key(k) => k,
+        _ => unreachable!(),
+    });
+    for r in reqs {
+        rev.request(r, &mut rapp);
+    }
+    assert_eq!(std::fs::read_to_string(&csv_path).expect("csv"), "kept\n");
+    let msg = rapp
+        .message
+        .as_ref()
+        .map(|m| m.1.clone())
+        .unwrap_or_default();
+    assert!(
+        msg.contains("hitter-hitter-hit.csv exists and is kept") && msg.contains("--overwrite"),
+        "{msg}"
+    );
 }
 
 /// Polls the engine as the event loop does on its waker, until `done` or 60 s.

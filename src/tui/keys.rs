@@ -413,7 +413,7 @@ pub const KEYMAP: &[Binding] = &[
         "E",
         Ctx::Review,
         A::Export,
-        "export this view's topic (/hitter/hit or /pitcher/iterate) as CSV beside the file",
+        "export this view's topic (/hitter/hit or /pitcher/iterate) as CSV beside the file (an existing CSV is kept)",
         Some((2, "export")),
     ),
     // message log

@@ -659,19 +659,35 @@ impl Review {
 
 impl Review {
     /// Writes `topic` as CSV (the same format as `swinglab export`) to
-    /// `<recording stem>-<topic>.csv` beside the recording; returns what was written.
+    /// `<recording stem>-<topic>.csv` beside the recording; returns what was written. An
+    /// existing file is never replaced (the CLI's rule without `--overwrite`): the error names
+    /// it and the command that replaces it. Written as `swinglab export` writes (a temporary
+    /// file renamed into place, [`crate::cli::output::Output`]).
     pub fn export(&self, topic: &str) -> anyhow::Result<String> {
+        use std::io::Write;
         let rec_path = Path::new(&self.file);
         let stem = rec_path
             .file_stem()
             .map_or_else(|| "recording".into(), |s| s.to_string_lossy().into_owned());
         let slug = topic.trim_start_matches('/').replace('/', "-");
         let out = rec_path.with_file_name(format!("{stem}-{slug}.csv"));
-        let mut buf = Vec::new();
-        let rep = crate::record::export::export_csv(&self.rec, topic, &mut buf)
+        if out.symlink_metadata().is_ok() {
+            anyhow::bail!(
+                "{} exists and is kept (E never replaces a file); `swinglab export {} \
+                 --topic {topic} --csv {} --overwrite` replaces it",
+                out.display(),
+                rec_path.display(),
+                out.display()
+            );
+        }
+        let mut o = crate::cli::output::Output::begin(&out, rec_path, false)?;
+        let mut w = std::io::BufWriter::new(o.file());
+        let rep = crate::record::export::export_csv(&self.rec, topic, &mut w)
             .map_err(|e| anyhow::anyhow!("{e}"))?;
-        std::fs::write(&out, &buf)
+        w.flush()
             .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", out.display()))?;
+        drop(w);
+        o.commit()?;
         Ok(format!(
             "exported {topic} to {} ({} rows, {} columns)",
             out.display(),
