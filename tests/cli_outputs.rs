@@ -257,3 +257,26 @@ fn the_summary_of_a_damaged_file_says_damaged_and_its_seed_is_a_string() {
         "{out}"
     );
 }
+
+/// A pitcher session's summary counts its throws and says how the last solve ended.
+#[test]
+fn the_summary_of_a_pitcher_session_has_its_throws_and_the_last_solve() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path();
+    std::fs::write(
+        d.join("p.swl"),
+        "profile pitchers/dlr-pitcher\nstep 3\nthrow\nthrow\nstep 2\n",
+    )
+    .unwrap();
+    let (code, _, err) = swinglab(&["run", "p.swl", "--record", "p.mcap"], d);
+    assert_eq!(code, Some(0), "{err}");
+    let (code, out, _) = swinglab(&["review", "p.mcap", "--summary", "--json"], d);
+    assert_eq!(code, Some(0), "{out}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["throws"], 2, "{v}");
+    assert_eq!(v["solve_status"], "continue", "{v}");
+    assert_eq!(v["solve_converged"], false, "{v}");
+    let (_, out, _) = swinglab(&["review", "p.mcap", "--summary"], d);
+    assert!(out.contains("\n  throws      2\n"), "{out}");
+    assert!(out.contains("\n  last solve  continue\n"), "{out}");
+}

@@ -41,7 +41,8 @@ pub struct ReviewArgs {
     #[arg(long)]
     pub summary: bool,
     /// With --summary: print one JSON object (keys status, messages, hits, iterations,
-    /// profile, sweet_spot_m / distance_m, ...).
+    /// profile, sweet_spot_m / distance_m; for a pitcher session throws, solve_status and
+    /// solve_converged of the last solve, ...).
     #[arg(long, requires = "summary")]
     pub json: bool,
     /// Console: plot marker for terminals without Braille fonts; `ascii` also draws the whole
@@ -111,11 +112,23 @@ pub fn recover(a: RecoverArgs) -> anyhow::Result<ExitCode> {
 
 pub fn review(a: ReviewArgs) -> anyhow::Result<ExitCode> {
     if a.summary {
-        let s = ReviewSummary::of_path(&a.file);
+        let (s, pitcher) = match record::open(&a.file) {
+            Ok(rec) => (ReviewSummary::of(&rec), PitcherSummary::of(&rec)),
+            Err(_) => (ReviewSummary::of_path(&a.file), None),
+        };
         if a.json {
-            outln!("{}", s.to_json());
+            let mut v = s.to_json();
+            if let Some(p) = &pitcher {
+                v["throws"] = p.throws.into();
+                v["solve_status"] = p.solve_status.clone().into();
+                v["solve_converged"] = p.solve_converged.into();
+            }
+            outln!("{v}");
         } else {
-            out!("{}", s.to_text());
+            out!(
+                "{}",
+                pitcher.map_or_else(|| s.to_text(), |p| p.text(&s.to_text()))
+            );
         }
         return Ok(ExitCode::from(s.exit_code()));
     }
@@ -126,6 +139,50 @@ pub fn review(a: ReviewArgs) -> anyhow::Result<ExitCode> {
             ..Default::default()
         },
     )
+}
+
+/// What `review --summary` adds for a pitcher session: the throws on the rig and how the
+/// last solve ended (`converged`, `stopped: not converged` …, from its `/pitcher/trajectory`).
+struct PitcherSummary {
+    throws: usize,
+    solve_status: Option<String>,
+    solve_converged: Option<bool>,
+}
+
+impl PitcherSummary {
+    /// `None` for a file without pitcher data (nothing to add).
+    fn of(rec: &record::Recording) -> Option<Self> {
+        let throws = rec.count("/pitcher/throw");
+        let last = rec.last_value("/pitcher/trajectory");
+        let pitcher = rec.sessions.iter().any(|s| s.profile_kind == "pitcher");
+        if !pitcher && throws == 0 && last.is_none() {
+            return None;
+        }
+        let get = |k: &str| last.as_ref().and_then(|v| v.get(k).cloned());
+        Some(Self {
+            throws,
+            solve_status: get("status").and_then(|v| v.as_str().map(String::from)),
+            solve_converged: get("converged").and_then(|v| v.as_bool()),
+        })
+    }
+
+    /// The summary's text with the throws after the iterations and the last solve's status
+    /// after the distance (its solution's).
+    fn text(&self, summary: &str) -> String {
+        let mut out = String::new();
+        for line in summary.split_inclusive('\n') {
+            out.push_str(line);
+            if line.starts_with("  iterations  ") {
+                out.push_str(&format!("  throws      {}\n", self.throws));
+            }
+            if line.starts_with("  distance    ")
+                && let Some(st) = &self.solve_status
+            {
+                out.push_str(&format!("  last solve  {st}\n"));
+            }
+        }
+        out
+    }
 }
 
 pub fn export(a: ExportArgs) -> anyhow::Result<ExitCode> {
