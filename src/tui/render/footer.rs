@@ -50,7 +50,7 @@ pub fn message_line(
     width: usize,
     t: &Theme,
 ) -> Line<'static> {
-    let text = t.tx(text).replace('\n', " ");
+    let text = t.tx(without_place(text)).replace('\n', " ");
     let tag = match level {
         Level::Info => "",
         Level::Warn => "warning: ",
@@ -66,8 +66,13 @@ pub fn message_line(
     };
     let marker = t.tx(&marker).into_owned();
     let room = width.saturating_sub(marker.chars().count());
+    // an error that does not fit loses its asides before its end: the end says what was
+    // found (`expected 1 ≤ qmax ≤ 20 rad/s (…), found `0``)
+    let brief = format!("{tag}{}", without_asides(&text, t.glyph(Glyph::Ellipsis)));
     let shown = if fits && full.chars().count() <= room {
         full
+    } else if level == Level::Error && brief.chars().count() <= room {
+        brief
     } else {
         // at a word boundary: a number cut in half reads as another number
         cut_words(&full, room, t)
@@ -76,6 +81,54 @@ pub fn message_line(
         Span::styled(shown, t.style(role_of(level))),
         Span::styled(marker, t.style(Role::Dim)),
     ])
+}
+
+/// `text` with each outermost parenthesised aside shortened to `(…)`.
+fn without_asides(text: &str, ellipsis: &str) -> String {
+    let mut out = String::new();
+    let mut depth = 0usize;
+    for c in text.chars() {
+        match c {
+            '(' => {
+                if depth == 0 {
+                    out.push('(');
+                    out.push_str(ellipsis);
+                }
+                depth += 1;
+            }
+            ')' if depth > 0 => {
+                depth -= 1;
+                if depth == 0 {
+                    out.push(')');
+                }
+            }
+            _ if depth == 0 => out.push(c),
+            _ => {}
+        }
+    }
+    if depth > 0 {
+        // unbalanced: keep the text as it was
+        return text.to_string();
+    }
+    out
+}
+
+/// A `:` line's error without its place (`command line:1:10: `): the line is one line, just
+/// typed, so the place tells the operator nothing and costs the message line the end of the
+/// error (`found \`0\``). The message log keeps the full text.
+fn without_place(text: &str) -> &str {
+    let Some(rest) = text
+        .strip_prefix(crate::tui::app::COMMAND_LINE)
+        .and_then(|r| r.strip_prefix(':'))
+    else {
+        return text;
+    };
+    let mut parts = rest.splitn(3, ':');
+    let digits = |s: &str| !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit());
+    match (parts.next(), parts.next(), parts.next()) {
+        (Some(line), Some(col), Some(msg)) if digits(line) && digits(col) => msg.trim_start(),
+        _ => text,
+    }
 }
 
 pub fn render_message(frame: &mut Frame, area: Rect, app: &App) {
@@ -147,6 +200,26 @@ pub fn render_hints(frame: &mut Frame, area: Rect, app: &App) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_command_line_error_shows_no_place() {
+        let t = Theme::monochrome();
+        let text = "command line:1:10: expected 1 ≤ qmax ≤ 20 rad/s, found `0`";
+        let l = message_line(Level::Error, text, 0, 80, &t).to_string();
+        assert_eq!(l, "error: expected 1 ≤ qmax ≤ 20 rad/s, found `0`");
+        // a script's place stays (it names a file and a line of it)
+        let text = "s.swl:3:1: unknown command `foo`";
+        let l = message_line(Level::Error, text, 0, 80, &t).to_string();
+        assert_eq!(l, "error: s.swl:3:1: unknown command `foo`");
+        // too long: the asides go before the end
+        let text = "command line:1:10: expected 1 ≤ qmax ≤ 20 rad/s (Table 2: 3.787–9 rad/s; \
+                    above ≈7 rad/s the limit is inactive (Sec. 4)), found `0`";
+        let l = message_line(Level::Error, text, 0, 80, &t).to_string();
+        assert_eq!(
+            l,
+            "error: expected 1 ≤ qmax ≤ 20 rad/s (…), found `0` [L: full text]"
+        );
+    }
 
     #[test]
     fn a_long_message_is_cut_with_a_marker() {
