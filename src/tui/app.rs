@@ -497,6 +497,20 @@ impl App {
                 return Vec::new();
             }
         }
+        if self.review.is_none()
+            && let Some((b, view)) = keys::of_other_view(self.ctx(), &key)
+        {
+            // a key of the other experiment: say where it works instead of nothing
+            let what = b.hint.map_or(b.help, |h| h.1);
+            self.say(
+                Level::Info,
+                format!(
+                    "`{}` ({what}) is a {view} key: Tab to the {view} view",
+                    b.key
+                ),
+            );
+            return Vec::new();
+        }
         let Some(action) = keys::lookup(self.ctx(), &key) else {
             return Vec::new();
         };
@@ -1182,6 +1196,28 @@ mod tests {
             vec![Request::ReviewStep(0)]
         );
         assert!(app.message.is_none());
+    }
+
+    #[test]
+    fn a_key_of_the_other_experiment_says_where_it_works() {
+        let mut app = App::new(Theme::monochrome());
+        app.screen = Screen::Pitcher;
+        for k in ['a', 'r', 'h'] {
+            assert!(app.on_key(press(KeyCode::Char(k))).is_empty(), "{k}");
+            assert!(app.overlay.is_none(), "{k}: no question");
+            let msg = app.message.clone().map(|m| m.1).unwrap_or_default();
+            assert!(
+                msg.starts_with(&format!("`{k}` ("))
+                    && msg.ends_with("is a hitter key: Tab to the hitter view"),
+                "{k}: {msg}"
+            );
+        }
+        app.screen = Screen::Hitter;
+        assert!(app.on_key(press(KeyCode::Char('t'))).is_empty());
+        let msg = app.message.clone().map(|m| m.1).unwrap_or_default();
+        assert_eq!(msg, "`t` (throw) is a pitcher key: Tab to the pitcher view");
+        // a key of this view still does its work
+        assert!(!app.on_key(press(KeyCode::Char('s'))).is_empty());
     }
 
     fn entries() -> Vec<PickerEntry> {

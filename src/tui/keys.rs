@@ -512,6 +512,25 @@ pub fn refused_in_review(live: Ctx, key: &KeyEvent) -> Option<&'static Binding> 
         .find(|n| n.ctx == b.ctx && n.action == b.action && !n.key.is_empty())
 }
 
+/// In a live experiment view (`Hitter` or `Pitcher`), the binding `key` has in the other one
+/// when it does nothing here: the row that names it, and the other view's name, for the
+/// message that says where the key works (`a` in the pitcher view is the hitter's auto).
+pub fn of_other_view(ctx: Ctx, key: &KeyEvent) -> Option<(&'static Binding, &'static str)> {
+    let (other, name) = match ctx {
+        Ctx::Hitter => (Ctx::Pitcher, "pitcher"),
+        Ctx::Pitcher => (Ctx::Hitter, "hitter"),
+        _ => return None,
+    };
+    if lookup(ctx, key).is_some() {
+        return None;
+    }
+    let b = KEYMAP.iter().find(|b| b.ctx == other && matches(b, key))?;
+    KEYMAP
+        .iter()
+        .find(|n| n.ctx == other && n.action == b.action && !n.key.is_empty())
+        .map(|n| (n, name))
+}
+
 /// The script line a binding sends, for help and docs.
 pub fn script_line(b: &Binding) -> Option<String> {
     match b.action {
