@@ -615,6 +615,25 @@ fn review_export_key_writes_the_views_topic_as_csv() {
     assert!(header.starts_with("log_time_ns,swing,x_m,p_m"), "{header}");
     assert_eq!(lines.count(), swings, "one row per recorded hit");
     assert!(render(&rapp, 80, 24).contains("exported /hitter/hit"));
+    // a second E replaces nothing: the file stays, the message names it and the command
+    std::fs::write(&csv_path, "kept\n").expect("write");
+    let reqs = rapp.on_key(match key('E') {
+        Msg::Key(k) => k,
+        _ => unreachable!(),
+    });
+    for r in reqs {
+        rev.request(r, &mut rapp);
+    }
+    assert_eq!(std::fs::read_to_string(&csv_path).expect("csv"), "kept\n");
+    let msg = rapp
+        .message
+        .as_ref()
+        .map(|m| m.1.clone())
+        .unwrap_or_default();
+    assert!(
+        msg.contains("hitter-hitter-hit.csv exists and is kept") && msg.contains("--overwrite"),
+        "{msg}"
+    );
 }
 
 /// Polls the engine as the event loop does on its waker, until `done` or 60 s.
@@ -1112,4 +1131,102 @@ fn the_header_says_when_there_is_no_rig() {
         .to_string();
     assert!(top.contains("rig none"), "{top}");
     assert!(!top.contains("no rig"), "{top}");
+}
+
+/// A review step holds what was recorded up to its own message: the last iteration of a solve
+/// has no solution yet (it is written after it, as the next step).
+#[test]
+fn review_shows_no_solution_before_it_is_written() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("pitcher.mcap");
+    let (mut live, app) = pitcher_session(Some(&path));
+    live.finish(&mut app.clone());
+    let (rev, mut rapp) = review::review_app(&path, Theme::monochrome()).expect("review");
+    // steps: iterations 1, 2, 3, then the solution
+    assert_eq!(rapp.review.as_ref().map(|t| t.steps), Some(4));
+    rev.apply(2, &mut rapp);
+    assert_eq!(rapp.pitcher.progress.len(), 3);
+    assert!(rapp.pitcher.solution.is_none(), "a solution at iteration 3");
+    let s = render(&rapp, 80, 24);
+    assert!(!s.lines().next().unwrap_or("").contains(" m │"), "{s}");
+    rev.apply(3, &mut rapp);
+    assert!(rapp.pitcher.solution.is_some());
+}
+
+/// At a step inside a later solve the status is `running` (not how the solve before it
+/// ended), the iterations are that solve's own, numbered from 1, and the margins say they
+/// are the previous solution's.
+#[test]
+fn review_inside_a_later_solve_says_it_runs() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("pitcher.mcap");
+    let (mut live, mut app) = pitcher_session(Some(&path));
+    type_line(&mut app, &mut live, "step 3");
+    let _ = live.engine.wait();
+    live.finish(&mut app.clone());
+    let (rev, mut rapp) = review::review_app(&path, Theme::monochrome()).expect("review");
+    // iterations 1–3, a solution, the warm-started solve's iterations 1–3, its solution
+    assert_eq!(rapp.review.as_ref().map(|t| t.steps), Some(8));
+    rev.apply(5, &mut rapp);
+    let p = &rapp.pitcher;
+    assert_eq!(p.status, "running");
+    assert_eq!(p.progress.len(), 2, "the second solve's own iterations");
+    // a warm-started `step` goes on with the engine's iteration numbers, as live shows them
+    let it = p.progress.last().map_or(0, |x| x.iteration);
+    let label = rapp
+        .review
+        .as_ref()
+        .map(|t| t.label.clone())
+        .unwrap_or_default();
+    assert_eq!(label, format!("iteration {it} of run 1, solve 2"));
+    let s = render(&rapp, 120, 40);
+    let top = s.lines().next().unwrap_or_default();
+    assert!(top.contains(&format!("running run 1 it {it}")), "{top}");
+    let first = format!(
+        "D {:.2} m",
+        p.solution.as_ref().expect("solution").distance_m
+    );
+    assert!(!top.contains(&first), "the previous solution's D: {top}");
+    rapp.tab[1] = 5;
+    let s = render(&rapp, 80, 24);
+    assert_has(&s, &["a solve runs at this step"]);
+}
+
+/// A throw is a step of its own, at its place in time, drawn as the live console draws it
+/// after the throw: measured over planned, the tracking errors, the throw's margins.
+#[test]
+fn review_has_a_step_per_throw() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("pitcher.mcap");
+    let (mut live, mut app) = pitcher_session(Some(&path));
+    press(key('t'), &mut app, &mut live);
+    poll_until(&mut app, &mut live, |a| a.pitcher.throw.is_some());
+    let th = app.pitcher.throw.clone().expect("the live throw");
+    app.message = None;
+    let live_s = render(&app, 160, 48);
+    live.finish(&mut app.clone());
+    let (rev, mut rapp) = review::review_app(&path, Theme::monochrome()).expect("review");
+    rapp.message = None;
+    // iterations 1–3, the solution, the throw
+    let tl = rapp.review.clone().expect("timeline");
+    assert_eq!((tl.steps, tl.step), (5, 4));
+    assert_eq!(tl.label, "throw 1");
+    let p = &rapp.pitcher;
+    let r = p.throw.as_ref().expect("the recorded throw");
+    assert_eq!(r.measured.t_s, th.measured.t_s);
+    assert_eq!(r.measured.power, th.measured.power);
+    assert_eq!(r.tracking, th.tracking);
+    assert_eq!(r.margins, th.margins);
+    assert_eq!(
+        (r.distance_m, r.release_time_s),
+        (th.distance_m, th.release_time_s)
+    );
+    assert_eq!(p.throws, 1);
+    let s = render(&rapp, 160, 49);
+    assert_has(&s, &["measured", "tracking rms", "throw 1 on"]);
+    assert_same_screen(&review_body(&s), &body(&live_s));
+    // the step before it: the solution alone
+    rev.apply(3, &mut rapp);
+    assert!(rapp.pitcher.throw.is_none());
+    assert!(!render(&rapp, 160, 49).contains("throw 1 on"));
 }

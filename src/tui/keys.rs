@@ -413,7 +413,7 @@ pub const KEYMAP: &[Binding] = &[
         "E",
         Ctx::Review,
         A::Export,
-        "export this view's topic (/hitter/hit or /pitcher/iterate) as CSV beside the file",
+        "export this view's topic (/hitter/hit or /pitcher/iterate) as CSV beside the file (an existing CSV is kept)",
         Some((2, "export")),
     ),
     // message log
@@ -510,6 +510,25 @@ pub fn refused_in_review(live: Ctx, key: &KeyEvent) -> Option<&'static Binding> 
     KEYMAP
         .iter()
         .find(|n| n.ctx == b.ctx && n.action == b.action && !n.key.is_empty())
+}
+
+/// In a live experiment view (`Hitter` or `Pitcher`), the binding `key` has in the other one
+/// when it does nothing here: the row that names it, and the other view's name, for the
+/// message that says where the key works (`a` in the pitcher view is the hitter's auto).
+pub fn of_other_view(ctx: Ctx, key: &KeyEvent) -> Option<(&'static Binding, &'static str)> {
+    let (other, name) = match ctx {
+        Ctx::Hitter => (Ctx::Pitcher, "pitcher"),
+        Ctx::Pitcher => (Ctx::Hitter, "hitter"),
+        _ => return None,
+    };
+    if lookup(ctx, key).is_some() {
+        return None;
+    }
+    let b = KEYMAP.iter().find(|b| b.ctx == other && matches(b, key))?;
+    KEYMAP
+        .iter()
+        .find(|n| n.ctx == other && n.action == b.action && !n.key.is_empty())
+        .map(|n| (n, name))
 }
 
 /// The script line a binding sends, for help and docs.

@@ -1,11 +1,13 @@
 //! Review mode (issue 6): the live views drawn from a recording alone, with a timeline.
 //!
 //! The steps of the timeline are the recording's hits (`/hitter/hit`), optimiser iterations
-//! (`/pitcher/iterate`) and simulated throws (`/pitcher/trajectory`), in file order. The view at
+//! (`/pitcher/iterate`), solutions (`/pitcher/trajectory`: a solve's end, a `pitch`) and throws
+//! on the rig (`/pitcher/throw`), in file order. The view at
 //! step k is rebuilt by replaying the small, already-decoded topics up to that message
 //! (`/session`, `/hitter/hit`, `/pitcher/iterate`, `/pitcher/margins`, `/event`); the bulky
 //! ones (the selected hit's `/hitter/signal` and `/hitter/spectrum`, the current
-//! `/pitcher/trajectory`) are loaded from the file only for the step shown, so a 10 000-hit
+//! `/pitcher/trajectory` and the shown throw's `/pitcher/throw_signal`) are loaded from the
+//! file only for the step shown, so a 10 000-hit
 //! recording stays interactive. Nothing is re-simulated.
 //!
 //! The pitcher's solution, margins and iterations are built as the engine's own types
@@ -19,7 +21,9 @@ use super::runtime::Shell;
 use super::view::{HitRow, HitSignals, HitterView, PitcherView};
 use crate::pitch::{Controls, Limits, Margin, Progress, Solution, Trajectory};
 use crate::record::{Recording, Status, open};
-use crate::session::hitter::FitSummary;
+use crate::session::ThrowRecord;
+use crate::session::hitter::{FitSummary, MotionTimes};
+use crate::session::pitcher::{MeasuredThrow, Tracking};
 use serde_json::Value;
 use std::path::Path;
 use std::sync::Arc;
@@ -29,6 +33,18 @@ enum StepKind {
     Hit,
     Iterate,
     Trajectory,
+    Throw,
+}
+
+/// The step a message of `topic` makes on the timeline, if it makes one.
+fn step_kind(topic: &str) -> Option<StepKind> {
+    match topic {
+        "/hitter/hit" => Some(StepKind::Hit),
+        "/pitcher/iterate" => Some(StepKind::Iterate),
+        "/pitcher/trajectory" => Some(StepKind::Trajectory),
+        "/pitcher/throw" => Some(StepKind::Throw),
+        _ => None,
+    }
 }
 
 /// A recording opened for review.
@@ -130,6 +146,86 @@ pub fn solution_from_json(
     }
 }
 
+/// The engine's names of the tracked channels and their units (`Tracking` holds static
+/// strings); a name a later schema adds is kept as `?`.
+fn tracking_from_json(t: &Value) -> Tracking {
+    const NAMES: [&str; 5] = [
+        "torque",
+        "motor speed",
+        "power",
+        "shoulder angle q1",
+        "elbow angle q2",
+    ];
+    const UNITS: [&str; 5] = ["N·m", "N m", "rad/s", "W", "rad"];
+    let pick = |key: &str, of: &[&'static str]| -> &'static str {
+        let v = t.get(key).and_then(Value::as_str).unwrap_or("");
+        of.iter().copied().find(|n| *n == v).unwrap_or("?")
+    };
+    Tracking {
+        name: pick("name", &NAMES),
+        unit: pick("unit", &UNITS),
+        rms: f(t, "rms"),
+        max_abs: f(t, "max_abs"),
+    }
+}
+
+/// A recorded throw (`/pitcher/throw`, and its `/pitcher/throw_signal` when it was read) as
+/// the engine's record of it, executing `planned` with the arm of `profile`. What the topics
+/// do not hold (the rig's raw frames) is left empty.
+pub fn throw_from_json(
+    th: &Value,
+    signal: Option<&Value>,
+    planned: Arc<Solution>,
+    profile: Arc<crate::pitch::PitcherProfile>,
+) -> ThrowRecord {
+    let u = |v: &Value, k: &str| v.get(k).and_then(Value::as_u64);
+    let empty = Value::Null;
+    let sig = signal.unwrap_or(&empty);
+    let measured = MeasuredThrow {
+        t_s: fvec(sig, "t_s"),
+        tau: fvec(sig, "tau_nm"),
+        qm: fvec(sig, "qm_rad"),
+        qm_dot: fvec(sig, "qm_dot_rad_s"),
+        q1: fvec(sig, "q1_rad"),
+        q2: fvec(sig, "q2_rad"),
+        q1_dot: fvec(sig, "q1_dot_rad_s"),
+        q2_dot: fvec(sig, "q2_dot_rad_s"),
+        power: fvec(sig, "power_w"),
+    };
+    let start_ns = u(th, "motion_start_ns").unwrap_or(0);
+    let list = |k: &str| {
+        th.get(k)
+            .and_then(Value::as_array)
+            .cloned()
+            .unwrap_or_default()
+    };
+    ThrowRecord {
+        throw: u(th, "throw").unwrap_or(0) as usize,
+        planned,
+        measured,
+        rate_hz: f(th, "rate_hz"),
+        release_time_s: th.get("release_time_s").and_then(Value::as_f64),
+        distance_m: th.get("distance_m").and_then(Value::as_f64),
+        margins: list("margins").iter().map(margin_from_json).collect(),
+        tracking: list("tracking").iter().map(tracking_from_json).collect(),
+        times: MotionTimes {
+            start_ns,
+            end_ns: u(th, "motion_end_ns").unwrap_or(start_ns),
+            event_ns: u(th, "release_ns"),
+            t0_ns: u(sig, "t0_ns").unwrap_or(start_ns),
+        },
+        rig_name: th.get("rig").and_then(Value::as_str).unwrap_or("").into(),
+        rig_result: Arc::new(crate::rig::protocol::MotionResult {
+            id: u(th, "motion_id").unwrap_or(0),
+            time_s: f64::NAN,
+            swing: None,
+            throw: None,
+        }),
+        rig_samples: Vec::new(),
+        profile,
+    }
+}
+
 /// A number from a profile's TOML text, e.g. `range.start_m`.
 fn toml_num(text: &str, dotted: &str) -> Option<f64> {
     let v: toml::Value = toml::from_str(text).ok()?;
@@ -148,16 +244,12 @@ impl Review {
         if let Some(problem) = rec.origin.problem() {
             anyhow::bail!("{}: {problem}", path.display());
         }
-        let mut steps = Vec::new();
-        for (i, m) in rec.messages().iter().enumerate() {
-            let kind = match rec.topic_name(m) {
-                "/hitter/hit" => StepKind::Hit,
-                "/pitcher/iterate" => StepKind::Iterate,
-                "/pitcher/trajectory" => StepKind::Trajectory,
-                _ => continue,
-            };
-            steps.push((i, kind));
-        }
+        let steps = rec
+            .messages()
+            .iter()
+            .enumerate()
+            .filter_map(|(i, m)| Some((i, step_kind(rec.topic_name(m))?)))
+            .collect();
         Ok(Self {
             rec,
             steps,
@@ -176,15 +268,13 @@ impl Review {
         // Up to the step's message and what it caused (the fit, margins, a stop notice …):
         // everything before the next step or the next command.
         let msgs = self.rec.messages();
+        // The next step's message is never part of this one: a solve's last iteration is
+        // followed by its solution (`/pitcher/trajectory`, a step of its own), which did not
+        // exist yet at the iteration.
         let mut end = self.steps.get(step).map_or(msgs.len(), |s| s.0 + 1);
         while end < msgs.len() {
             let t = self.rec.topic_name(&msgs[end]);
-            if t == "/command" || t == "/hitter/hit" || t == "/pitcher/iterate" {
-                break;
-            }
-            if t == "/pitcher/trajectory"
-                && self.steps.get(step).map(|s| s.1) != Some(StepKind::Iterate)
-            {
+            if t == "/command" || step_kind(t).is_some() {
                 break;
             }
             end += 1;
@@ -199,6 +289,16 @@ impl Review {
         let mut traj_msg: Option<usize> = None;
         let mut margins: Option<Value> = None;
         let mut screen = app.screen;
+        // solves started up to the step, and whether the newest solution came after the
+        // newest start (else a solve runs at the step, or ended without a solution)
+        let mut solves = 0usize;
+        let mut solution_is_last = false;
+        // the newest throw of the solution shown (a new solution ends it, as live), the
+        // message of its measured signal, the throws so far, the pitcher profile's text
+        let mut throw: Option<Value> = None;
+        let mut throw_signal: Option<usize> = None;
+        let mut throws = 0usize;
+        let mut pitcher_text: Option<(String, String)> = None;
         let mut warnings = Vec::new();
         // the rig the session drove at this step, named as the live status line names it
         let mut rig = super::app::RigLine::default();
@@ -207,6 +307,11 @@ impl Review {
             let Some(v) = self.rec.cached(m) else {
                 if topic == "/pitcher/trajectory" {
                     traj_msg = Some(i);
+                    solution_is_last = true;
+                    throw = None;
+                    throw_signal = None;
+                } else if topic == "/pitcher/throw_signal" && throw.is_some() {
+                    throw_signal = Some(i);
                 }
                 continue;
             };
@@ -238,7 +343,12 @@ impl Review {
                             pv = PitcherView::default();
                             traj_msg = None;
                             margins = None;
+                            throw = None;
+                            throw_signal = None;
+                            throws = 0;
                         }
+                        let path = v.get("profile_path").and_then(Value::as_str).unwrap_or("");
+                        pitcher_text = Some((text.to_string(), path.to_string()));
                         pv.profile = name;
                         pv.link_lengths_m = (
                             toml_num(text, "arm.l1_m").unwrap_or(f64::NAN),
@@ -320,7 +430,18 @@ impl Review {
                     screen = Screen::Pitcher;
                 }
                 "/pitcher/margins" => margins = Some(v.clone()),
-                "/pitcher/trajectory" => traj_msg = Some(i),
+                "/pitcher/trajectory" => {
+                    traj_msg = Some(i);
+                    solution_is_last = true;
+                    throw = None;
+                    throw_signal = None;
+                }
+                "/pitcher/throw" => {
+                    throws += 1;
+                    throw = Some(v.clone());
+                    throw_signal = None;
+                    screen = Screen::Pitcher;
+                }
                 "/command" => {
                     let line = v.get("line").and_then(Value::as_str).unwrap_or("");
                     let mut w = line.split_whitespace();
@@ -360,10 +481,12 @@ impl Review {
                     } else if let Some(c) = text.strip_prefix("set cost = ") {
                         hv.cost_form = c.trim().to_string();
                     } else if text.starts_with("optimiser started") {
-                        if !text.contains("warm start") || pv.progress.is_empty() {
-                            pv.clear_progress();
-                        }
+                        // every solve starts its iterations anew, warm-started or not, as
+                        // the live console does (its runs are numbered from 1)
+                        pv.clear_progress();
                         pv.status = "running".into();
+                        solves += 1;
+                        solution_is_last = false;
                     } else if let Some(rest) = text.strip_prefix("optimiser ") {
                         pv.status = rest.split(':').next().unwrap_or("").to_string();
                     } else if warning {
@@ -443,21 +566,49 @@ impl Review {
                     _ => {}
                 }
             }
-            // How the run ended is not part of the recorded topics (only in the live
-            // `Solved` event); use it if a later schema records it.
-            if let Some(st) = t.get("status").and_then(Value::as_str) {
-                pv.status = st.to_string();
-            } else if pv.status == "running" {
-                pv.status = "recorded".to_string();
+            // How the solve ended, as the trajectory records it (since schema 2; `/event`
+            // says it in short). A solve started after this solution is the status: it
+            // runs at this step (the solution shown is the one before it).
+            let recorded = t.get("status").and_then(Value::as_str);
+            if solution_is_last {
+                if let Some(st) = recorded {
+                    pv.status = st.to_string();
+                } else if pv.status == "running" {
+                    pv.status = "recorded".to_string();
+                }
             }
             pv.limits_changed = false;
+            let iterations = if solution_is_last {
+                pv.iterations_total()
+            } else {
+                0
+            };
             pv.solution = Some(Arc::new(solution_from_json(
                 &t,
                 margins,
-                pv.iterations_total(),
-                pv.status == "converged",
+                iterations,
+                recorded == Some("converged"),
                 warnings,
             )));
+        }
+        // the throw that executed the solution shown: planned against measured, as live
+        pv.throws = throws;
+        if let (Some(th), Some(sol), Some((text, path))) = (&throw, &pv.solution, &pitcher_text) {
+            let signal = throw_signal.and_then(|i| self.rec.load(&self.rec.messages()[i]).ok());
+            match crate::pitch::PitcherProfile::from_toml(text, Path::new(path)) {
+                Ok(profile) => {
+                    pv.throw = Some(Arc::new(throw_from_json(
+                        th,
+                        signal.as_ref(),
+                        sol.clone(),
+                        Arc::new(profile),
+                    )));
+                }
+                Err(e) => app.say(
+                    Level::Warn,
+                    format!("throw not shown: the recorded profile does not load: {e}"),
+                ),
+            }
         }
         let shown = sel;
         hv.prepare(shown);
@@ -465,16 +616,29 @@ impl Review {
         pv.prepare_progress(None);
         let label = match self.steps.get(step).map(|s| s.1) {
             Some(StepKind::Hit) => format!("hit {}", hv.hits.last().map_or(0, |h| h.swing)),
-            Some(StepKind::Iterate) => match (pv.progress.last(), pv.runs.len()) {
-                (Some(p), n) if n > 1 => format!(
-                    "iteration {} of run {n} ({} in all)",
-                    p.iteration,
-                    pv.iterations_total()
-                ),
-                (Some(p), _) => format!("iteration {}", p.iteration),
-                (None, _) => "iteration".to_string(),
+            // like the live status line (`solving run 2 it 83`): the run always, the
+            // iterations of all runs when there are several, and which solve of the file
+            Some(StepKind::Iterate) => {
+                let solve = if solves > 0 {
+                    format!(", solve {solves}")
+                } else {
+                    String::new()
+                };
+                match (pv.progress.last(), pv.runs.len()) {
+                    (Some(p), n) if n > 1 => format!(
+                        "iteration {} of run {n} ({} in all){solve}",
+                        p.iteration,
+                        pv.iterations_total()
+                    ),
+                    (Some(p), _) => format!("iteration {} of run 1{solve}", p.iteration),
+                    (None, _) => "iteration".to_string(),
+                }
+            }
+            Some(StepKind::Trajectory) => "solution".to_string(),
+            Some(StepKind::Throw) => match &pv.throw {
+                Some(t) => format!("throw {}", t.throw),
+                None => format!("throw {throws}"),
             },
-            Some(StepKind::Trajectory) => "trajectory".to_string(),
             None => "session".to_string(),
         };
         app.hitter = hv;
@@ -495,19 +659,35 @@ impl Review {
 
 impl Review {
     /// Writes `topic` as CSV (the same format as `swinglab export`) to
-    /// `<recording stem>-<topic>.csv` beside the recording; returns what was written.
+    /// `<recording stem>-<topic>.csv` beside the recording; returns what was written. An
+    /// existing file is never replaced (the CLI's rule without `--overwrite`): the error names
+    /// it and the command that replaces it. Written as `swinglab export` writes (a temporary
+    /// file renamed into place, [`crate::cli::output::Output`]).
     pub fn export(&self, topic: &str) -> anyhow::Result<String> {
+        use std::io::Write;
         let rec_path = Path::new(&self.file);
         let stem = rec_path
             .file_stem()
             .map_or_else(|| "recording".into(), |s| s.to_string_lossy().into_owned());
         let slug = topic.trim_start_matches('/').replace('/', "-");
         let out = rec_path.with_file_name(format!("{stem}-{slug}.csv"));
-        let mut buf = Vec::new();
-        let rep = crate::record::export::export_csv(&self.rec, topic, &mut buf)
+        if out.symlink_metadata().is_ok() {
+            anyhow::bail!(
+                "{} exists and is kept (E never replaces a file); `swinglab export {} \
+                 --topic {topic} --csv {} --overwrite` replaces it",
+                out.display(),
+                rec_path.display(),
+                out.display()
+            );
+        }
+        let mut o = crate::cli::output::Output::begin(&out, rec_path, false)?;
+        let mut w = std::io::BufWriter::new(o.file());
+        let rep = crate::record::export::export_csv(&self.rec, topic, &mut w)
             .map_err(|e| anyhow::anyhow!("{e}"))?;
-        std::fs::write(&out, &buf)
+        w.flush()
             .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", out.display()))?;
+        drop(w);
+        o.commit()?;
         Ok(format!(
             "exported {topic} to {} ({} rows, {} columns)",
             out.display(),
