@@ -354,10 +354,10 @@ fn a_throw_that_breaks_the_limits_in_force_is_refused() {
     let r = e.handle(&Command::parse("throw").unwrap()).and(e.wait());
     let err = r.expect_err("a throw over the motor speed limit").0;
     assert!(
-        err.starts_with(
-            "throw refused: the plan was made under other limits and breaks those in force: \
-             motor speed q̇m peak 3.6"
-        ) && err.contains("of 2.0000 rad/s (over by 8"),
+        err.starts_with("throw refused: motor speed q̇m peak 3.6")
+            && err.contains(" > 2.0000 rad/s in force (+8")
+            && err
+                .ends_with("the plan was made under other limits: `solve` for these limits first"),
         "{err}"
     );
     assert!(

@@ -710,6 +710,15 @@ fn a_throw_overlays_measured_on_planned() {
         let s = render(&app, w, h);
         if w == 80 {
             assert_has(&s, &["planned", "measured", "τ [N m]", "tracking rms"]);
+            // the power plot too has its tracking error in its title
+            handle_key(&mut app, '3');
+            let s3 = render(&app, w, h);
+            let title = s3
+                .lines()
+                .find(|l| l.contains("power"))
+                .expect("power title");
+            assert!(title.contains("tracking rms"), "{title}");
+            handle_key(&mut app, '1');
         } else {
             assert_has(&s, &["τ [N m]", "t [s]"]);
         }
@@ -1209,7 +1218,7 @@ fn review_has_a_step_per_throw() {
     rapp.message = None;
     // iterations 1–3, the solution, the throw
     let tl = rapp.review.clone().expect("timeline");
-    assert_eq!((tl.steps, tl.step), (5, 4));
+    assert_eq!((tl.steps, tl.step), (5, 4), "{}", tl.label);
     assert_eq!(tl.label, "throw 1");
     let p = &rapp.pitcher;
     let r = p.throw.as_ref().expect("the recorded throw");

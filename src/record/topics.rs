@@ -167,6 +167,7 @@ pub const MARGIN_NAMES: &[&str] = &["qm_dot", "power", "tau", "tau_rate", "sprin
 pub const TRACKING_NAMES: &[&str] = &[
     "torque",
     "motor speed",
+    "power",
     "shoulder angle q1",
     "elbow angle q2",
 ];
@@ -461,7 +462,7 @@ const MARGIN_FIELDS: &[Field] = &[
 ];
 const TRACKING_FIELDS: &[Field] = &[
     f("name", Enum(TRACKING_NAMES), "the channel"),
-    f("unit", Enum(&["N·m", "rad/s", "rad"]), "its unit"),
+    f("unit", Enum(&["N·m", "rad/s", "W", "rad"]), "its unit"),
     f(
         "rms",
         Number,
@@ -788,7 +789,9 @@ pub const TOPICS: &[Topic] = &[
         name: "/hitter/fit",
         schema: "swinglab.hitter.fit",
         doc: "The cubic cost model fitted after a hit, or re-made when α or the cost form \
-              changed (`refit`), and the next planned hit.",
+              changed (`refit`), and the next planned hit; from the hit that brings the third \
+              distinct impact position on (before it the cubic has no minimum worth calling an \
+              estimate).",
         bulky: false,
         per_sample: false,
         fields: &[

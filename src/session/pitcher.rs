@@ -478,19 +478,25 @@ impl PitcherState {
             .filter(|m| m.overshoot() > PLAN_LIMIT_SLACK)
             .collect();
         over.sort_by(|a, b| b.overshoot().total_cmp(&a.overshoot()));
-        if let Some(worst) = over.first() {
-            let made_for = if self.solution_is_stale() {
-                "the plan was made under other limits and breaks those in force"
-            } else {
-                "the plan breaks the limits in force"
-            };
+        if let Some(w) = over.first() {
+            // what broke first: the console's message line shows the first ~60 characters
+            let (label, unit) = w.label();
             return Err(format!(
-                "throw refused: {made_for}: {}{}; `solve` for them first",
-                worst.breach_text(),
+                "throw refused: {label} peak {:.4} > {:.4} {unit} in force (+{:.2} % at t = \
+                 {:.3} s){}; {}: `solve` for these limits first",
+                w.peak,
+                w.limit,
+                100.0 * w.overshoot(),
+                w.worst_time_s,
                 match over.len() {
                     1 => String::new(),
-                    n => format!(" (and {} more limit(s))", n - 1),
-                }
+                    n => format!(", and {} more limit(s)", n - 1),
+                },
+                if self.solution_is_stale() {
+                    "the plan was made under other limits"
+                } else {
+                    "the plan breaks the limits in force"
+                },
             ));
         }
         let tau = crate::pitch::ocp::tau_from_eta(self.profile.initial.tau0_nm, &sol.controls.eta);
@@ -770,6 +776,7 @@ fn tracking(plan: &crate::pitch::Trajectory, m: &MeasuredThrow) -> Vec<Tracking>
     [
         ("torque", "N·m", &plan.tau, &m.tau),
         ("motor speed", "rad/s", &plan.qm_dot, &m.qm_dot),
+        ("power", "W", &plan.power, &m.power),
         ("shoulder angle q1", "rad", &plan.q1, &m.q1),
         ("elbow angle q2", "rad", &plan.q2, &m.q2),
     ]

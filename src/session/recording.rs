@@ -183,8 +183,8 @@ impl RecordingHandle {
 
     /// Finishes the recording and says what it holds, for the shells' last line: `recorded FILE
     /// (…)`, `nothing recorded (…)`, or the failure (its cause only if `failure_shown` is false:
-    /// the shell did not print it already). The bool: the recording failed (the shells exit
-    /// non-zero).
+    /// the shell did not print it already). The bool: the recording failed, or lost messages
+    /// that did not match their schema (the shells exit non-zero).
     pub fn finish_line(&self, failure_shown: bool) -> (String, bool) {
         let done = self.finish();
         let s = lock(&self.0);
@@ -219,12 +219,14 @@ impl RecordingHandle {
             ),
         };
         if s.refused > 0 {
+            // data lost: the shells exit non-zero
             line.0.push_str(&format!(
-                "\nswinglab: warning: {} message(s) did not match their schema and were not \
+                "\nswinglab: error: {} message(s) did not match their schema and were not \
                  recorded; the first: {}",
                 s.refused,
                 s.errors.first().map_or("", |e| e.as_str())
             ));
+            line.1 = true;
         }
         line
     }

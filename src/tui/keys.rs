@@ -326,7 +326,7 @@ pub const KEYMAP: &[Binding] = &[
         "l",
         Ctx::Pitcher,
         A::Prompt("set qmax "),
-        "change a limit (qmax, pmax, taumax, taurate), then re-solve from the last solution",
+        "change a limit (qmax, pmax, taumax, taurate), then solve for it afresh (as `pitch solve`)",
         Some((3, "limit")),
     ),
     b(

@@ -307,7 +307,7 @@ pub fn limited(frame: &mut Frame, area: Rect, app: &App, which: Signal) {
             m.map(|m| &m.power),
             p.limits.power_max_w,
             "P_max",
-            "",
+            "power",
         ),
     };
     // no solution yet: the limits over a unit time axis
