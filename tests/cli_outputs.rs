@@ -467,6 +467,14 @@ fn the_console_refuses_a_profile_that_does_not_load() {
         assert!(err.contains(key), "{file}: {err}");
         assert!(!err.contains("needs a terminal"), "{file}: {err}");
     }
+    // nothing asked for, and no profile to open: refused too
+    let (code, err) = swinglab_profiles(&["--no-record"], dir.path(), "/nonexistent");
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("profile `bats/wood-rod` not found")
+            && err.contains("SWINGLAB_PROFILES=/nonexistent: no such directory"),
+        "{err}"
+    );
 }
 
 /// A pitcher session's summary counts its throws and says how the last solve ended.

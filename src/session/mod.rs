@@ -1529,8 +1529,9 @@ impl Engine {
                             && status != "continue"
                             && !status.contains("cancelled") =>
                         {
+                            // the reason first: the message line shows ~60 characters
                             Some(format!(
-                                "the optimiser ended without converging ({status}): {}",
+                                "the optimiser did not converge: {}",
                                 solution.stop_reason
                             ))
                         }

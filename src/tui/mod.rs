@@ -89,15 +89,29 @@ pub fn run(opts: TuiOptions) -> anyhow::Result<ExitCode> {
     // A profile asked for by name (--profile, SWINGLAB_PROFILE) that does not load is refused
     // here, with its whole error on stderr, as `run` and `bat` refuse it: the console would
     // open on no profile with the error cut to one line, and exit 0.
+    // The same for the default (bats/wood-rod, else the first profile that loads): a console
+    // with no profile to open (SWINGLAB_PROFILES pointing nowhere) is refused too.
+    let entries = picker::scan(&crate::profile::profiles_dir());
     let asked = opts.profile.clone().or_else(|| {
         std::env::var("SWINGLAB_PROFILE")
             .ok()
             .filter(|p| !p.is_empty())
     });
-    if let Some(name) = &asked {
+    let first = asked.unwrap_or_else(|| {
+        let default = "bats/wood-rod";
+        if entries.iter().any(|e| e.name == default) {
+            default.to_string()
+        } else {
+            entries
+                .iter()
+                .find(|e| e.summary.is_ok())
+                .map_or(default.to_string(), |e| e.name.clone())
+        }
+    });
+    {
         // the engine's own `profile` command: the file, and what needs the bat's modes
         let mut probe = Engine::new(fs_loader());
-        let r = probe.handle(&crate::session::Command::Profile(name.clone()));
+        let r = probe.handle(&crate::session::Command::Profile(first.clone()));
         probe.shutdown();
         if let Err(e) = r {
             anyhow::bail!("{e}");
@@ -172,23 +186,7 @@ pub fn run(opts: TuiOptions) -> anyhow::Result<ExitCode> {
         let c = it.next()?.chars().next()?;
         Some((c, it.next() == Some("thread")))
     });
-    app.picker.entries = picker::scan(&crate::profile::profiles_dir());
-    let first = opts
-        .profile
-        .clone()
-        .map_or_else(|| std::env::var("SWINGLAB_PROFILE"), Ok)
-        .unwrap_or_else(|_| {
-            let default = "bats/wood-rod";
-            if app.picker.entries.iter().any(|e| e.name == default) {
-                default.to_string()
-            } else {
-                app.picker
-                    .entries
-                    .iter()
-                    .find(|e| e.summary.is_ok())
-                    .map_or(default.to_string(), |e| e.name.clone())
-            }
-        });
+    app.picker.entries = entries;
     if let Some(addr) = &opts.rig {
         live.run_line(&format!("rig connect {addr}"), &mut app);
     }
