@@ -497,10 +497,17 @@ impl App {
                 return Vec::new();
             }
         }
-        if self.review.is_none()
-            && let Some((b, view)) = keys::of_other_view(self.ctx(), &key)
+        // review's own key context has neither experiment's keys: ask as its view's
+        let view_ctx = match (self.review.is_some(), self.screen) {
+            (true, Screen::Pitcher) => Ctx::Pitcher,
+            (true, Screen::Hitter) => Ctx::Hitter,
+            _ => self.ctx(),
+        };
+        if keys::lookup(self.ctx(), &key).is_none()
+            && let Some((b, view)) = keys::of_other_view(view_ctx, &key)
         {
-            // a key of the other experiment: say where it works instead of nothing
+            // a key of the other experiment: say where it works instead of nothing (in review
+            // too: the other view is there)
             let what = b.hint.map_or(b.help, |h| h.1);
             self.say(
                 Level::Info,
@@ -1218,6 +1225,16 @@ mod tests {
         assert_eq!(msg, "`t` (throw) is a pitcher key: Tab to the pitcher view");
         // a key of this view still does its work
         assert!(!app.on_key(press(KeyCode::Char('s'))).is_empty());
+        // in review too
+        app.review = Some(Timeline::default());
+        app.screen = Screen::Pitcher;
+        app.message = None;
+        assert!(app.on_key(press(KeyCode::Char('a'))).is_empty());
+        let msg = app.message.clone().map(|m| m.1).unwrap_or_default();
+        assert!(
+            msg.ends_with("is a hitter key: Tab to the hitter view"),
+            "{msg}"
+        );
     }
 
     fn entries() -> Vec<PickerEntry> {

@@ -716,9 +716,12 @@ pub fn margin_lines(app: &App, width: usize) -> Vec<(String, Role, Option<f64>)>
                 Role::Dim
             };
             push(
+                // against the limit in force at the throw, which a later `set` may have made
+                // another than the plan's
                 format!(
-                    "  measured: peak {}, margin {} at t={:.3} s",
+                    "  measured: peak {} of {}, margin {} at t={:.3} s",
                     fmt_num(mm.peak),
+                    fmt_num(mm.limit),
                     fmt_num(mm.margin),
                     mm.worst_time_s
                 ),
