@@ -1239,3 +1239,33 @@ fn review_has_a_step_per_throw() {
     assert!(rapp.pitcher.throw.is_none());
     assert!(!render(&rapp, 160, 49).contains("throw 1 on"));
 }
+
+/// A solve that did not converge says so on the status line at 80 columns, live and in review
+/// (it was the first segment dropped: `… │ D 11.97 m │ Lp` and nothing more).
+#[test]
+fn an_unconverged_solve_is_on_the_status_line_at_80_columns() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("u.mcap");
+    let (mut live, mut app) = session(Some(&path));
+    type_line(&mut app, &mut live, "profile pitchers/dlr-pitcher");
+    // a torque rate this low leaves the line search nowhere to go (measured: not converged)
+    type_line(&mut app, &mut live, "set taurate 300");
+    type_line(&mut app, &mut live, "solve");
+    let _ = live.engine.wait();
+    live.sync(&mut app);
+    let status = live.engine.pitcher().unwrap().last_status.clone().unwrap();
+    assert!(
+        status.starts_with("stopped: ") && !status.contains("cancelled"),
+        "{status}"
+    );
+    let first = |s: &str| s.lines().next().unwrap_or("").to_string();
+    let top = first(&render(&app, 80, 24));
+    assert!(top.contains("not converged"), "{top}");
+    live.finish(&mut app.clone());
+    let (_rev, rapp) = review::review_app(&path, Theme::monochrome()).expect("review");
+    let top = first(&render(&rapp, 80, 24));
+    assert!(
+        top.contains("not converged") && top.contains("(recorded)"),
+        "{top}"
+    );
+}

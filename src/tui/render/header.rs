@@ -202,9 +202,16 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App) {
                 } else {
                     &p.status
                 };
-                // the full reason is in the message log and the solver panel
+                // the full reason is in the message log and the solver panel; a solve that
+                // did not converge is said before the rest is (at 80 columns it was dropped)
+                let failed = !matches!(st, "idle" | "converged" | "continue" | "recorded");
+                let st = st.strip_prefix("stopped: ").unwrap_or(st);
                 let short = crate::tui::widgets::cut(st, 24, t);
-                segs.push(Segment::new(3, Span::raw(short)));
+                if failed {
+                    segs.push(Segment::new(1, Span::styled(short, t.style(Role::Warn))));
+                } else {
+                    segs.push(Segment::new(3, Span::raw(short)));
+                }
             }
         }
         Screen::Picker => segs.push(Segment::new(1, Span::raw("profiles"))),
