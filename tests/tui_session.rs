@@ -1268,4 +1268,20 @@ fn an_unconverged_solve_is_on_the_status_line_at_80_columns() {
         top.contains("not converged") && top.contains("(recorded)"),
         "{top}"
     );
+    // the log holds what the operator read, the solver's reason with it
+    let last = rapp.recorded_log.last().expect("recorded messages");
+    assert_eq!(last.level, swinglab::tui::app::Level::Error);
+    assert!(
+        last.text
+            .starts_with("the optimiser did not converge: line search failed"),
+        "{}",
+        last.text
+    );
+    assert!(
+        rapp.recorded_log
+            .iter()
+            .any(|e| e.text == "> set taurate 300"),
+        "{:?}",
+        rapp.recorded_log
+    );
 }

@@ -223,6 +223,9 @@ pub struct App {
     /// The newest message since the last key (also in the log).
     pub message: Option<(Level, String)>,
     pub log: Log,
+    /// Review mode: the recorded session's `/event` messages up to the step shown (what the
+    /// operator read then), listed in the log overlay before the review's own messages.
+    pub recorded_log: Vec<crate::tui::log::Entry>,
     pub recording: Option<String>,
     /// The live server's status (`live :8765 · 1 viewer`), when serving.
     pub live: Option<String>,

@@ -146,6 +146,27 @@ pub fn solution_from_json(
     }
 }
 
+/// One recorded `/event` message as a log entry: its `foxglove.LogLevel` (4 ERROR and up an
+/// error, 3 WARNING a warning, the rest information), its text without the level word the
+/// log's own tag repeats, at its session time.
+fn recorded_entry(v: &Value, text: &str, log_time_ns: u64) -> crate::tui::log::Entry {
+    let level = match v.get("level").and_then(Value::as_u64) {
+        Some(l) if l >= 4 => Level::Error,
+        Some(3) => Level::Warn,
+        _ => Level::Info,
+    };
+    let text = match level {
+        Level::Error => text.strip_prefix("error: ").unwrap_or(text),
+        Level::Warn => text.strip_prefix("warning: ").unwrap_or(text),
+        Level::Info => text.strip_prefix("info: ").unwrap_or(text),
+    };
+    crate::tui::log::Entry {
+        level,
+        text: text.to_string(),
+        at_s: Some(log_time_ns as f64 * 1e-9),
+    }
+}
+
 /// The engine's names of the tracked channels and their units (`Tracking` holds static
 /// strings); a name a later schema adds is kept as `?`.
 fn tracking_from_json(t: &Value) -> Tracking {
@@ -300,6 +321,7 @@ impl Review {
         let mut throws = 0usize;
         let mut pitcher_text: Option<(String, String)> = None;
         let mut warnings = Vec::new();
+        let mut recorded_log = Vec::new();
         // the rig the session drove at this step, named as the live status line names it
         let mut rig = super::app::RigLine::default();
         for (i, m) in self.rec.messages()[..end].iter().enumerate() {
@@ -458,6 +480,7 @@ impl Review {
                         .unwrap_or("");
                     let warning = v.get("level").and_then(Value::as_u64) == Some(3)
                         || v.get("kind").and_then(Value::as_str) == Some("warning");
+                    recorded_log.push(recorded_entry(v, text, m.log_time_ns));
                     if text.starts_with("reset:") {
                         hv.hits.clear();
                         hit_msgs.clear();
@@ -643,6 +666,10 @@ impl Review {
         };
         app.hitter = hv;
         app.pitcher = pv;
+        // as the live log, the newest CAPACITY messages
+        let cut = recorded_log.len().saturating_sub(crate::tui::log::CAPACITY);
+        recorded_log.drain(..cut);
+        app.recorded_log = recorded_log;
         app.screen = screen;
         app.rig = rig;
         app.review = Some(Timeline {

@@ -1,7 +1,7 @@
 //! The message log overlay (`L`, `:log`): every notice, warning and error of the session in
 //! full, wrapped to the width, newest at the bottom, with the time since the console started.
 //!
-//! Reads: `app.log`.
+//! Reads: `app.log`, and in review `app.recorded_log`.
 
 use crate::tui::app::{App, Level};
 use crate::tui::theme::Role;
@@ -11,17 +11,43 @@ use ratatui::layout::Rect;
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Clear, Paragraph};
 
-/// Every entry's wrapped lines, oldest first.
+/// Every entry's wrapped lines, oldest first. In review the recorded session's messages up to
+/// the step come first (their times are session time), then the review's own.
 pub fn lines(app: &App, width: usize) -> Vec<Line<'static>> {
     let t = &app.theme;
     let mut out = Vec::new();
+    if !app.recorded_log.is_empty() {
+        out.push(Line::styled(
+            "recorded, up to this step (session time):",
+            t.style(Role::Dim),
+        ));
+        push_entries(&mut out, app, &app.recorded_log, width);
+        if !app.log.entries.is_empty() {
+            out.push(Line::styled("review:", t.style(Role::Dim)));
+        }
+    }
     if app.log.dropped > 0 {
         out.push(Line::styled(
             format!("({} older messages dropped)", app.log.dropped),
             t.style(Role::Dim),
         ));
     }
-    for e in &app.log.entries {
+    push_entries(&mut out, app, &app.log.entries, width);
+    if out.is_empty() {
+        out.push(Line::styled("no messages yet", t.style(Role::Dim)));
+    }
+    out
+}
+
+/// The wrapped lines of `entries`, each with its time and level tag.
+fn push_entries(
+    out: &mut Vec<Line<'static>>,
+    app: &App,
+    entries: &[crate::tui::log::Entry],
+    width: usize,
+) {
+    let t = &app.theme;
+    for e in entries {
         let head = match e.at_s {
             Some(s) => format!("{s:>7.1} s "),
             None => String::new(),
@@ -48,10 +74,6 @@ pub fn lines(app: &App, width: usize) -> Vec<Line<'static>> {
             ]));
         }
     }
-    if out.is_empty() {
-        out.push(Line::styled("no messages yet", t.style(Role::Dim)));
-    }
-    out
 }
 
 /// Rows of text inside the overlay's frame, and the width its lines are wrapped to.
