@@ -375,7 +375,7 @@ pub fn limited(frame: &mut Frame, area: Rect, app: &App, which: Signal) {
             short.to_string(),
         ],
         x: Axis::new("t [s]", t_bounds, 4),
-        y: Axis::new(y_title, yb, 5),
+        y: Axis::rounded(y_title, yb, 5),
         series,
         labels,
     };
@@ -420,7 +420,7 @@ pub fn angles(frame: &mut Frame, area: Rect, app: &App) {
             "angles".into(),
         ],
         x: Axis::new("t [s]", d.t_bounds, 4),
-        y: Axis::new("q [rad]", yb, 5),
+        y: Axis::rounded("q [rad]", yb, 5),
         series,
         labels: vec![],
     };
@@ -794,7 +794,7 @@ pub fn solver(frame: &mut Frame, area: Rect, app: &App) {
             title: format!("distance per iteration{run_name}"),
             short_titles: vec!["distance per iteration".into(), "D".into()],
             x: Axis::ints("iteration", xb, 4),
-            y: Axis::new("D [m]", yb, 3),
+            y: Axis::rounded("D [m]", yb, 3),
             series: vec![Series::line("D", d, Role::Ball)],
             labels: vec![],
         };

@@ -139,6 +139,31 @@ impl Axis {
             ticks,
         }
     }
+    /// An axis with `n` ticks near the evenly spaced ones, each moved to the roundest number
+    /// within 15 % of their spacing (the end ticks only inwards, so they stay inside the
+    /// bounds and still tell the range): a symmetric range of ±313 reads `300 / 150 / 0 /
+    /// -150 / -300`, not `313 / 157 / 0.12 / -157 / -313`, and 0 is a tick whenever it lies
+    /// within reach of one. Labels carry the decimals of the roundness found (`4.2`, `2`, `0`).
+    pub fn rounded(title: impl Into<String>, bounds: [f64; 2], n: usize) -> Self {
+        let b = sane_bounds(bounds);
+        let n = n.max(2);
+        let step = (b[1] - b[0]) / (n - 1) as f64;
+        let reach = 0.15 * step;
+        let ticks = (0..n)
+            .map(|i| {
+                let v = b[0] + step * i as f64;
+                let lo = if i == 0 { v } else { v - reach };
+                let hi = if i + 1 == n { v } else { v + reach };
+                round_in(v, [lo, hi])
+            })
+            .collect();
+        Self {
+            title: title.into(),
+            bounds: b,
+            ticks,
+        }
+    }
+
     /// An axis of whole numbers (iterations): ticks at distinct integers, no decimals.
     pub fn ints(title: impl Into<String>, bounds: [f64; 2], n: usize) -> Self {
         let b = sane_bounds(bounds);
@@ -232,6 +257,42 @@ pub fn bounds_of(values: impl IntoIterator<Item = f64>, pad: f64) -> [f64; 2] {
     let b = sane_bounds([lo, hi]);
     let d = (b[1] - b[0]) * pad;
     [b[0] - d, b[1] + d]
+}
+
+/// The roundest number in `window` (a multiple of the largest of 10^k, 5·10^k, 2·10^k that
+/// has one there; the one nearest `v` of them) with its label, in the decimals of that
+/// roundness; [`fmt_num`] of `v` outside 1e-3 … 1e5 or for an empty window.
+fn round_in(v: f64, window: [f64; 2]) -> (f64, String) {
+    let [lo, hi] = window;
+    let big = lo.abs().max(hi.abs());
+    if !(lo.is_finite() && hi.is_finite() && hi > lo && (1e-3..1e5).contains(&big)) {
+        return (v, fmt_num(v));
+    }
+    if lo <= 0.0 && hi >= 0.0 {
+        return (0.0, "0".into());
+    }
+    // from the decade above the window's values down to the window's own width
+    let mut k = big.log10().ceil() as i32;
+    let floor = (hi - lo).log10().floor() as i32 - 1;
+    while k >= floor {
+        for m in [10.0, 5.0, 2.0] {
+            let unit = m * 10f64.powi(k - 1);
+            let r = (v / unit).round() * unit;
+            let r = if r < lo {
+                r + unit
+            } else if r > hi {
+                r - unit
+            } else {
+                r
+            };
+            if (lo..=hi).contains(&r) {
+                let decimals = (-(unit.log10().floor() as i32)).max(0) as usize;
+                return (r, format!("{r:.decimals$}"));
+            }
+        }
+        k -= 1;
+    }
+    (v, fmt_num(v))
 }
 
 /// A compact number: 3 significant digits, scientific outside 1e-3 … 1e5.
@@ -625,6 +686,43 @@ mod tests {
         assert!(labels.iter().all(|l| !l.contains('.')), "{labels:?}");
         assert_eq!(fit_title(["a long title", "short"], 6), "short");
         assert_eq!(fit_title(["a long title", "still long"], 3), "still long");
+    }
+
+    #[test]
+    fn rounded_ticks_are_round_numbers_inside_the_range() {
+        let labels = |a: &Axis| a.ticks.iter().map(|t| t.1.clone()).collect::<Vec<_>>();
+        // the power plot after a throw: a range not quite symmetric about 0
+        let a = Axis::rounded("P [W]", [-313.0, 313.24], 5);
+        assert_eq!(labels(&a), ["-300", "-150", "0", "150", "300"]);
+        assert_eq!(a.ticks[2].0, 0.0);
+        let a = Axis::rounded("q̇m", [-4.39, 4.39], 5);
+        assert_eq!(labels(&a), ["-4.2", "-2", "0", "2", "4.2"]);
+        let a = Axis::rounded("q [rad]", [-2.32, 1.30], 5);
+        assert_eq!(labels(&a), ["-2.2", "-1.5", "-0.5", "0.5", "1.2"]);
+        let a = Axis::rounded("D [m]", [12.91, 13.62], 3);
+        assert_eq!(labels(&a), ["12.95", "13.3", "13.6"]);
+        // every tick inside the bounds, in order, distinct
+        for b in [
+            [-313.0, 313.24],
+            [0.0, 1.0],
+            [1e-4, 3e-4],
+            [-1e6, 2e6],
+            [5.0, 5.0],
+        ] {
+            let a = Axis::rounded("y", b, 5);
+            let lo = a.bounds[0] - 1e-9 * (a.bounds[1] - a.bounds[0]);
+            let hi = a.bounds[1] + 1e-9 * (a.bounds[1] - a.bounds[0]);
+            assert!(
+                a.ticks.windows(2).all(|w| w[0].0 < w[1].0),
+                "{b:?}: {:?}",
+                a.ticks
+            );
+            assert!(
+                a.ticks.iter().all(|t| (lo..=hi).contains(&t.0)),
+                "{b:?}: {:?}",
+                a.ticks
+            );
+        }
     }
 
     /// The markers of the series shown in the legend.
