@@ -429,7 +429,8 @@ pub fn render(frame: &mut Frame, area: Rect, plot: &Plot, theme: &Theme) {
     }
     let mut inner = inner;
 
-    // Legend on the first row when there is room for it.
+    // Legend on the first row when there is room for it; on two when it does not fit on
+    // one and the plot has a row to spare (the entries are not split).
     let markers = resolve_markers(&plot.series, theme);
     let legend: Vec<(&Series, Marker)> = plot
         .series
@@ -438,21 +439,30 @@ pub fn render(frame: &mut Frame, area: Rect, plot: &Plot, theme: &Theme) {
         .filter(|(s, _)| s.legend)
         .collect();
     if inner.height >= 7 && !legend.is_empty() {
-        let mut spans = Vec::new();
+        let mut rows: Vec<Vec<Span>> = vec![Vec::new()];
+        let mut used = 0usize;
+        let two = inner.height >= 8;
         for (s, m) in legend {
-            let sym = marker_symbol(m);
-            spans.push(Span::styled(
-                format!(" {} ", theme.tx(&sym)),
+            let sym = Span::styled(
+                format!(" {} ", theme.tx(&marker_symbol(m))),
                 theme.style(s.role),
-            ));
-            spans.push(Span::raw(theme.tx(&s.name).into_owned()));
+            );
+            let name = Span::raw(theme.tx(&s.name).into_owned());
+            let w = sym.width() + name.width();
+            if two && used > 0 && used + w > inner.width as usize && rows.len() < 2 {
+                rows.push(Vec::new());
+                used = 0;
+            }
+            used += w;
+            let row = rows.last_mut().expect("a legend row");
+            row.push(sym);
+            row.push(name);
         }
-        frame.render_widget(
-            Paragraph::new(Line::from(spans)),
-            Rect { height: 1, ..inner },
-        );
-        inner.y += 1;
-        inner.height -= 1;
+        let n = rows.len() as u16;
+        let lines: Vec<Line> = rows.into_iter().map(Line::from).collect();
+        frame.render_widget(Paragraph::new(lines), Rect { height: n, ..inner });
+        inner.y += n;
+        inner.height -= n;
     }
 
     let xb = sane_bounds(plot.x.bounds);
