@@ -3,6 +3,8 @@
 //! essential keys, the rig and every plot's axis units are on screen at 80×24 and 40×12; the
 //! ASCII and Linux-console character sets hold no character outside their set.
 
+use ratatui::crossterm::event::{KeyCode, KeyEvent};
+use ratatui::layout::Rect;
 use ratatui::{Terminal, backend::TestBackend};
 use swinglab::tui::app::{App, Confirm, Overlay, Screen};
 use swinglab::tui::charset::Charset;
@@ -96,6 +98,66 @@ fn compact_and_wide_layouts() {
             "motor speed (q̇m) [rad/s]: key `qm_dot`",
         ],
     );
+}
+
+fn press(app: &mut App, c: char) {
+    let reqs = app.on_key(KeyEvent::from(KeyCode::Char(c)));
+    assert!(reqs.is_empty(), "a panel key sends nothing: {reqs:?}");
+}
+
+fn message(app: &App) -> String {
+    app.message.clone().map(|m| m.1).unwrap_or_default()
+}
+
+#[test]
+fn a_panel_key_in_the_wide_layout_shows_that_panel_alone_and_says_so() {
+    let mut app = sample_app(Theme::monochrome());
+    app.screen = Screen::Pitcher;
+    // compact: the key picks the tab, and says nothing
+    app.frame_area = Some(Rect::new(0, 0, 80, 24));
+    press(&mut app, '4');
+    assert_eq!((app.tab[1], app.alone[1]), (3, false));
+    assert_eq!(message(&app), "");
+    // wide: that panel alone, behind the tab bar that says how to go back
+    app.frame_area = Some(Rect::new(0, 0, 120, 34));
+    press(&mut app, '6');
+    assert_eq!((app.tab[1], app.alone[1]), (5, true));
+    assert_eq!(message(&app), "Margins alone: `6` again shows all panels");
+    let s = render(&app, 120, 34);
+    assert_has(
+        &s,
+        &["6 Margins", "6 again: all panels", "margins (limit − peak)"],
+    );
+    assert!(!s.contains("solver: converged"), "{s}");
+    // another panel key: that panel alone
+    press(&mut app, '4');
+    assert_eq!((app.tab[1], app.alone[1]), (3, true));
+    assert_has(
+        &render(&app, 120, 34),
+        &["4 again: all panels", "q1 shoulder"],
+    );
+    // the same key again: all panels
+    press(&mut app, '4');
+    assert!(!app.alone[1]);
+    assert_eq!(
+        message(&app),
+        "all panels of the pitcher view: `4` shows Angles alone"
+    );
+    let s = render(&app, 120, 34);
+    assert!(!s.contains("4 Angles"), "{s}");
+    assert_has(&s, &["solver: converged", "margins"]);
+    // a key past the view's panels says how many it has
+    app.screen = Screen::Hitter;
+    press(&mut app, '5');
+    assert_eq!(message(&app), "`5`: the hitter view has panels 1-4");
+    press(&mut app, '2');
+    assert!(app.alone[0] && !app.alone[1]);
+    let s = render(&app, 120, 34);
+    assert_has(
+        &s,
+        &["2 Spectrum", "2 again: all panels", "torque spectrum"],
+    );
+    assert!(!s.contains("cost H"), "{s}");
 }
 
 #[test]

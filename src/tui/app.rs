@@ -217,6 +217,9 @@ pub struct App {
     pub selected_iteration: Option<usize>,
     /// Panel shown in compact layouts, per screen (hitter, pitcher).
     pub tab: [usize; 2],
+    /// Per screen: the wide layout shows the panel `tab` alone, as the compact layout does
+    /// (its panel key was pressed there), instead of all panels at once.
+    pub alone: [bool; 2],
     pub command: Option<CommandLine>,
     pub history: Vec<String>,
     pub overlay: Option<Overlay>,
@@ -595,16 +598,7 @@ impl App {
                     self.enter_picker();
                 }
             }
-            Action::Tab(n) => {
-                let (i, max) = match self.screen {
-                    Screen::Hitter => (0, HITTER_TABS.len()),
-                    Screen::Pitcher => (1, PITCHER_TABS.len()),
-                    Screen::Picker => return Vec::new(),
-                };
-                if usize::from(n) < max {
-                    self.tab[i] = usize::from(n);
-                }
-            }
+            Action::Tab(n) => self.on_panel_key(usize::from(n)),
             Action::SelectPrev
             | Action::SelectNext
             | Action::SelectFirst
@@ -644,6 +638,43 @@ impl App {
             }
         }
         Vec::new()
+    }
+
+    /// A panel key (`1`–`7`, `n` from 0). Compact layout: that panel. Wide layout (the last
+    /// frame's size): that panel alone, and the same key again all panels; each time the
+    /// message line says which, and how to go back.
+    fn on_panel_key(&mut self, n: usize) {
+        let (i, view, names) = match self.screen {
+            Screen::Hitter => (0, "hitter", &HITTER_TABS[..]),
+            Screen::Pitcher => (1, "pitcher", &PITCHER_TABS[..]),
+            Screen::Picker => return,
+        };
+        let Some(name) = names.get(n) else {
+            self.say(
+                Level::Info,
+                format!("`{}`: the {view} view has panels 1-{}", n + 1, names.len()),
+            );
+            return;
+        };
+        if !self.frame_area.is_some_and(render::wide) {
+            self.tab[i] = n;
+            return;
+        }
+        let k = n + 1;
+        if self.alone[i] && self.tab[i] == n {
+            self.alone[i] = false;
+            self.say(
+                Level::Info,
+                format!("all panels of the {view} view: `{k}` shows {name} alone"),
+            );
+        } else {
+            self.alone[i] = true;
+            self.tab[i] = n;
+            self.say(
+                Level::Info,
+                format!("{name} alone: `{k}` again shows all panels"),
+            );
+        }
     }
 
     fn on_select(&mut self, action: Action) -> Vec<Request> {

@@ -67,7 +67,7 @@ pub enum Action {
     SelectLast,
     /// Review: jump this many steps (PageUp/PageDown); log: scroll a page.
     Jump(i32),
-    /// Show panel n in compact layouts.
+    /// Show panel n in compact layouts; in the wide ones, panel n alone (or all again).
     Tab(u8),
     /// Send a script line to the engine.
     Send(&'static str),
@@ -204,7 +204,7 @@ pub const KEYMAP: &[Binding] = &[
         "1-7",
         Ctx::Global,
         A::Tab(0),
-        "panel shown in the compact layout (below the wide size)",
+        "panel shown in the compact layout; in the wide one (from 120×34) that panel alone, the same key again all panels",
         Some((4, "panel")),
     ),
     alias(K::Char('2'), Ctx::Global, A::Tab(1)),

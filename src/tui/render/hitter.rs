@@ -1,8 +1,9 @@
 //! The hitter view: the cost H against x with the fitted cubic, the hits and their swing
 //! numbers, the fit's minimum and the next planned hit (the paper's Fig. 7); the selected
 //! hit's torque spectrum (log scale, the bat's modes and the cut-off); its torque and joint
-//! angle over time; the hit table. Wide: all four; compact: one behind a tab bar (the hit
-//! table kept under the cost plot when there is room).
+//! angle over time; the hit table. Wide: all four; compact (or a panel key pressed in the
+//! wide layout): one behind a tab bar (the hit table kept under the cost plot when there is
+//! room).
 //!
 //! Reads: `app.hitter` (rows and the series derived in `view`), `app.selected_hit`, `app.tab`.
 
@@ -20,7 +21,7 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App) {
     if area.width == 0 || area.height == 0 {
         return;
     }
-    if super::wide(frame.area()) {
+    if super::all_panels(frame.area(), app, 0) {
         let [top, bottom] =
             Layout::vertical([Constraint::Percentage(55), Constraint::Percentage(45)]).areas(area);
         let [cost_a, spec] =
@@ -35,7 +36,8 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App) {
         return;
     }
     let tab = app.tab[0].min(HITTER_TABS.len() - 1);
-    let rest = tab_bar(frame, area, &HITTER_TABS, tab, &app.theme);
+    let note = super::alone_note(frame.area(), app, 0);
+    let rest = tab_bar(frame, area, &HITTER_TABS, tab, &note, &app.theme);
     // keep the hit table under the plot when there is room for it
     let (panel, table) = if tab == 0 && rest.height >= 18 {
         let [p, t] = Layout::vertical([Constraint::Min(10), Constraint::Length(8)]).areas(rest);

@@ -36,6 +36,22 @@ pub fn wide(frame_area: Rect) -> bool {
     frame_area.width >= WIDE_W && frame_area.height >= WIDE_H
 }
 
+/// Whether view `i` (0 hitter, 1 pitcher) draws all its panels at once: a wide terminal
+/// where no panel key asked for one panel alone ([`App::alone`]).
+pub fn all_panels(frame_area: Rect, app: &App, i: usize) -> bool {
+    wide(frame_area) && !app.alone[i]
+}
+
+/// The tab bar's note of view `i`: in a wide terminal showing one panel alone, the key that
+/// shows all panels again; empty otherwise.
+pub fn alone_note(frame_area: Rect, app: &App, i: usize) -> String {
+    if wide(frame_area) && app.alone[i] {
+        format!("{} again: all panels ", app.tab[i] + 1)
+    } else {
+        String::new()
+    }
+}
+
 /// Draws the whole console.
 pub fn draw(frame: &mut Frame, app: &App) {
     let area = frame.area();

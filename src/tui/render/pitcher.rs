@@ -9,7 +9,6 @@
 //! Reads: `app.pitcher` (the engine's solution, iterations and throw, and the series derived
 //! in `view`), `app.selected_iteration`, `app.tab`, `app.now`, `app.review` (the empty states).
 
-use super::wide;
 use crate::session::pitcher::Tracking;
 use crate::tui::app::{App, PITCHER_TABS};
 use crate::tui::keys::{display_name, unit_of};
@@ -28,7 +27,7 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App) {
         return;
     }
     let p = &app.pitcher;
-    if wide(frame.area()) {
+    if super::all_panels(frame.area(), app, 1) {
         let [left, right] =
             Layout::horizontal([Constraint::Percentage(55), Constraint::Percentage(45)])
                 .areas(area);
@@ -66,7 +65,8 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App) {
         return;
     }
     let tab = app.tab[1].min(PITCHER_TABS.len() - 1);
-    let rest = tab_bar(frame, area, &PITCHER_TABS, tab, &app.theme);
+    let note = super::alone_note(frame.area(), app, 1);
+    let rest = tab_bar(frame, area, &PITCHER_TABS, tab, &note, &app.theme);
     match tab {
         0 => {
             // the default tab shows the solve's progress while it runs

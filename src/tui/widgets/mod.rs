@@ -155,12 +155,14 @@ pub fn cut_words(s: &str, width: usize, theme: &Theme) -> String {
 }
 
 /// A tab bar on the first row of `area`; returns the rest. When the names do not all fit,
-/// the selected tab keeps its name and the others show their key only.
+/// the selected tab keeps its name and the others show their key only. A `note` (the wide
+/// layout's way back to all panels) is put at the right end when it fits beside the tabs.
 pub fn tab_bar(
     frame: &mut Frame,
     area: Rect,
     titles: &[&str],
     selected: usize,
+    note: &str,
     theme: &Theme,
 ) -> Rect {
     if area.height < 2 {
@@ -189,6 +191,8 @@ pub fn tab_bar(
             })
             .collect()
     };
+    // a tab is its name padded by a space either side, the tabs apart by the divider
+    let used: usize = shown.iter().map(|t| t.chars().count() + 3).sum();
     frame.render_widget(
         Tabs::new(shown)
             .select(selected)
@@ -197,6 +201,16 @@ pub fn tab_bar(
             .divider(sep),
         bar,
     );
+    let note = theme.tx(note);
+    let len = note.chars().count();
+    if len > 0 && used + 2 + len <= bar.width as usize {
+        let at = Rect {
+            x: bar.right() - len as u16,
+            width: len as u16,
+            ..bar
+        };
+        frame.render_widget(Line::styled(note.into_owned(), theme.style(Role::Dim)), at);
+    }
     rest
 }
 
