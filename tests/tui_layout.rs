@@ -8,9 +8,13 @@ use ratatui::layout::Rect;
 use ratatui::{Terminal, backend::TestBackend};
 use swinglab::tui::app::{App, Confirm, Overlay, Screen};
 use swinglab::tui::charset::Charset;
+use swinglab::tui::render::pitcher::READABLE_ROWS;
 use swinglab::tui::sample::sample_app;
 use swinglab::tui::theme::Theme;
 use swinglab::tui::{draw, keys};
+
+mod tui_support;
+use tui_support::{PITCHER_PANELS, cells, panel_rows, text};
 
 fn render(app: &App, w: u16, h: u16) -> String {
     let mut t = Terminal::new(TestBackend::new(w, h)).expect("test backend");
@@ -72,7 +76,7 @@ fn compact_and_wide_layouts() {
             "margins",
             "solver: converged",
             "ball: D=18.90 m",
-            "motor speed [rad/s]: peak 3.60 of 3.70",
+            "motor speed [rad/s]: peak 3.60 of",
         ],
     );
     let s = render(&app, 160, 48);
@@ -98,6 +102,46 @@ fn compact_and_wide_layouts() {
             "motor speed (q̇m) [rad/s]: key `qm_dot`",
         ],
     );
+}
+
+#[test]
+fn the_wide_pitcher_layout_shows_every_panel_readably() {
+    let mut app = sample_app(Theme::monochrome());
+    app.screen = Screen::Pitcher;
+    for (w, h) in [(120, 34), (120, 40), (160, 48), (200, 50), (250, 60)] {
+        let c = cells(&app, w, h);
+        let screen = text(&c);
+        assert!(
+            !screen.contains("1 Torque"),
+            "no tab bar at {w}x{h}:\n{screen}"
+        );
+        for (title, plot) in PITCHER_PANELS {
+            let rows = panel_rows(&c, title)
+                .unwrap_or_else(|| panic!("no `{title:?}` panel at {w}x{h}:\n{screen}"));
+            if plot {
+                assert!(
+                    rows >= usize::from(READABLE_ROWS),
+                    "`{title:?}` has {rows} rows at {w}x{h}:\n{screen}"
+                );
+            }
+        }
+        // the plots' legends and axes are drawn: the distance plot's, the angles'
+        assert_has(
+            &screen,
+            &[
+                "⣿ D",
+                "D [m]",
+                "iteration",
+                "q1 shoulder",
+                "q2 elbow",
+                "q [rad]",
+            ],
+        );
+    }
+    // one row less than the wide size: the compact layout, unchanged
+    let s = render(&app, 120, 33);
+    assert_has(&s, &["1 Torque", "7 Solver", "motor torque τ(t)"]);
+    assert!(!s.contains("distance per iteration"), "{s}");
 }
 
 fn press(app: &mut App, c: char) {
@@ -128,7 +172,7 @@ fn a_panel_key_in_the_wide_layout_shows_that_panel_alone_and_says_so() {
         &s,
         &["6 Margins", "6 again: all panels", "margins (limit − peak)"],
     );
-    assert!(!s.contains("solver: converged"), "{s}");
+    assert!(!s.contains("distance per iteration"), "{s}");
     // another panel key: that panel alone
     press(&mut app, '4');
     assert_eq!((app.tab[1], app.alone[1]), (3, true));
@@ -145,7 +189,7 @@ fn a_panel_key_in_the_wide_layout_shows_that_panel_alone_and_says_so() {
     );
     let s = render(&app, 120, 34);
     assert!(!s.contains("4 Angles"), "{s}");
-    assert_has(&s, &["solver: converged", "margins"]);
+    assert_has(&s, &["distance per iteration", "margins"]);
     // a key past the view's panels says how many it has
     app.screen = Screen::Hitter;
     press(&mut app, '5');

@@ -11,10 +11,14 @@ use swinglab::session::files::fs_loader;
 use swinglab::session::recording::{SessionRecorder, Target};
 use swinglab::tui::app::{App, Screen};
 use swinglab::tui::live::Live;
+use swinglab::tui::render::pitcher::READABLE_ROWS;
 use swinglab::tui::runtime::{Msg, Shell, handle};
 use swinglab::tui::theme::Theme;
 use swinglab::tui::widgets::plot::fmt_num;
 use swinglab::tui::{draw, review};
+
+mod tui_support;
+use tui_support::{PITCHER_PANELS, cells, panel_rows, text};
 
 fn render(app: &App, w: u16, h: u16) -> String {
     let mut t = Terminal::new(TestBackend::new(w, h)).expect("test backend");
@@ -736,6 +740,75 @@ fn a_throw_overlays_measured_on_planned() {
     assert_has(&s, &["measured: peak", "release at"]);
 }
 
+/// Every panel of the pitcher view at `w`×`h`, each plot with [`READABLE_ROWS`] rows or more;
+/// the screen.
+fn assert_every_pitcher_panel(app: &App, w: u16, h: u16) -> String {
+    let c = cells(app, w, h);
+    let screen = text(&c);
+    assert!(
+        !screen.contains("1 Torque"),
+        "no tab bar at {w}x{h}:\n{screen}"
+    );
+    for (title, plot) in PITCHER_PANELS {
+        let rows = panel_rows(&c, title)
+            .unwrap_or_else(|| panic!("no `{title:?}` panel at {w}x{h}:\n{screen}"));
+        assert!(
+            !plot || rows >= usize::from(READABLE_ROWS),
+            "`{title:?}` has {rows} rows at {w}x{h}:\n{screen}"
+        );
+    }
+    screen
+}
+
+/// The y tick labels of the one plot on a compact screen: the rows `│ <label>│`.
+fn y_ticks(s: &str) -> Vec<String> {
+    s.lines()
+        .filter_map(|l| {
+            let (tick, _) = l.strip_prefix('│')?.split_once('│')?;
+            let tick = tick.trim();
+            tick.parse::<f64>().is_ok().then(|| tick.to_string())
+        })
+        .collect()
+}
+
+#[test]
+fn the_wide_pitcher_layout_shows_every_panel_before_and_after_a_throw() {
+    // the tester's case: the DLR pitcher solved to convergence, then thrown
+    let (mut live, mut app) = session(None);
+    type_line(&mut app, &mut live, "profile pitchers/dlr-pitcher");
+    press(key('s'), &mut app, &mut live);
+    assert!(app.pitcher.solution.is_some(), "{:?}", app.log.entries);
+    for (w, h) in [(120, 34), (200, 50)] {
+        let s = assert_every_pitcher_panel(&app, w, h);
+        // the angles before a throw: planned only
+        assert_has(&s, &["q1 shoulder", "q2 elbow", "distance per iteration"]);
+        assert!(!s.contains("q1 measured"), "{s}");
+    }
+    press(key('t'), &mut app, &mut live);
+    assert!(app.pitcher.throw.is_some(), "{:?}", app.log.entries);
+    for (w, h) in [(120, 34), (200, 50)] {
+        let s = assert_every_pitcher_panel(&app, w, h);
+        assert_has(&s, &["q1 measured", "throw 1 on", "tracking rms"]);
+    }
+    // the margins that do not fit at 120×34 say how to see them all
+    let s = render(&app, 120, 34);
+    assert_has(&s, &["more lines: 6 shows them all"]);
+    // the power plot's y ticks after the throw: round, with 0 in the middle (they read
+    // `313 / 157 / 0.12 / -157 / -313`)
+    handle_key(&mut app, '3');
+    for (w, h) in [(80, 24), (100, 30)] {
+        let ticks = y_ticks(&render(&app, w, h));
+        assert_eq!(ticks.len(), 5, "{w}x{h}: {ticks:?}");
+        assert_eq!(ticks[2], "0", "{w}x{h}: {ticks:?}");
+        assert!(
+            ticks
+                .iter()
+                .all(|t| t == "0" || t.parse::<f64>().is_ok_and(|v| v % 10.0 == 0.0)),
+            "{w}x{h}: {ticks:?}"
+        );
+    }
+}
+
 /// The value of the top y tick of the plot on screen: the first row `│ <number>│`.
 fn top_y_tick(s: &str) -> f64 {
     s.lines()
@@ -810,7 +883,10 @@ fn a_throws_plots_scale_to_what_they_draw_and_tell_q1_from_q2() {
         for (i, c) in marks.iter().enumerate() {
             assert!(!marks[..i].contains(c), "{w}x{h}: {marks:?} in {legend}");
         }
-        let title = s.lines().find(|l| l.contains("angles")).expect("title");
+        // the angles' own title (the wide layout has other plots' titles on its row)
+        let line = s.lines().find(|l| l.contains("angles")).expect("title");
+        let (_, title) = line.split_once("angles").expect("title");
+        let title = title.split('┐').next().unwrap_or(title);
         assert_eq!(title.matches("tracking").count(), 1, "{title}");
         let (_, track) = title.split_once("tracking").expect("tracking");
         let (q1, q2) = (track.find("q1"), track.find("q2"));

@@ -25,9 +25,9 @@ use ratatui::Frame;
 use ratatui::layout::{Constraint, Layout, Rect};
 
 /// Width and height from which all panels of a view are shown at once (below: one panel at a
-/// time behind a tab bar). The height is what the pitcher's wide layout needs: three limit
-/// plots of 8 rows each on the left, and on the right the arm (8), the margins (12) and the
-/// solver (10), plus the status line and the two bottom lines.
+/// time behind a tab bar). The size is what the pitcher's wide layout needs: three columns of
+/// 40, each of three panels of [`pitcher::READABLE_ROWS`] rows or more (30 rows: 34 less the
+/// status line, the message line, the hint bar and, in review, the timeline bar).
 pub const WIDE_W: u16 = 120;
 pub const WIDE_H: u16 = 34;
 

@@ -4,7 +4,9 @@
 //! release and landing marks (Fig. 7); the margins of the plan and of the measured motion, with
 //! measured against predicted release and distance; the optimiser's iterations, one run (a
 //! start, a continuation step, a repair) at a time. While a solve runs, its progress (run,
-//! iteration, distance, KKT error, elapsed time) is on the default tab too.
+//! iteration, distance, KKT error, elapsed time) is on the default tab too. Wide: every panel
+//! at once, three columns of three ([`READABLE_ROWS`] rows or more each plot); compact (or a
+//! panel key pressed in the wide layout): one panel behind a tab bar.
 //!
 //! Reads: `app.pitcher` (the engine's solution, iterations and throw, and the series derived
 //! in `view`), `app.selected_iteration`, `app.tab`, `app.now`, `app.review` (the empty states).
@@ -22,46 +24,21 @@ use ratatui::symbols::Marker;
 use ratatui::text::Line;
 use ratatui::widgets::{LineGauge, Paragraph, Row, Table, TableState};
 
+/// Rows from which a plot reads: its border, its legend, four rows of graph or more and the
+/// two rows of its x axis (`plot::render` shows the legend from 9 rows).
+pub const READABLE_ROWS: u16 = 9;
+
+/// Rows of the iteration table in the wide layout at least: its border, the header and four
+/// iterations.
+const TABLE_ROWS: u16 = 7;
+
 pub fn render(frame: &mut Frame, area: Rect, app: &App) {
     if area.width == 0 || area.height == 0 {
         return;
     }
     let p = &app.pitcher;
     if super::all_panels(frame.area(), app, 1) {
-        let [left, right] =
-            Layout::horizontal([Constraint::Percentage(55), Constraint::Percentage(45)])
-                .areas(area);
-        let (left, top) = if p.solving || p.solution.is_none() {
-            let [a, b] = Layout::vertical([Constraint::Length(4), Constraint::Min(0)]).areas(left);
-            (b, Some(a))
-        } else {
-            (left, None)
-        };
-        if let Some(a) = top {
-            progress_box(frame, a, app);
-        }
-        if p.throw.is_some() {
-            let [a, b, c, d] = Layout::vertical([Constraint::Ratio(1, 4); 4]).areas(left);
-            limited(frame, a, app, Signal::Torque);
-            limited(frame, b, app, Signal::MotorSpeed);
-            limited(frame, c, app, Signal::Power);
-            angles(frame, d, app);
-        } else {
-            let [a, b, c] = Layout::vertical([Constraint::Ratio(1, 3); 3]).areas(left);
-            limited(frame, a, app, Signal::Torque);
-            limited(frame, b, app, Signal::MotorSpeed);
-            limited(frame, c, app, Signal::Power);
-        }
-        let margins_h = margin_lines(app, right.width.saturating_sub(2) as usize).len() as u16 + 2;
-        let [arm_a, margins_a, solver_a] = Layout::vertical([
-            Constraint::Min(8),
-            Constraint::Length(margins_h.min(right.height / 2)),
-            Constraint::Length(10),
-        ])
-        .areas(right);
-        arm(frame, arm_a, app);
-        margins(frame, margins_a, app);
-        solver(frame, solver_a, app);
+        all_at_once(frame, area, app);
         return;
     }
     let tab = app.tab[1].min(PITCHER_TABS.len() - 1);
@@ -88,15 +65,92 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App) {
     }
 }
 
+/// The wide layout: every panel at once, in three columns of three. The signals against
+/// their limits (torque, motor speed, power); the motion (joint angles, the arm at
+/// k·t_r/7, the ball's flight); the solve (the margins, the distance per iteration, the
+/// iteration table), under the solve's progress while a solve runs or before the first
+/// solution. The margins take the rows their lines need, up to what leaves the distance
+/// plot [`READABLE_ROWS`] and the table [`TABLE_ROWS`]; the two share the rest.
+fn all_at_once(frame: &mut Frame, area: Rect, app: &App) {
+    let [signals, motion, solve] = Layout::horizontal([Constraint::Ratio(1, 3); 3]).areas(area);
+    let [a, b, c] = Layout::vertical([Constraint::Ratio(1, 3); 3]).areas(signals);
+    limited(frame, a, app, Signal::Torque);
+    limited(frame, b, app, Signal::MotorSpeed);
+    limited(frame, c, app, Signal::Power);
+    let [a, b, c] = Layout::vertical([Constraint::Ratio(1, 3); 3]).areas(motion);
+    angles(frame, a, app);
+    snapshots(frame, b, app);
+    flight(frame, c, app);
+
+    let p = &app.pitcher;
+    let t = &app.theme;
+    let w = solve.width.saturating_sub(2) as usize;
+    let progress = (p.solving || p.solution.is_none()).then(|| {
+        let (title, lines, role) = progress_text(app);
+        let lines: Vec<String> = lines.iter().flat_map(|l| wrap_words(&t.tx(l), w)).collect();
+        (title, lines, role)
+    });
+    let progress_h = progress.as_ref().map_or(0, |q| q.1.len() as u16 + 2);
+    let free = solve
+        .height
+        .saturating_sub(progress_h + READABLE_ROWS + TABLE_ROWS);
+    let margins_h = margins_rows(app, w, free);
+    let rest = solve.height.saturating_sub(progress_h + margins_h);
+    let distance_h = (rest / 2).max(READABLE_ROWS).min(rest);
+    let [progress_a, margins_a, distance_a, table_a] = Layout::vertical([
+        Constraint::Length(progress_h),
+        Constraint::Length(margins_h),
+        Constraint::Length(distance_h),
+        Constraint::Min(0),
+    ])
+    .areas(solve);
+    if let Some((title, lines, role)) = progress {
+        let text: Vec<Line> = lines.into_iter().map(Line::raw).collect();
+        frame.render_widget(Paragraph::new(text).block(t.block(title, role)), progress_a);
+    }
+    margins_in(frame, margins_a, app, true);
+    distance_plot(frame, distance_a, app);
+    iteration_table(frame, table_a, app);
+}
+
+/// The rows the margins panel needs at inner width `w`, up to `free`: what [`margins_in`]
+/// draws there, the tracking errors kept before the gauges.
+fn margins_rows(app: &App, w: usize, free: u16) -> u16 {
+    for tracking in [true, false] {
+        let lines = margin_lines(app, w, tracking);
+        let gauges = lines.iter().filter(|l| l.2.is_some()).count();
+        for n in [lines.len() + gauges, lines.len()] {
+            let rows = u16::try_from(n + 2).unwrap_or(u16::MAX);
+            if rows <= free {
+                return rows;
+            }
+        }
+    }
+    free
+}
+
 fn secs(s: f64) -> String {
     format!("{s:.1} s")
 }
 
-/// The solve's progress: run, iteration, distance, KKT error, elapsed time.
+/// The solve's progress: run, iteration, distance, KKT error, elapsed time; each line cut to
+/// the box.
 pub fn progress_box(frame: &mut Frame, area: Rect, app: &App) {
     let t = &app.theme;
+    let (title, lines, role) = progress_text(app);
+    let w = area.width.saturating_sub(2) as usize;
+    let text: Vec<Line> = lines
+        .iter()
+        .map(|l| Line::raw(crate::tui::widgets::cut(&t.tx(l), w, t)))
+        .collect();
+    frame.render_widget(Paragraph::new(text).block(t.block(title, role)), area);
+}
+
+/// The progress box's title, lines and role: the running solve's run, iteration, distance,
+/// KKT error and elapsed time; in review the state at the step; else how to get a solution.
+fn progress_text(app: &App) -> (&'static str, Vec<String>, Role) {
     let p = &app.pitcher;
-    let (title, lines, role) = if p.solving {
+    if p.solving {
         let mode = if p.exact { "exact" } else { "Lp" };
         let mut l1 = format!("solving ({mode})");
         let mut l2 = String::new();
@@ -131,13 +185,7 @@ pub fn progress_box(frame: &mut Frame, area: Rect, app: &App) {
             ],
             Role::Dim,
         )
-    };
-    let w = area.width.saturating_sub(2) as usize;
-    let text: Vec<Line> = lines
-        .iter()
-        .map(|l| Line::raw(crate::tui::widgets::cut(&t.tx(l), w, t)))
-        .collect();
-    frame.render_widget(Paragraph::new(text).block(t.block(title, role)), area);
+    }
 }
 
 /// The empty-state panel in review: the state at the step shown, and the keys that step
@@ -608,8 +656,9 @@ pub fn flight(frame: &mut Frame, area: Rect, app: &App) {
 }
 
 /// The margins panel's text lines for a width: the throw's measured against predicted values
-/// and tracking, then each limit's margin (plan, and measured after a throw).
-pub fn margin_lines(app: &App, width: usize) -> Vec<(String, Role, Option<f64>)> {
+/// and (with `tracking`) its tracking errors, then each limit's margin (plan, and measured
+/// after a throw).
+pub fn margin_lines(app: &App, width: usize, tracking: bool) -> Vec<(String, Role, Option<f64>)> {
     let p = &app.pitcher;
     let t = &app.theme;
     let mut out: Vec<(String, Role, Option<f64>)> = Vec::new();
@@ -662,6 +711,8 @@ pub fn margin_lines(app: &App, width: usize) -> Vec<(String, Role, Option<f64>)>
             None => format!("not released (predicted at {:.4} s)", th.planned.t_r_s),
         };
         push(rel, Role::Accent, None);
+    }
+    if let Some(th) = p.throw.as_ref().filter(|_| tracking) {
         let track: Vec<String> = th
             .tracking
             .iter()
@@ -732,11 +783,40 @@ pub fn margin_lines(app: &App, width: usize) -> Vec<(String, Role, Option<f64>)>
 
 /// Each limit's smallest margin, when it occurs, and a gauge of peak / limit.
 pub fn margins(frame: &mut Frame, area: Rect, app: &App) {
+    margins_in(frame, area, app, false);
+}
+
+/// The margins panel; `in_grid`: one panel of the wide layout, whose last line, when lines
+/// do not fit, names the key that shows the panel alone. Lines that do not fit: first the
+/// throw's tracking errors go (each plot's title has its own), then the last lines, for
+/// `… N more lines`.
+fn margins_in(frame: &mut Frame, area: Rect, app: &App, in_grid: bool) {
     let t = &app.theme;
     let block = t.block(" margins (limit − peak) ", Role::Accent);
     let inner = block.inner(area);
     frame.render_widget(block, area);
-    let lines = margin_lines(app, inner.width as usize);
+    let w = inner.width as usize;
+    let room = inner.height as usize;
+    let mut lines = margin_lines(app, w, true);
+    if lines.len() > room {
+        lines = margin_lines(app, w, false);
+    }
+    if lines.len() > room && room > 0 {
+        let hidden = lines.len() + 1 - room;
+        lines.truncate(room - 1);
+        let ell = t.glyph(Glyph::Ellipsis);
+        let key = PITCHER_TABS
+            .iter()
+            .position(|n| *n == "Margins")
+            .unwrap_or(5)
+            + 1;
+        let more = if in_grid {
+            format!("{ell} {hidden} more lines: {key} shows them all")
+        } else {
+            format!("{ell} {hidden} more lines")
+        };
+        lines.push((crate::tui::widgets::cut(&more, w, t), Role::Dim, None));
+    }
     let gauges = lines.iter().filter(|l| l.2.is_some()).count();
     let with_gauges = inner.height as usize >= lines.len() + gauges;
     let mut y = inner.y;
@@ -777,32 +857,51 @@ fn gauge_row(frame: &mut Frame, row: Rect, ratio: f64, role: Role, t: &Theme) {
 /// run of the selected iteration, the newest by default).
 pub fn solver(frame: &mut Frame, area: Rect, app: &App) {
     let p = &app.pitcher;
-    let t = &app.theme;
-    let shown = p.derived.run_shown;
-    let run_name = match shown {
-        Some((k, _)) if p.runs.len() > 1 => format!(", run {k} of {}", p.runs.len()),
-        _ => String::new(),
-    };
     // With room, the distance per iteration above the table.
     let area = if area.height >= 16 && p.derived.distance_series.len() >= 2 {
         let [top, rest] =
             Layout::vertical([Constraint::Percentage(45), Constraint::Min(6)]).areas(area);
-        let d = &p.derived.distance_series;
-        let xb = plot::bounds_of(d.iter().map(|q| q.0), 0.0);
-        let yb = plot::bounds_of(d.iter().map(|q| q.1), 0.08);
-        let plot = Plot {
-            title: format!("distance per iteration{run_name}"),
-            short_titles: vec!["distance per iteration".into(), "D".into()],
-            x: Axis::ints("iteration", xb, 4),
-            y: Axis::rounded("D [m]", yb, 3),
-            series: vec![Series::line("D", d, Role::Ball)],
-            labels: vec![],
-        };
-        plot::render(frame, top, &plot, t);
+        distance_plot(frame, top, app);
         rest
     } else {
         area
     };
+    iteration_table(frame, area, app);
+}
+
+/// `, run k of n` when a solve has several runs, the run shown.
+fn run_name(app: &App) -> String {
+    let p = &app.pitcher;
+    match p.derived.run_shown {
+        Some((k, _)) if p.runs.len() > 1 => format!(", run {k} of {}", p.runs.len()),
+        _ => String::new(),
+    }
+}
+
+/// The distance per iteration of the run shown (empty before two iterations).
+pub fn distance_plot(frame: &mut Frame, area: Rect, app: &App) {
+    let d = &app.pitcher.derived.distance_series;
+    let xb = plot::bounds_of(d.iter().map(|q| q.0), 0.0);
+    let yb = plot::bounds_of(d.iter().map(|q| q.1), 0.08);
+    let run_name = run_name(app);
+    let plot = Plot {
+        title: format!("distance per iteration{run_name}"),
+        short_titles: vec!["distance per iteration".into(), "D".into()],
+        x: Axis::ints("iteration", xb, 4),
+        y: Axis::rounded("D [m]", yb, 3),
+        series: vec![Series::line("D", d, Role::Ball)],
+        labels: vec![],
+    };
+    plot::render(frame, area, &plot, &app.theme);
+}
+
+/// The iterations of the run shown: D, KKT error, violation, step, μ (the last two go when
+/// narrow), the selected one highlighted.
+pub fn iteration_table(frame: &mut Frame, area: Rect, app: &App) {
+    let p = &app.pitcher;
+    let t = &app.theme;
+    let shown = p.derived.run_shown;
+    let run_name = run_name(app);
     let title = if p.solving {
         format!(" solver: running{run_name} (x stops) ")
     } else {
