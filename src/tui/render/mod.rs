@@ -25,15 +25,31 @@ use ratatui::Frame;
 use ratatui::layout::{Constraint, Layout, Rect};
 
 /// Width and height from which all panels of a view are shown at once (below: one panel at a
-/// time behind a tab bar). The height is what the pitcher's wide layout needs: three limit
-/// plots of 8 rows each on the left, and on the right the arm (8), the margins (12) and the
-/// solver (10), plus the status line and the two bottom lines.
+/// time behind a tab bar). The size is what the pitcher's wide layout needs: three columns of
+/// 40, each of three panels of [`pitcher::READABLE_ROWS`] rows or more (30 rows: 34 less the
+/// status line, the message line, the hint bar and, in review, the timeline bar).
 pub const WIDE_W: u16 = 120;
 pub const WIDE_H: u16 = 34;
 
 /// Whether a terminal of this size (the frame's area) gets the wide layouts.
 pub fn wide(frame_area: Rect) -> bool {
     frame_area.width >= WIDE_W && frame_area.height >= WIDE_H
+}
+
+/// Whether view `i` (0 hitter, 1 pitcher) draws all its panels at once: a wide terminal
+/// where no panel key asked for one panel alone ([`App::alone`]).
+pub fn all_panels(frame_area: Rect, app: &App, i: usize) -> bool {
+    wide(frame_area) && !app.alone[i]
+}
+
+/// The tab bar's note of view `i`: in a wide terminal showing one panel alone, the key that
+/// shows all panels again; empty otherwise.
+pub fn alone_note(frame_area: Rect, app: &App, i: usize) -> String {
+    if wide(frame_area) && app.alone[i] {
+        format!("{} again: all panels ", app.tab[i] + 1)
+    } else {
+        String::new()
+    }
 }
 
 /// Draws the whole console.
