@@ -354,6 +354,41 @@ fn a_replay_goes_on_after_a_command_that_failed_in_the_session() {
     assert_eq!(a, b);
 }
 
+/// A replay whose profile file changed since the session warns: its numbers may differ. The
+/// same file replays without a word.
+#[test]
+fn a_replay_with_a_changed_profile_file_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let profile = dir.path().join("rod.toml");
+    let rod = std::fs::read_to_string(root().join("profiles/bats/wood-rod.toml")).unwrap();
+    std::fs::write(&profile, &rod).unwrap();
+    std::fs::write(
+        dir.path().join("s.swl"),
+        "profile ./rod.toml\nseed 3\nswing 1\n",
+    )
+    .unwrap();
+    let run = |args: &[&str]| {
+        Command::new(bin())
+            .current_dir(dir.path())
+            .arg("run")
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    assert!(run(&["s.swl", "--record", "s.mcap"]).status.success());
+    let warning = "profile ./rod.toml is not the file the session recorded";
+    let same = run(&["s.mcap", "--no-record"]);
+    assert!(same.status.success());
+    assert!(!String::from_utf8_lossy(&same.stderr).contains(warning));
+    let noisier = rod.replace("torque_noise_nm = 0.003", "torque_noise_nm = 0.5");
+    assert_ne!(noisier, rod);
+    std::fs::write(&profile, noisier).unwrap();
+    let changed = run(&["s.mcap", "--no-record"]);
+    let err = String::from_utf8_lossy(&changed.stderr);
+    assert!(changed.status.success(), "{err}");
+    assert!(err.contains(warning), "{err}");
+}
+
 #[test]
 fn a_replay_whose_commands_fail_where_the_session_did_not_exits_1() {
     // The recording's profile file is gone: its `profile` and `swing` lines, which succeeded in

@@ -68,6 +68,7 @@ pub struct RunArgs {
 pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     let mut replay_problem: Option<String> = None;
     let mut failed_when_recorded: Vec<bool> = Vec::new();
+    let mut recorded_profiles: Vec<(String, String)> = Vec::new();
     // Scripts are read with a size cap (`script::read_script`): stdin or a FIFO may not end.
     let (name, text) = if a.script == "-" {
         match script::read_script(std::io::stdin().lock(), "-") {
@@ -88,6 +89,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         }
         replay_problem = r.problem;
         failed_when_recorded = r.failed_when_recorded;
+        recorded_profiles = r.profiles;
         (format!("{}#/command", a.script), r.text)
     } else {
         if std::fs::metadata(&a.script).is_ok_and(|m| m.is_dir()) {
@@ -152,6 +154,20 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         Some(handle)
     };
 
+    // a replay compares the profile files it selects with the recorded ones
+    let replayed_profiles = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    if replay {
+        let seen = replayed_profiles.clone();
+        engine.subscribe(Box::new(move |ev: &Event| {
+            if let crate::session::EventKind::Session {
+                path, profile_text, ..
+            } = &ev.kind
+                && let Ok(mut l) = seen.lock()
+            {
+                push_profile(&mut l, path.clone(), profile_text.clone());
+            }
+        }));
+    }
     let live = a.live.start(&mut engine, &mut |l| errln!("{l}"));
     let live = live.map_err(anyhow::Error::msg)?;
     // The printer subscribes after the recorder, and prints under the recording's lock only
@@ -229,6 +245,14 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         .iter()
         .filter(|e| is_failure(&e.message))
         .count();
+    if let Ok(l) = replayed_profiles.lock() {
+        for (now, then) in changed_profiles(&recorded_profiles, &l) {
+            errln!(
+                "swinglab: warning: profile {now} is not the file the session recorded (as \
+                 {then}): the replay's numbers may differ from the recording's"
+            );
+        }
+    }
     // a replayed command that succeeded in the recorded session but fails now: the replay does
     // not reproduce the session (a profile file gone or changed, say)
     let mut diverged = 0;
@@ -313,9 +337,32 @@ pub struct ReplayScript {
     pub commands: usize,
     /// For each command (index N − 1 for line N): did it fail in the recorded session?
     pub failed_when_recorded: Vec<bool>,
+    /// The profiles the session selected, in order: (path, file text), as `/session` has them.
+    pub profiles: Vec<(String, String)>,
     /// Why the replay may be incomplete (the file is truncated, unfinished or damaged), one
     /// line; `None` for an intact recording.
     pub problem: Option<String>,
+}
+
+/// Append a profile selection unless it repeats the last one (a seed change re-sends it).
+fn push_profile(list: &mut Vec<(String, String)>, path: String, text: String) {
+    if list.last().is_none_or(|(p, t)| *p != path || *t != text) {
+        list.push((path, text));
+    }
+}
+
+/// The profiles of a replay whose file text differs from the recorded session's, in order of
+/// selection: (replayed path, recorded path). Their numbers may differ from the recording's.
+pub fn changed_profiles(
+    recorded: &[(String, String)],
+    replayed: &[(String, String)],
+) -> Vec<(String, String)> {
+    recorded
+        .iter()
+        .zip(replayed)
+        .filter(|(r, p)| r.1 != p.1)
+        .map(|(r, p)| (p.0.clone(), r.0.clone()))
+        .collect()
 }
 
 /// The `/command` lines of a recording: a script that replays the session. Reads unfinished,
@@ -385,10 +432,19 @@ pub fn commands_of_recording(path: &str) -> anyhow::Result<ReplayScript> {
         }
         p
     });
+    // the profiles the session selected, in order (a `/session` header per selection, and
+    // again at a seed change: consecutive repeats dropped)
+    let mut profiles: Vec<(String, String)> = Vec::new();
+    for m in rec.iter(Some("/session")) {
+        let Ok((_, _, v)) = m else { continue };
+        let field = |k: &str| v.get(k).and_then(|x| x.as_str()).unwrap_or("").to_string();
+        push_profile(&mut profiles, field("profile_path"), field("profile_text"));
+    }
     Ok(ReplayScript {
         text,
         commands,
         failed_when_recorded,
+        profiles,
         problem,
     })
 }
