@@ -1361,3 +1361,44 @@ fn an_unconverged_solve_is_on_the_status_line_at_80_columns() {
         rapp.recorded_log
     );
 }
+
+/// Review marks a solution made under other limits, as the live console does: a throw after
+/// `set qmax 6` executes the Q_max 3.787 plan.
+#[test]
+fn review_says_when_the_solution_shown_is_for_old_limits() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("old.mcap");
+    let (mut live, mut app) = session(Some(&path));
+    for line in [
+        "profile pitchers/dlr-pitcher",
+        "solve",
+        "set qmax 6",
+        "throw",
+    ] {
+        type_line(&mut app, &mut live, line);
+        let _ = live.engine.wait();
+    }
+    live.sync(&mut app);
+    assert_eq!(live.engine.pitcher().unwrap().throws.len(), 1);
+    let live_top = render(&app, 80, 24)
+        .lines()
+        .next()
+        .unwrap_or("")
+        .to_string();
+    assert!(live_top.contains("old limits: s solves"), "{live_top}");
+    live.finish(&mut app.clone());
+    let (_rev, rapp) = review::review_app(&path, Theme::monochrome()).expect("review");
+    assert_eq!(
+        rapp.review.as_ref().map(|t| t.label.as_str()),
+        Some("throw 1")
+    );
+    let top = render(&rapp, 80, 24)
+        .lines()
+        .next()
+        .unwrap_or("")
+        .to_string();
+    assert!(
+        top.contains("old limits") && !top.contains("s solves"),
+        "{top}"
+    );
+}

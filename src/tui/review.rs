@@ -322,10 +322,16 @@ impl Review {
         let mut pitcher_text: Option<(String, String)> = None;
         let mut warnings = Vec::new();
         let mut recorded_log = Vec::new();
+        // a limit or the mode changed after the last solution: it was made for others (the
+        // live console's `old limits: s solves`)
+        let mut limits_since_solution = false;
         // the rig the session drove at this step, named as the live status line names it
         let mut rig = super::app::RigLine::default();
         for (i, m) in self.rec.messages()[..end].iter().enumerate() {
             let topic = self.rec.topic_name(m);
+            if topic == "/pitcher/trajectory" {
+                limits_since_solution = false;
+            }
             let Some(v) = self.rec.cached(m) else {
                 if topic == "/pitcher/trajectory" {
                     traj_msg = Some(i);
@@ -481,6 +487,12 @@ impl Review {
                     let warning = v.get("level").and_then(Value::as_u64) == Some(3)
                         || v.get("kind").and_then(Value::as_str) == Some("warning");
                     recorded_log.push(recorded_entry(v, text, m.log_time_ns));
+                    if ["qmax", "pmax", "taumax", "taurate", "exact"]
+                        .iter()
+                        .any(|k| text.starts_with(&format!("set {k} = ")))
+                    {
+                        limits_since_solution = true;
+                    }
                     if text.starts_with("reset:") {
                         hv.hits.clear();
                         hit_msgs.clear();
@@ -664,6 +676,7 @@ impl Review {
             },
             None => "session".to_string(),
         };
+        pv.stale = limits_since_solution && pv.solution.is_some();
         app.hitter = hv;
         app.pitcher = pv;
         // as the live log, the newest CAPACITY messages

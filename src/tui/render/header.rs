@@ -181,10 +181,13 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App) {
             if !p.solving && p.stale {
                 // the solution shown is for other limits: its D and margins are not the
                 // answer for the limits in force (views 2 and 6 would disagree)
-                segs.push(Segment::new(
-                    2,
-                    Span::styled("old limits: s solves", t.style(Role::Warn)),
-                ));
+                // (review cannot solve: the hint is the live console's)
+                let text = if app.review.is_some() {
+                    "old limits"
+                } else {
+                    "old limits: s solves"
+                };
+                segs.push(Segment::new(2, Span::styled(text, t.style(Role::Warn))));
             } else if !p.solving
                 && p.status == "running"
                 && let Some(last) = p.progress.last()
