@@ -16,6 +16,16 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
+/// `swinglab run ARGS` in `dir`.
+fn run_args_in<S: AsRef<std::ffi::OsStr>>(dir: &Path, args: &[S]) -> std::process::Output {
+    Command::new(bin())
+        .current_dir(dir)
+        .arg("run")
+        .args(args)
+        .output()
+        .unwrap()
+}
+
 fn py(args: &[&str]) -> String {
     let out = py_support::python3()
         .arg(root().join("tests/py/session_mcap.py"))
@@ -367,14 +377,7 @@ fn a_replay_with_a_changed_profile_file_says_so() {
         "profile ./rod.toml\nseed 3\nswing 1\n",
     )
     .unwrap();
-    let run = |args: &[&str]| {
-        Command::new(bin())
-            .current_dir(dir.path())
-            .arg("run")
-            .args(args)
-            .output()
-            .unwrap()
-    };
+    let run = |args: &[&str]| run_args_in(dir.path(), args);
     assert!(run(&["s.swl", "--record", "s.mcap"]).status.success());
     let warning = "profile ./rod.toml is not the file the session recorded";
     let same = run(&["s.mcap", "--no-record"]);
@@ -401,14 +404,7 @@ fn a_replay_whose_commands_fail_where_the_session_did_not_exits_1() {
     let script = dir.path().join("s.swl");
     std::fs::write(&script, "profile ./rod.toml\nswing 1\n").unwrap();
     let mcap = dir.path().join("s.mcap");
-    let run = |args: &[&std::ffi::OsStr]| {
-        Command::new(bin())
-            .current_dir(dir.path())
-            .arg("run")
-            .args(args)
-            .output()
-            .unwrap()
-    };
+    let run = |args: &[&std::ffi::OsStr]| run_args_in(dir.path(), args);
     let out = run(&[script.as_os_str(), "--record".as_ref(), mcap.as_os_str()]);
     assert!(
         out.status.success(),

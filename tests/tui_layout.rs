@@ -8,13 +8,12 @@ use ratatui::layout::Rect;
 use ratatui::{Terminal, backend::TestBackend};
 use swinglab::tui::app::{App, Confirm, Overlay, Screen};
 use swinglab::tui::charset::Charset;
-use swinglab::tui::render::pitcher::READABLE_ROWS;
 use swinglab::tui::sample::sample_app;
 use swinglab::tui::theme::Theme;
 use swinglab::tui::{draw, keys};
 
 mod tui_support;
-use tui_support::{PITCHER_PANELS, cells, panel_rows, text};
+use tui_support::assert_every_pitcher_panel;
 
 fn render(app: &App, w: u16, h: u16) -> String {
     let mut t = Terminal::new(TestBackend::new(w, h)).expect("test backend");
@@ -109,22 +108,7 @@ fn the_wide_pitcher_layout_shows_every_panel_readably() {
     let mut app = sample_app(Theme::monochrome());
     app.screen = Screen::Pitcher;
     for (w, h) in [(120, 34), (120, 40), (160, 48), (200, 50), (250, 60)] {
-        let c = cells(&app, w, h);
-        let screen = text(&c);
-        assert!(
-            !screen.contains("1 Torque"),
-            "no tab bar at {w}x{h}:\n{screen}"
-        );
-        for (title, plot) in PITCHER_PANELS {
-            let rows = panel_rows(&c, title)
-                .unwrap_or_else(|| panic!("no `{title:?}` panel at {w}x{h}:\n{screen}"));
-            if plot {
-                assert!(
-                    rows >= usize::from(READABLE_ROWS),
-                    "`{title:?}` has {rows} rows at {w}x{h}:\n{screen}"
-                );
-            }
-        }
+        let screen = assert_every_pitcher_panel(&app, w, h);
         // the plots' legends and axes are drawn: the distance plot's, the angles'
         assert_has(
             &screen,

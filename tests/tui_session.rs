@@ -11,14 +11,13 @@ use swinglab::session::files::fs_loader;
 use swinglab::session::recording::{SessionRecorder, Target};
 use swinglab::tui::app::{App, Screen};
 use swinglab::tui::live::Live;
-use swinglab::tui::render::pitcher::READABLE_ROWS;
 use swinglab::tui::runtime::{Msg, Shell, handle};
 use swinglab::tui::theme::Theme;
 use swinglab::tui::widgets::plot::fmt_num;
 use swinglab::tui::{draw, review};
 
 mod tui_support;
-use tui_support::{PITCHER_PANELS, cells, panel_rows, text};
+use tui_support::assert_every_pitcher_panel;
 
 fn render(app: &App, w: u16, h: u16) -> String {
     let mut t = Terminal::new(TestBackend::new(w, h)).expect("test backend");
@@ -738,26 +737,6 @@ fn a_throw_overlays_measured_on_planned() {
     let planned = th.planned.distance_m;
     assert!(s.contains(&format!("{planned:.3} m predicted")), "{s}");
     assert_has(&s, &["measured: peak", "release at"]);
-}
-
-/// Every panel of the pitcher view at `w`×`h`, each plot with [`READABLE_ROWS`] rows or more;
-/// the screen.
-fn assert_every_pitcher_panel(app: &App, w: u16, h: u16) -> String {
-    let c = cells(app, w, h);
-    let screen = text(&c);
-    assert!(
-        !screen.contains("1 Torque"),
-        "no tab bar at {w}x{h}:\n{screen}"
-    );
-    for (title, plot) in PITCHER_PANELS {
-        let rows = panel_rows(&c, title)
-            .unwrap_or_else(|| panic!("no `{title:?}` panel at {w}x{h}:\n{screen}"));
-        assert!(
-            !plot || rows >= usize::from(READABLE_ROWS),
-            "`{title:?}` has {rows} rows at {w}x{h}:\n{screen}"
-        );
-    }
-    screen
 }
 
 /// The y tick labels of the one plot on a compact screen: the rows `│ <label>│`.

@@ -5,6 +5,7 @@
 use ratatui::{Terminal, backend::TestBackend};
 use swinglab::tui::app::App;
 use swinglab::tui::draw;
+use swinglab::tui::render::pitcher::READABLE_ROWS;
 
 /// The cells of the frame drawn at `w`×`h`, row by row (a cell's symbol may be more than one
 /// char: `q̇`, so columns are cells, not chars of the screen's text).
@@ -54,3 +55,23 @@ pub const PITCHER_PANELS: [(&[&str], bool); 9] = [
     (&["distance per iteration"], true),
     (&["solver: "], false),
 ];
+
+/// Every panel of the pitcher view at `w`×`h`, each plot with [`READABLE_ROWS`] rows or more,
+/// and no tab bar; the screen.
+pub fn assert_every_pitcher_panel(app: &App, w: u16, h: u16) -> String {
+    let c = cells(app, w, h);
+    let screen = text(&c);
+    assert!(
+        !screen.contains("1 Torque"),
+        "no tab bar at {w}x{h}:\n{screen}"
+    );
+    for (title, plot) in PITCHER_PANELS {
+        let rows = panel_rows(&c, title)
+            .unwrap_or_else(|| panic!("no `{title:?}` panel at {w}x{h}:\n{screen}"));
+        assert!(
+            !plot || rows >= usize::from(READABLE_ROWS),
+            "`{title:?}` has {rows} rows at {w}x{h}:\n{screen}"
+        );
+    }
+    screen
+}
