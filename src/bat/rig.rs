@@ -283,14 +283,15 @@ impl Rig {
     }
 
     /// A cut-off given instead of the profile's (`bat sweep --cutoff-hz`), held to every rule
-    /// of the profile's `features.cutoff_hz`, whatever the feature source: below the sensor's
-    /// Nyquist frequency ([`super::profile::check_cutoff_below_nyquist`], when the profile is
-    /// read), between f1 and the highest mode ([`Rig::check_cutoff`]) and the first mode above
-    /// it below Nyquist ([`Rig::check_rate`]), as `check_profile` checks them.
-    pub fn check_cutoff_override(&self, cutoff_hz: f64) -> Result<(), String> {
-        super::profile::check_cutoff_below_nyquist(cutoff_hz, self.sensor.rate_hz)?;
+    /// of the profile's `features.cutoff_hz`, whatever the feature source: between f1 and the
+    /// highest mode ([`Rig::check_cutoff`]), below the sensor's Nyquist frequency
+    /// ([`super::profile::check_cutoff_below_nyquist`], when the profile is read) and the first mode above
+    /// it below Nyquist ([`Rig::check_cutoff_at_rate`]), as `check_profile` checks them; at
+    /// the sample rate `rate_hz` (a session's `set rate` changes it).
+    pub fn check_cutoff_override(&self, cutoff_hz: f64, rate_hz: f64) -> Result<(), String> {
         self.check_cutoff(cutoff_hz)?;
-        self.check_rate(self.sensor.rate_hz, cutoff_hz)
+        super::profile::check_cutoff_below_nyquist(cutoff_hz, rate_hz)?;
+        self.check_cutoff_at_rate(cutoff_hz, rate_hz)
     }
 
     /// The sensor samples the first mode above the cut-off: it lies below the Nyquist

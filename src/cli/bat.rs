@@ -243,7 +243,7 @@ fn sweep(a: SweepArgs) -> anyhow::Result<ExitCode> {
     let mut rig = Rig::new(&p).map_err(|e| anyhow::anyhow!("{e}"))?;
     if let Some(c) = a.cutoff_hz {
         // the rules of the profile's features.cutoff_hz (its range is checked above)
-        rig.check_cutoff_override(c)
+        rig.check_cutoff_override(c, p.sensor.rate_hz)
             .map_err(|e| anyhow::anyhow!("--cutoff-hz {}: {e}", number(c)))?;
         rig.set_cutoff_hz(c);
     }

@@ -484,9 +484,9 @@ impl HitterState {
                 self.apply_replan(plan);
             }
             Param::Cutoff => {
-                self.rig.check_cutoff(v).map_err(at)?;
+                // the rules of the profile's features.cutoff_hz and of `bat sweep --cutoff-hz`
                 self.rig
-                    .check_cutoff_at_rate(v, self.sensor.rate_hz)
+                    .check_cutoff_override(v, self.sensor.rate_hz)
                     .map_err(at)?;
                 self.rig.set_cutoff_hz(v);
                 self.rig_summary.cutoff_hz = self.rig.cutoff_hz();
