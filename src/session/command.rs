@@ -296,11 +296,21 @@ pub(crate) fn parse_number(col: usize, w: &str, what: &str) -> Result<f64, Parse
     }
 }
 
-fn parse_count(col: usize, w: &str, what: &str) -> Result<usize, ParseError> {
+/// A count from `lo` to `hi`; the error names the range (`swing -1` and `swing 2.5` are read
+/// as what they are, not only as "not a whole number").
+fn parse_count(col: usize, w: &str, what: &str, lo: usize, hi: usize) -> Result<usize, ParseError> {
     w.parse::<usize>().map_err(|_| ParseError {
         column: col,
-        expected: format!("expected {what} (a whole number), found `{}`", show(w)),
+        expected: format!(
+            "expected {what} (a whole number from {lo} to {hi}), found `{}`",
+            show(w)
+        ),
     })
+}
+
+/// The whole-number bounds of a count parameter's [`Range`].
+fn count_bounds(r: &Range) -> (usize, usize) {
+    (r.min as usize, r.max as usize)
 }
 
 /// A value read for a quantity with a physical range: the error names the range and why.
@@ -367,7 +377,7 @@ impl Command {
             "swing" => {
                 let n = match ws.get(1) {
                     Some(&(c, w)) => {
-                        let n = parse_count(c, w, "a number of swings")?;
+                        let n = parse_count(c, w, "a number of swings", 1, MAX_SWINGS_PER_COMMAND)?;
                         if n == 0 {
                             return Err(ParseError {
                                 column: c,
@@ -395,7 +405,8 @@ impl Command {
                 let mut tol = None;
                 for &(c, w) in &ws[1..] {
                     if let Some(v) = w.strip_prefix("max=") {
-                        let m = parse_count(c + 4, v, "a swing budget after max=")?;
+                        let (lo, hi) = count_bounds(Param::MaxSwings.range());
+                        let m = parse_count(c + 4, v, "a swing budget after max=", lo, hi)?;
                         in_range(c + 4, m as f64, v, "max", Param::MaxSwings.range())?;
                         max = Some(m);
                     } else if let Some(v) = w.strip_prefix("tol=") {
@@ -458,7 +469,8 @@ impl Command {
                     Command::SetSwitch(s, on)
                 } else if let Some(p) = Param::from_name(name) {
                     let value = if p == Param::MaxSwings {
-                        parse_count(vc, v, "a swing budget")? as f64
+                        let (lo, hi) = count_bounds(p.range());
+                        parse_count(vc, v, "a swing budget", lo, hi)? as f64
                     } else {
                         parse_number(vc, v, &format!("a number for `{name}`"))?
                     };
@@ -481,7 +493,8 @@ impl Command {
             "step" => {
                 let n = match ws.get(1) {
                     Some(&(c, w)) => {
-                        let n = parse_count(c, w, "a number of iterations")?;
+                        let n =
+                            parse_count(c, w, "a number of iterations", 1, MAX_STEPS_PER_COMMAND)?;
                         if n == 0 {
                             return Err(ParseError {
                                 column: c,
@@ -701,6 +714,31 @@ mod tests {
         assert_eq!(
             (e.column, e.expected.as_str()),
             (7, "expected at least 1 swing, found `0`")
+        );
+        // a negative or fractional count names the range, not only "a whole number"
+        let e = Command::parse("swing -1").unwrap_err();
+        assert_eq!(
+            (e.column, e.expected.as_str()),
+            (
+                7,
+                "expected a number of swings (a whole number from 1 to 10000), found `-1`"
+            )
+        );
+        let e = Command::parse("auto max=-3").unwrap_err();
+        assert_eq!(
+            e.expected,
+            "expected a swing budget after max= (a whole number from 3 to 10000), found `-3`"
+        );
+        let e = Command::parse("set max 2.5").unwrap_err();
+        assert_eq!(
+            e.expected,
+            "expected a swing budget (a whole number from 3 to 10000), found `2.5`"
+        );
+        let e = Command::parse("step -2").unwrap_err();
+        assert!(
+            e.expected.contains("from 1 to 10000), found `-2`"),
+            "{}",
+            e.expected
         );
     }
 }
