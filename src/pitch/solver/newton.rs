@@ -1,6 +1,21 @@
 //! The truncated-Newton step (Lᵖ mode): preconditioned conjugate gradients on the barrier
 //! Newton system with exact Hessian–vector products, the L-BFGS Newton matrix as the
 //! preconditioner.
+//!
+//! Why the steps are expensive (measured 2026-12-24, row 1 from the start (46)): in the last
+//! barrier stage (μ = 1.8e-6) CG reaches its cap of 20 products with the preconditioned
+//! residual *not* reduced (0.35–3 of its start); the Ritz values of P⁻¹K (from the CG
+//! coefficients) span 1e-4…16, the product is symmetric to 1e-8, so the system is nearly
+//! singular in some directions, not the product wrong. The long direction (‖dx‖ 30–270 against
+//! 1–3 for the L-BFGS step) is cut to α ≈ 0.02–0.07 by the fraction to the boundary of the rate
+//! bounds (26) before the release. Tried and rejected, judged on perturbed chains of
+//! `examples/pitch_robustness.rs` (rows below issue 13's floor or unconverged): as shipped 1 of
+//! 7 unperturbed and 32 of 91 over 13 chains (δ 1e-12…3e-6); stopping CG when its iterate
+//! leaves the fraction-to-the-boundary region (at α < 1, 0.5, 0.2: 3–7 of 7 per chain, 3
+//! chains, iterations ×2–4); CG tolerance 0.3 (4–6 of 7); Morales–Nocedal automatic
+//! preconditioning, the CG pairs (p, ∇²L p) added to the L-BFGS memory (2 per step: 3–6 of 7;
+//! 4: 7 of 7, row 1 unconverged); the torques after the release left out of the CG system (41
+//! of 91, 5 % more iterations); μ updates θ_μ = 1.2, or μ/10 without the power, μ0 = 0.01 (0–5 of 7).
 
 #![allow(clippy::needless_range_loop)] // index loops mirror the equations
 
