@@ -12,7 +12,9 @@
 
 use super::SolveError;
 use super::lbfgs::{Lbfgs, m0_parts};
-use super::linalg::{SmallLu, Tridiag, gram_upper_t_major, sub_columns, t_major, t_major_dots};
+use super::linalg::{
+    SmallLu, Tridiag, columns, gram_upper_t_major, padded, sub_columns, t_major, t_major_dots,
+};
 use crate::pitch::ocp::{StructJac, dot};
 use faer::linalg::solvers::Solve;
 use faer::{Mat, Side};
@@ -50,11 +52,11 @@ impl Factor {
     pub(super) fn solve(&self, r: &[f64]) -> Result<Vec<f64>, SolveError> {
         let out = match self {
             Factor::LowRank { t, u_t, tu, cap } => {
-                let tr = t.solve(r);
+                // T⁻¹r, then the correction subtracted from it in place (Uᵀ T⁻¹r is taken first)
+                let mut x = t.solve(r);
                 let k = tu.len();
-                let mut x = tr.clone();
                 if k > 0 {
-                    let rhs = t_major_dots(u_t, k, &tr);
+                    let rhs = t_major_dots(u_t, k, &x);
                     let sol = cap.solve(&rhs);
                     sub_columns(&mut x, &sol, tu);
                 }
@@ -97,12 +99,15 @@ pub(super) fn factor_lowrank(
         u.push(jac.rows[row].iter().map(|v| v * s).collect());
     }
     let k = u.len();
-    let tu = t.solve_many(&u);
+    let n1 = sig_box.len();
+    // T⁻¹U solved t-major (the layout of the product below), then as columns for `Factor::solve`
+    let u_t = t_major(&u, n1);
+    let mut tu_t = u_t.clone();
+    t.solve_t_major(&mut tu_t, padded(k));
+    let tu = columns(&tu_t, k, n1);
     let mut cap = vec![0.0; k * k];
     // u_i · T⁻¹u_jj for i ≤ jj
-    let n1 = sig_box.len();
-    let u_t = t_major(&u, n1);
-    let utu = gram_upper_t_major(&u_t, &t_major(&tu, n1), k);
+    let utu = gram_upper_t_major(&u_t, &tu_t, k);
     for jj in 0..k {
         for i in 0..=jj {
             let cinv = if i < mw && jj < mw {
@@ -133,9 +138,12 @@ pub(super) fn woodbury(
     let mut u: Vec<Vec<f64>> = w.to_vec();
     u.extend(extra);
     let k = u.len();
-    let tu = t.solve_many(&u);
-    // Uᵀ T⁻¹ U as one matrix product (one thread: the method is sequential by design)
     let n1 = t.diag.len();
+    let u_t = t_major(&u, n1);
+    let mut tu_t = u_t.clone();
+    t.solve_t_major(&mut tu_t, padded(k));
+    let tu = columns(&tu_t, k, n1);
+    // Uᵀ T⁻¹ U as one matrix product (one thread: the method is sequential by design)
     let um = Mat::<f64>::from_fn(n1, k, |i, c| u[c][i]);
     let tum = Mat::<f64>::from_fn(n1, k, |i, c| tu[c][i]);
     let mut g = Mat::<f64>::zeros(k, k);
@@ -165,7 +173,6 @@ pub(super) fn woodbury(
         }
     }
     let cap = SmallLu::new(k, cap);
-    let u_t = t_major(&u, n1);
     Ok(Factor::LowRank { t, u_t, tu, cap })
 }
 

@@ -77,11 +77,15 @@ impl SmallLu {
                 *xi -= l * xj;
             }
         }
+        // back substitution by rows, the row's sum in a register (one chain of dependent
+        // subtractions, without a store and a reload of x_i per term)
         for i in (0..n).rev() {
-            for j in i + 1..n {
-                x[i] -= self.a[i * n + j] * x[j];
+            let row = &self.a[i * n..(i + 1) * n];
+            let mut xi = x[i];
+            for (a, xj) in row[i + 1..].iter().zip(&x[i + 1..]) {
+                xi -= a * xj;
             }
-            x[i] /= self.a[i * n + i];
+            x[i] = xi / row[i];
         }
         x
     }
@@ -112,69 +116,96 @@ impl Tridiag {
         Self { diag, off, c, m }
     }
     pub(super) fn solve(&self, b: &[f64]) -> Vec<f64> {
-        let n = self.diag.len();
-        let nt = n - 1;
-        let mut y = b.to_vec();
-        for k in 1..nt {
-            y[k] -= self.c[k] * y[k - 1];
-        }
-        let mut x = vec![0.0; n];
-        x[nt] = y[nt] / self.m[nt];
-        x[nt - 1] = y[nt - 1] / self.m[nt - 1];
-        for k in (0..nt - 1).rev() {
-            x[k] = (y[k] - self.off[k + 1] * x[k + 1]) / self.m[k];
-        }
+        let mut x = b[..self.diag.len()].to_vec();
+        self.solve_in_place(&mut x);
         x
     }
 
-    /// [`Tridiag::solve`] for every column, four side by side: per column the same operations
-    /// in the same order (the same numbers), but four independent chains hide the latency of
-    /// the substitutions (one division per entry).
-    pub(super) fn solve_many(&self, cols: &[Vec<f64>]) -> Vec<Vec<f64>> {
-        let n = self.diag.len();
-        let mut out = Vec::with_capacity(cols.len());
-        let mut quads = cols.chunks_exact(4);
-        for q in &mut quads {
-            if q.iter().all(|c| c.len() == n) {
-                out.extend(self.solve4([&q[0], &q[1], &q[2], &q[3]]));
-            } else {
-                out.extend(q.iter().map(|c| self.solve(c)));
-            }
-        }
-        out.extend(quads.remainder().iter().map(|c| self.solve(c)));
-        out
-    }
-
-    /// Four right-hand sides of length n, interleaved ([k][l]) through [`Tridiag::solve`].
-    fn solve4(&self, b: [&[f64]; 4]) -> [Vec<f64>; 4] {
+    /// [`Tridiag::solve`] of `x` in place (one buffer, no copies): y = L⁻¹ b overwrites b, then
+    /// x = U⁻¹ y overwrites y, each entry with the same operations in the same order. The
+    /// substitutions are chains of dependent operations: the previous entry stays in a register
+    /// instead of a store and a reload of it per entry.
+    pub(super) fn solve_in_place(&self, x: &mut [f64]) {
         let n = self.diag.len();
         let nt = n - 1;
-        let mut y: Vec<[f64; 4]> = (0..n).map(|k| b.map(|c| c[k])).collect();
-        for k in 1..nt {
-            let c = self.c[k];
-            let prev = y[k - 1];
-            for l in 0..4 {
-                y[k][l] -= c * prev[l];
-            }
+        let x = &mut x[..n];
+        // y_k −= c_k y_{k−1}, k = 1..nt−1
+        let mut prev = x[0];
+        for (y, c) in x[1..nt].iter_mut().zip(&self.c[1..nt]) {
+            *y -= c * prev;
+            prev = *y;
         }
-        let mut x = vec![[0.0; 4]; n];
-        for l in 0..4 {
-            x[nt][l] = y[nt][l] / self.m[nt];
-            x[nt - 1][l] = y[nt - 1][l] / self.m[nt - 1];
+        x[nt] /= self.m[nt];
+        x[nt - 1] /= self.m[nt - 1];
+        // x_k = (y_k − e_{k+1} x_{k+1}) / m_k, k = nt−2 down to 0
+        let mut next = x[nt - 1];
+        for ((y, o), m) in x[..nt - 1]
+            .iter_mut()
+            .zip(&self.off[1..nt])
+            .zip(&self.m[..nt - 1])
+            .rev()
+        {
+            *y = (*y - o * next) / m;
+            next = *y;
         }
-        for k in (0..nt - 1).rev() {
-            let (o, m) = (self.off[k + 1], self.m[k]);
-            let next = x[k + 1];
-            for l in 0..4 {
-                x[k][l] = (y[k][l] - o * next[l]) / m;
-            }
+    }
+
+    /// [`Tridiag::solve`] for every column (each at least as long as the matrix): per column the
+    /// same operations in the same order (the same numbers), all columns side by side
+    /// ([`Tridiag::solve_t_major`]).
+    #[cfg(test)]
+    pub(super) fn solve_many(&self, cols: &[Vec<f64>]) -> Vec<Vec<f64>> {
+        let n = self.diag.len();
+        let mut x = t_major(cols, n);
+        self.solve_t_major(&mut x, padded(cols.len()));
+        columns(&x, cols.len(), n)
+    }
+
+    /// [`Tridiag::solve`] of every vector of `x`, stored t-major ([`t_major`]) with `kp`
+    /// entries per row, in place: per vector the same operations in the same order (the same
+    /// numbers), a row of all vectors at a time, so that the substitutions of the vectors run
+    /// side by side (vectorised; the latency of the division per entry is hidden).
+    pub(super) fn solve_t_major(&self, x: &mut [f64], kp: usize) {
+        let (c, off, m) = (&self.c[..], &self.off[..], &self.m[..]);
+        wide!(solve_t_major_body(c: &[f64], off: &[f64], m: &[f64], x: &mut [f64], kp: usize) -> ())
+    }
+}
+
+#[inline(always)]
+fn solve_t_major_body(c: &[f64], off: &[f64], m: &[f64], x: &mut [f64], kp: usize) {
+    let n = m.len();
+    let nt = n - 1;
+    if kp == 0 {
+        return;
+    }
+    let x = &mut x[..n * kp];
+    // y_k −= c_k y_{k−1}, k = 1..nt−1
+    for k in 1..nt {
+        let (before, from) = x.split_at_mut(k * kp);
+        let prev = &before[(k - 1) * kp..];
+        let ck = c[k];
+        for (y, p) in from[..kp].iter_mut().zip(prev) {
+            *y -= ck * p;
         }
-        [0, 1, 2, 3].map(|l| x.iter().map(|r| r[l]).collect())
+    }
+    for y in &mut x[nt * kp..] {
+        *y /= m[nt];
+    }
+    for y in &mut x[(nt - 1) * kp..nt * kp] {
+        *y /= m[nt - 1];
+    }
+    // x_k = (y_k − e_{k+1} x_{k+1}) / m_k, k = nt−2 down to 0
+    for k in (0..nt - 1).rev() {
+        let (upto, after) = x.split_at_mut((k + 1) * kp);
+        let (o, mk) = (off[k + 1], m[k]);
+        for (y, nx) in upto[k * kp..].iter_mut().zip(&after[..kp]) {
+            *y = (*y - o * nx) / mk;
+        }
     }
 }
 
 /// Columns per t-major row: the vector count rounded up to a multiple of [`LANES`].
-fn padded(k: usize) -> usize {
+pub(super) fn padded(k: usize) -> usize {
     k.div_ceil(LANES) * LANES
 }
 
@@ -192,6 +223,19 @@ pub(super) fn t_major(cols: &[Vec<f64>], n: usize) -> Vec<f64> {
     for (t, row) in out.chunks_exact_mut(kp.max(1)).enumerate().take(n) {
         for (o, c) in row.iter_mut().zip(&cols) {
             *o = c[t];
+        }
+    }
+    out
+}
+
+/// The first `k` vectors of the t-major `a` ([`t_major`]) as columns of length `n`.
+pub(super) fn columns(a: &[f64], k: usize, n: usize) -> Vec<Vec<f64>> {
+    let kp = padded(k);
+    let mut out = vec![vec![0.0; n]; k];
+    // row by row: one sequential read stream, one sequential write stream per column
+    for (t, row) in a.chunks_exact(kp.max(1)).enumerate().take(n) {
+        for (col, v) in out.iter_mut().zip(row) {
+            col[t] = *v;
         }
     }
     out
@@ -345,7 +389,9 @@ mod tests {
         }
     }
 
-    /// Four columns side by side are the single solves, bit for bit.
+    /// The columns side by side (t-major, any number of them) are the single solves, bit for
+    /// bit, and the single solve in place is the substitution as written before (two buffers,
+    /// entries stored and reloaded).
     #[test]
     fn solve_many_matches_solve() {
         let n = 37;
@@ -354,14 +400,32 @@ mod tests {
             (0..n).map(|i| 3.0 + f(i, 0.7)).collect(),
             (0..n).map(|i| 0.9 * f(i, 1.3)).collect(),
         );
-        let cols: Vec<Vec<f64>> = (0..7)
-            .map(|c| (0..n).map(|i| f(i + c, 0.3 + 0.2 * c as f64)).collect())
-            .collect();
-        let many = t.solve_many(&cols);
-        assert_eq!(many.len(), cols.len());
-        for (c, m) in cols.iter().zip(&many) {
-            let one = t.solve(c);
-            assert!(one.iter().zip(m).all(|(a, b)| a.to_bits() == b.to_bits()));
+        for k in [0, 1, 7, 8, 13] {
+            let cols: Vec<Vec<f64>> = (0..k)
+                .map(|c| (0..n).map(|i| f(i + c, 0.3 + 0.2 * c as f64)).collect())
+                .collect();
+            let many = t.solve_many(&cols);
+            assert_eq!(many.len(), cols.len());
+            for (c, m) in cols.iter().zip(&many) {
+                let one = t.solve(c);
+                assert!(one.iter().zip(m).all(|(a, b)| a.to_bits() == b.to_bits()));
+                let nt = n - 1;
+                let mut y = c.clone();
+                for k in 1..nt {
+                    y[k] -= t.c[k] * y[k - 1];
+                }
+                let mut want = vec![0.0; n];
+                want[nt] = y[nt] / t.m[nt];
+                want[nt - 1] = y[nt - 1] / t.m[nt - 1];
+                for k in (0..nt - 1).rev() {
+                    want[k] = (y[k] - t.off[k + 1] * want[k + 1]) / t.m[k];
+                }
+                assert!(
+                    one.iter()
+                        .zip(&want)
+                        .all(|(a, b)| a.to_bits() == b.to_bits())
+                );
+            }
         }
     }
 
