@@ -32,6 +32,7 @@ pub type Jac = [[f64; NX]; NX];
 pub type Trig = [f64; 4];
 
 /// The [`Trig`] of a state.
+#[inline]
 pub fn trig(th: &State) -> Trig {
     let (s1, c1) = th[1].sin_cos();
     let (s2, c2) = th[2].sin_cos();
@@ -83,6 +84,7 @@ impl Model {
     }
 
     /// Shoulder spring torque τ_s(δ), eq. (42), and its derivative dτ_s/dδ.
+    #[inline]
     pub fn spring_torque(&self, delta: f64) -> (f64, f64) {
         let [a0, a1, a2, a3] = self.spring;
         let t = ((a3 * delta + a2) * delta + a1) * delta + a0;
@@ -102,6 +104,7 @@ impl Model {
     }
 
     /// [`Model::mass_matrix`] from cos q2.
+    #[inline]
     fn mass_matrix_cos(&self, c2: f64) -> [[f64; 2]; 2] {
         let m12 = self.p2 + self.p3 * c2;
         [
@@ -127,6 +130,7 @@ impl Model {
     }
 
     /// [`Model::rhs`] with the state's [`Trig`] given.
+    #[inline]
     pub fn rhs_with(&self, th: &State, tau: f64, t: &Trig) -> State {
         let (acc, _) = self.accelerations(th, tau, false, t);
         [th[3], th[4], th[5], acc[0], acc[1], acc[2]]
@@ -138,6 +142,7 @@ impl Model {
     }
 
     /// [`Model::rhs_jac`] with the state's [`Trig`] given.
+    #[inline]
     pub fn rhs_jac_with(&self, th: &State, tau: f64, t: &Trig) -> Jac {
         let (_, dacc) = self.accelerations(th, tau, true, t);
         let mut j = [[0.0; NX]; NX];
@@ -156,6 +161,8 @@ impl Model {
     }
 
     /// Accelerations [q̈m, q̈1, q̈2] and, if asked, their derivatives with respect to θ.
+    // inlined into each caller, so that `want_jac` is a constant there
+    #[inline(always)]
     fn accelerations(
         &self,
         th: &State,
