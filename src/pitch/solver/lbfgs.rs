@@ -9,7 +9,7 @@
 
 #![allow(clippy::needless_range_loop)] // index loops mirror the equations
 
-use super::linalg::{SmallLu, Tridiag};
+use super::linalg::{SmallLu, Tridiag, gram_t_major, gram_upper_t_major, t_major};
 use crate::pitch::ocp::{dot, dots};
 use faer::Mat;
 use std::collections::VecDeque;
@@ -108,7 +108,29 @@ impl Lbfgs {
             w.push(y.clone());
         }
         let mut mid = Mat::<f64>::zeros(2 * m, 2 * m);
+        let ss: Vec<&[f64]> = self.s.iter().map(|s| s.as_slice()).collect();
         let ys: Vec<&[f64]> = self.y.iter().map(|y| y.as_slice()).collect();
+        let n1 = ss.first().map_or(0, |s| s.len());
+        if ss.iter().chain(&ys).all(|v| v.len() == n1) {
+            // sᵢ·(B0 sₖ) for every i, k and yₖ·sᵢ for k ≤ i as two products over the vectors
+            // stored t-major (register-blocked, AVX2 where present): each entry the sum of its
+            // `dot` in its order (the same numbers: the products commute)
+            let s_t = t_major(&ss, n1);
+            let sbs = gram_t_major(&s_t, &t_major(&w[..m], n1), m);
+            let ys_g = gram_upper_t_major(&t_major(&ys, n1), &s_t, m);
+            for i in 0..m {
+                for k in 0..m {
+                    mid[(i, k)] = sbs[i * m + k];
+                    if i > k {
+                        let sy = ys_g[k * m + i];
+                        mid[(i, m + k)] = sy;
+                        mid[(m + k, i)] = sy;
+                    }
+                }
+                mid[(m + i, m + i)] = -ys_g[i * m + i];
+            }
+            return (w, mid);
+        }
         for i in 0..m {
             // sᵢ·(B0 sₖ) for every k, and sᵢ·yₖ for k ≤ i, several dots side by side (the
             // same numbers as one `dot` each: the products commute, the order of the sum is kept)
@@ -170,5 +192,44 @@ impl Lbfgs {
         self.s.push_back(s);
         self.y.push_back(y);
         self.refresh();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The compact form's Mid by the t-major products is the one of a `dot` per entry, bit for
+    /// bit.
+    #[test]
+    fn mid_by_products_matches_the_dots() {
+        let n1 = 803;
+        let f = |i: usize, a: f64| ((i as f64) * a).sin() * 1e2f64.powf(((i * 7) % 5) as f64 - 2.0);
+        let mut lb = Lbfgs::new(12, 0.7);
+        for p in 0..14 {
+            let s: Vec<f64> = (0..n1)
+                .map(|i| f(i + 3 * p, 0.31 + 0.1 * p as f64))
+                .collect();
+            let y: Vec<f64> = (0..n1)
+                .map(|i| 1.5 * s[i] + 0.2 * f(i, 0.77 + p as f64))
+                .collect();
+            lb.update(s, y);
+            let m = lb.s.len();
+            let (w, mid) = lb.compact_build();
+            for i in 0..m {
+                for k in 0..m {
+                    assert_eq!(mid[(i, k)].to_bits(), dot(&w[k], &lb.s[i]).to_bits());
+                    let sy = dot(&lb.y[k], &lb.s[i]);
+                    if i > k {
+                        assert_eq!(mid[(i, m + k)].to_bits(), sy.to_bits());
+                        assert_eq!(mid[(m + k, i)].to_bits(), sy.to_bits());
+                    }
+                    if i == k {
+                        assert_eq!(mid[(m + i, m + i)].to_bits(), (-sy).to_bits());
+                    }
+                }
+            }
+        }
+        assert_eq!(lb.s.len(), 12, "the memory is full and has dropped pairs");
     }
 }

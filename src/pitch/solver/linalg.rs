@@ -215,10 +215,10 @@ const LANES: usize = 8;
 /// `k` vectors of length `n` stored entry-major ("t-major"), padded with zero vectors to
 /// [`padded`]`(k)`: `out[t * padded(k) + i] = cols[i][t]`, so that the entries of one grid
 /// point are contiguous and a kernel over t vectorises across the vectors.
-pub(super) fn t_major(cols: &[Vec<f64>], n: usize) -> Vec<f64> {
+pub(super) fn t_major<C: AsRef<[f64]>>(cols: &[C], n: usize) -> Vec<f64> {
     let kp = padded(cols.len());
     let mut out = vec![0.0; n * kp];
-    let cols: Vec<&[f64]> = cols.iter().map(|c| &c[..n]).collect();
+    let cols: Vec<&[f64]> = cols.iter().map(|c| &c.as_ref()[..n]).collect();
     // row by row: contiguous writes, one sequential read stream per vector
     for (t, row) in out.chunks_exact_mut(kp.max(1)).enumerate().take(n) {
         for (o, c) in row.iter_mut().zip(&cols) {
@@ -246,18 +246,32 @@ pub(super) fn columns(a: &[f64], k: usize, n: usize) -> Vec<Vec<f64>> {
 /// [`dot`](crate::pitch::ocp::dot) sums one pair (the same numbers), in blocks of 4×8 entries
 /// whose sums stay in registers over the whole pass.
 pub(super) fn gram_upper_t_major(a: &[f64], b: &[f64], k: usize) -> Vec<f64> {
-    wide!(gram_upper_body(a: &[f64], b: &[f64], k: usize) -> Vec<f64>)
+    let upper = true;
+    wide!(gram_body(a: &[f64], b: &[f64], k: usize, upper: bool) -> Vec<f64>)
+}
+
+/// [`gram_upper_t_major`] with every entry, `i` and `j` < `k` (the same numbers as `dot` of
+/// each pair).
+pub(super) fn gram_t_major(a: &[f64], b: &[f64], k: usize) -> Vec<f64> {
+    let upper = false;
+    wide!(gram_body(a: &[f64], b: &[f64], k: usize, upper: bool) -> Vec<f64>)
+}
+
+#[cfg(test)]
+fn gram_upper_body(a: &[f64], b: &[f64], k: usize) -> Vec<f64> {
+    gram_body(a, b, k, true)
 }
 
 #[inline(always)]
-fn gram_upper_body(a: &[f64], b: &[f64], k: usize) -> Vec<f64> {
+fn gram_body(a: &[f64], b: &[f64], k: usize, upper: bool) -> Vec<f64> {
     let kp = padded(k);
     let mut g = vec![0.0; k * k];
     if k == 0 {
         return g;
     }
     for j0 in (0..kp).step_by(LANES) {
-        for i0 in (0..(j0 + LANES).min(k)).step_by(4) {
+        let rows = if upper { (j0 + LANES).min(k) } else { k };
+        for i0 in (0..rows).step_by(4) {
             let mut acc = [[-0.0f64; LANES]; 4];
             for (at, bt) in a.chunks_exact(kp).zip(b.chunks_exact(kp)) {
                 let bj: &[f64; LANES] = bt[j0..j0 + LANES].try_into().expect("padded row");
@@ -271,7 +285,7 @@ fn gram_upper_body(a: &[f64], b: &[f64], k: usize) -> Vec<f64> {
             for p in 0..4 {
                 for q in 0..LANES {
                     let (i, j) = (i0 + p, j0 + q);
-                    if i <= j && j < k {
+                    if (!upper || i <= j) && i < k && j < k {
                         g[i * k + j] = acc[p][q];
                     }
                 }
@@ -336,8 +350,8 @@ fn sub_columns_body(x: &mut [f64], c: &[f64], cols: &[Vec<f64>]) {
 #[cfg(test)]
 mod tests {
     use super::{
-        SmallLu, Tridiag, gram_upper_body, gram_upper_t_major, sub_columns, sub_columns_body,
-        t_major, t_major_dots, t_major_dots_body,
+        SmallLu, Tridiag, gram_body, gram_t_major, gram_upper_body, gram_upper_t_major,
+        sub_columns, sub_columns_body, t_major, t_major_dots, t_major_dots_body,
     };
     use crate::pitch::ocp::dot;
 
@@ -457,6 +471,19 @@ mod tests {
                     for j in 0..k {
                         let want = if i <= j { dot(&a[i], &b[j]) } else { 0.0 };
                         assert_eq!(g[i * k + j].to_bits(), want.to_bits(), "k {k} g[{i}][{j}]");
+                    }
+                }
+            }
+            // every entry: the dispatched kernel and the plain code
+            for g in [gram_t_major(&at, &bt, k), gram_body(&at, &bt, k, false)] {
+                for i in 0..k {
+                    for j in 0..k {
+                        let want = dot(&a[i], &b[j]);
+                        assert_eq!(
+                            g[i * k + j].to_bits(),
+                            want.to_bits(),
+                            "k {k} full g[{i}][{j}]"
+                        );
                     }
                 }
             }
