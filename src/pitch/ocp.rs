@@ -1030,10 +1030,45 @@ impl Ocp {
     /// as a Hessian–vector product needs it, at the cost of one lane instead of
     /// [`ADJOINT_LANES`]; the same gradient as Σ_f w_f [`Ocp::gradients`]`[f]` up to rounding.
     pub fn gradient_of_sum(&self, ev: &Eval, tau: &[f64], w: &[f64]) -> Gradient {
-        let sum = self.combined_seed(ev, tau, w);
-        self.adjoint_sweep::<1>(&ev.fwd, tau, std::slice::from_ref(&sum))
-            .pop()
-            .expect("one lane")
+        assert!(
+            ev.has_seeds,
+            "gradients of an Eval without seeds (see Ocp::with_seeds)"
+        );
+        assert_eq!(w.len(), ev.seeds.len(), "one weight per functional");
+        // the combined seed of `combined_seed`, summed where the sweep reads it instead of
+        // stored first: per entry 0 + Σ_f w_f ∂F_f in the order of the functionals, over those
+        // with w_f ≠ 0 that store the entry (the same numbers)
+        let active: Vec<(&Seed, f64)> = ev
+            .seeds
+            .iter()
+            .zip(w)
+            .filter(|(_, wf)| **wf != 0.0)
+            .map(|(s, &wf)| (s, wf))
+            .collect();
+        let mut gt = vec![0.0; tau.len()];
+        let mut dxr = 0.0;
+        for &(s, wf) in &active {
+            for (a, b) in gt.iter_mut().zip(&s.dtau) {
+                *a += wf * b;
+            }
+            dxr += wf * s.dxr;
+        }
+        self.sweep::<1>(&ev.fwd, tau, vec![gt], &[dxr], |k, seed| {
+            let mut d = [0.0; NX];
+            for &(s, wf) in &active {
+                if k >= s.lo {
+                    let b = &s.dth[k - s.lo];
+                    for i in 0..NX {
+                        d[i] += wf * b[i];
+                    }
+                }
+            }
+            for i in 0..NX {
+                seed[i][0] = d[i];
+            }
+        })
+        .pop()
+        .expect("one lane")
     }
 
     /// Exact mode: the gradient of Σ_i z_i c_i over the pointwise constraints of
@@ -1114,21 +1149,39 @@ impl Ocp {
         tau: &[f64],
         seeds: &[Seed],
     ) -> Vec<Gradient> {
-        let w = seeds.len();
-        assert!(w <= L);
+        assert!(seeds.len() <= L);
+        let gt: Vec<Vec<f64>> = seeds.iter().map(|s| s.dtau_full(tau.len())).collect();
+        let dxr: Vec<f64> = seeds.iter().map(|s| s.dxr).collect();
+        self.sweep::<L>(fwd, tau, gt, &dxr, |k, seed| {
+            for (f, s) in seeds.iter().enumerate() {
+                let d = s.at(k);
+                for i in 0..NX {
+                    seed[i][f] = d[i];
+                }
+            }
+        })
+    }
+
+    /// The sweep of [`Ocp::adjoint_sweep`] for `gt.len()` ≤ `L` lanes: `gt` the direct ∂F/∂τ
+    /// (the gradients are added to it), `dxr` the ∂F/∂x_r, and `seed_at(k, s)` writing
+    /// ∂F/∂Θ_k of each lane into `s[i][f]` (zeros on entry).
+    fn sweep<const L: usize>(
+        &self,
+        fwd: &Forward,
+        tau: &[f64],
+        mut gt: Vec<Vec<f64>>,
+        dxr: &[f64],
+        seed_at: impl Fn(usize, &mut [[f64; L]; NX]),
+    ) -> Vec<Gradient> {
+        assert!(gt.len() <= L && dxr.len() == gt.len());
         let last = fwd.states.len() - 1;
-        let mut gt: Vec<Vec<f64>> = seeds.iter().map(|s| s.dtau_full(tau.len())).collect();
         let b = self.model.rhs_tau();
         let dt = self.dt;
         let half_dt = 0.5 * dt;
         let half_dt2 = 0.5 * dt * dt;
         // λ of the lanes, lam[i][f]
         let mut lam = [[0.0; L]; NX];
-        for (f, s) in seeds.iter().enumerate() {
-            for i in 0..NX {
-                lam[i][f] = s.at(last)[i];
-            }
-        }
+        seed_at(last, &mut lam);
         for k in (0..last).rev() {
             // the forward pass's trigonometry (bit-identical to recomputing it)
             let a1 = self
@@ -1163,12 +1216,7 @@ impl Ocp {
             }
             let a1s = jac_t_lanes(&a1, &sa);
             let mut seed = [[0.0; L]; NX];
-            for (f, s) in seeds.iter().enumerate() {
-                let d = s.at(k);
-                for i in 0..NX {
-                    seed[i][f] = d[i];
-                }
-            }
+            seed_at(k, &mut seed);
             for i in 0..NX {
                 for f in 0..L {
                     lam[i][f] = seed[i][f] + lam[i][f] + a1s[i][f] + half_dt * a2l[i][f];
@@ -1176,8 +1224,8 @@ impl Ocp {
             }
         }
         gt.into_iter()
-            .zip(seeds)
-            .map(|(tau, s)| Gradient { tau, x_r: s.dxr })
+            .zip(dxr)
+            .map(|(tau, &x_r)| Gradient { tau, x_r })
             .collect()
     }
 
@@ -1510,6 +1558,25 @@ mod tests {
                 .map(|k| expect(Some(k)).abs())
                 .fold(expect(None).abs(), f64::max);
             assert!(scale > 0.0);
+            // the seed summed where the sweep reads it is the stored combined seed's sweep, bit
+            // for bit (weights 0 left out as there)
+            let mut w0 = w.clone();
+            w0[2] = 0.0;
+            for w in [&w, &w0] {
+                let stored = ocp.combined_seed(ev, tau, w);
+                let want = ocp
+                    .adjoint_sweep::<1>(&ev.fwd, tau, std::slice::from_ref(&stored))
+                    .pop()
+                    .unwrap();
+                let got = ocp.gradient_of_sum(ev, tau, w);
+                assert_eq!(got.x_r.to_bits(), want.x_r.to_bits());
+                assert!(
+                    got.tau
+                        .iter()
+                        .zip(&want.tau)
+                        .all(|(a, b)| a.to_bits() == b.to_bits())
+                );
+            }
             assert!((sum.x_r - expect(None)).abs() <= 1e-12 * scale);
             for k in 0..tau.len() {
                 assert!(
