@@ -234,23 +234,27 @@ fn pow_ratio(x: f64, p: f64) -> f64 {
     }
 }
 
-/// The ratios |u_k|/m of `u` (and of the release value `ur`) raised to `p` by
-/// [`pow_ratios`]: the last entry is the release's.
-fn ratios_pow(u: &[f64], ur: f64, m: f64, p: f64) -> Vec<f64> {
-    let mut r: Vec<f64> = u
-        .iter()
+/// The ratios |u_k|/m of `u` and of the release value `ur` (the last entry), the bases of the
+/// Lᵖ norms' powers (taken once per norm: its powers and its terms share them).
+fn ratios(u: &[f64], ur: f64, m: f64) -> Vec<f64> {
+    u.iter()
         .chain(std::iter::once(&ur))
         .map(|v| v.abs() / m)
-        .collect();
-    pow_ratios(&mut r, p);
-    r
+        .collect()
+}
+
+/// [`pow_ratio`] of every entry of `r`, side by side (see [`pow_ratios`]).
+fn powers(r: &[f64], p: f64) -> Vec<f64> {
+    let mut y = r.to_vec();
+    pow_ratios(&mut y, p);
+    y
 }
 
 /// [`pow_ratio`] of every entry, in place, side by side: for a whole-number p the squarings and
 /// products of `powi` (compiler-rt's and libgcc's `__powidf2`: y = x if p is odd, else 1; then
 /// for each further bit of p, x ← x·x and, if the bit is set, y ← y·x), in the same order, so
 /// the same numbers bit for bit; one exponent for the whole slice, so the loops vectorise
-/// instead of calling `__powidf2` per point.
+/// (AVX2 where present) instead of calling `__powidf2` per point.
 fn pow_ratios(xs: &mut [f64], p: f64) {
     if !(p.fract() == 0.0 && (0.0..=1024.0).contains(&p)) {
         for x in xs.iter_mut() {
@@ -258,8 +262,14 @@ fn pow_ratios(xs: &mut [f64], p: f64) {
         }
         return;
     }
-    let mut n = p as u32;
+    let n = p as u32;
     let mut base = xs.to_vec();
+    let base = base.as_mut_slice();
+    crate::cpu::wide!(pow_ratios_body(xs: &mut [f64], base: &mut [f64], n: u32) -> ())
+}
+
+#[inline(always)]
+fn pow_ratios_body(xs: &mut [f64], base: &mut [f64], mut n: u32) {
     if n.is_multiple_of(2) {
         xs.fill(1.0);
     }
@@ -269,7 +279,7 @@ fn pow_ratios(xs: &mut [f64], p: f64) {
             *b *= *b;
         }
         if !n.is_multiple_of(2) {
-            for (y, b) in xs.iter_mut().zip(&base) {
+            for (y, b) in xs.iter_mut().zip(base.iter()) {
                 *y *= *b;
             }
         }
@@ -294,11 +304,13 @@ fn time_scaled_norm(u: &[f64], j: usize, beta: f64, dt: f64, p: f64) -> (f64, Ve
     if m == 0.0 || t_r <= 0.0 {
         return (0.0, du, 0.0);
     }
-    // |u/m|^(p−1) once per point; |u/m|^p = |u/m|^(p−1)·|u/m| (one pow per point, not two)
-    let mut pm1 = ratios_pow(&u[..=j], ur, m, p - 1.0);
+    // |u/m|^(p−1) once per point; |u/m|^p = |u/m|^(p−1)·|u/m| (one pow per point, not two,
+    // and the ratio itself taken once)
+    let r = ratios(&u[..=j], ur, m);
+    let mut pm1 = powers(&r, p - 1.0);
     let pm1_r = pm1.pop().expect("the release's ratio");
-    let a = |k: usize| pm1[k] * (u[k].abs() / m);
-    let a_r = pm1_r * (ur.abs() / m);
+    let a = |k: usize| pm1[k] * r[k];
+    let a_r = pm1_r * r[j + 1];
     let mut s = 0.0;
     for k in 0..=j {
         s += w[k] * a(k);
@@ -325,7 +337,8 @@ fn sum_norm(u: &[f64], j: usize, beta: f64, p: f64, want_grad: bool) -> (f64, Ve
     if m == 0.0 {
         return (0.0, du, 0.0);
     }
-    let mut a = ratios_pow(&u[..=j], ur, m, p);
+    let r = ratios(&u[..=j], ur, m);
+    let mut a = powers(&r, p);
     let a_r = a.pop().expect("the release's ratio");
     let s: f64 = a.iter().sum::<f64>() + beta * a_r;
     let norm = m * s.powf(1.0 / p);
@@ -335,7 +348,7 @@ fn sum_norm(u: &[f64], j: usize, beta: f64, p: f64, want_grad: bool) -> (f64, Ve
     let c = norm / (m * s);
     // |u/m|^(p−1) by its own powers, not |u/m|^p / |u/m|: the numbers the iteration's paths
     // were measured with (they move with rounding, see README "Known limits")
-    let pm1 = ratios_pow(&u[..=j], ur, m, p - 1.0);
+    let pm1 = powers(&r, p - 1.0);
     for k in 0..=j {
         du[k] = c * (pm1[k] * u[k].signum());
     }
