@@ -234,23 +234,27 @@ fn pow_ratio(x: f64, p: f64) -> f64 {
     }
 }
 
-/// The ratios |u_k|/m of `u` (and of the release value `ur`) raised to `p` by
-/// [`pow_ratios`]: the last entry is the release's.
-fn ratios_pow(u: &[f64], ur: f64, m: f64, p: f64) -> Vec<f64> {
-    let mut r: Vec<f64> = u
-        .iter()
+/// The ratios |u_k|/m of `u` and of the release value `ur` (the last entry), the bases of the
+/// Lᵖ norms' powers (taken once per norm: its powers and its terms share them).
+fn ratios(u: &[f64], ur: f64, m: f64) -> Vec<f64> {
+    u.iter()
         .chain(std::iter::once(&ur))
         .map(|v| v.abs() / m)
-        .collect();
-    pow_ratios(&mut r, p);
-    r
+        .collect()
+}
+
+/// [`pow_ratio`] of every entry of `r`, side by side (see [`pow_ratios`]).
+fn powers(r: &[f64], p: f64) -> Vec<f64> {
+    let mut y = r.to_vec();
+    pow_ratios(&mut y, p);
+    y
 }
 
 /// [`pow_ratio`] of every entry, in place, side by side: for a whole-number p the squarings and
 /// products of `powi` (compiler-rt's and libgcc's `__powidf2`: y = x if p is odd, else 1; then
 /// for each further bit of p, x ← x·x and, if the bit is set, y ← y·x), in the same order, so
 /// the same numbers bit for bit; one exponent for the whole slice, so the loops vectorise
-/// instead of calling `__powidf2` per point.
+/// (AVX2 where present) instead of calling `__powidf2` per point.
 fn pow_ratios(xs: &mut [f64], p: f64) {
     if !(p.fract() == 0.0 && (0.0..=1024.0).contains(&p)) {
         for x in xs.iter_mut() {
@@ -258,8 +262,14 @@ fn pow_ratios(xs: &mut [f64], p: f64) {
         }
         return;
     }
-    let mut n = p as u32;
+    let n = p as u32;
     let mut base = xs.to_vec();
+    let base = base.as_mut_slice();
+    crate::cpu::wide!(pow_ratios_body(xs: &mut [f64], base: &mut [f64], n: u32) -> ())
+}
+
+#[inline(always)]
+fn pow_ratios_body(xs: &mut [f64], base: &mut [f64], mut n: u32) {
     if n.is_multiple_of(2) {
         xs.fill(1.0);
     }
@@ -269,7 +279,7 @@ fn pow_ratios(xs: &mut [f64], p: f64) {
             *b *= *b;
         }
         if !n.is_multiple_of(2) {
-            for (y, b) in xs.iter_mut().zip(&base) {
+            for (y, b) in xs.iter_mut().zip(base.iter()) {
                 *y *= *b;
             }
         }
@@ -294,11 +304,13 @@ fn time_scaled_norm(u: &[f64], j: usize, beta: f64, dt: f64, p: f64) -> (f64, Ve
     if m == 0.0 || t_r <= 0.0 {
         return (0.0, du, 0.0);
     }
-    // |u/m|^(p−1) once per point; |u/m|^p = |u/m|^(p−1)·|u/m| (one pow per point, not two)
-    let mut pm1 = ratios_pow(&u[..=j], ur, m, p - 1.0);
+    // |u/m|^(p−1) once per point; |u/m|^p = |u/m|^(p−1)·|u/m| (one pow per point, not two,
+    // and the ratio itself taken once)
+    let r = ratios(&u[..=j], ur, m);
+    let mut pm1 = powers(&r, p - 1.0);
     let pm1_r = pm1.pop().expect("the release's ratio");
-    let a = |k: usize| pm1[k] * (u[k].abs() / m);
-    let a_r = pm1_r * (ur.abs() / m);
+    let a = |k: usize| pm1[k] * r[k];
+    let a_r = pm1_r * r[j + 1];
     let mut s = 0.0;
     for k in 0..=j {
         s += w[k] * a(k);
@@ -325,7 +337,8 @@ fn sum_norm(u: &[f64], j: usize, beta: f64, p: f64, want_grad: bool) -> (f64, Ve
     if m == 0.0 {
         return (0.0, du, 0.0);
     }
-    let mut a = ratios_pow(&u[..=j], ur, m, p);
+    let r = ratios(&u[..=j], ur, m);
+    let mut a = powers(&r, p);
     let a_r = a.pop().expect("the release's ratio");
     let s: f64 = a.iter().sum::<f64>() + beta * a_r;
     let norm = m * s.powf(1.0 / p);
@@ -335,7 +348,7 @@ fn sum_norm(u: &[f64], j: usize, beta: f64, p: f64, want_grad: bool) -> (f64, Ve
     let c = norm / (m * s);
     // |u/m|^(p−1) by its own powers, not |u/m|^p / |u/m|: the numbers the iteration's paths
     // were measured with (they move with rounding, see README "Known limits")
-    let pm1 = ratios_pow(&u[..=j], ur, m, p - 1.0);
+    let pm1 = powers(&r, p - 1.0);
     for k in 0..=j {
         du[k] = c * (pm1[k] * u[k].signum());
     }
@@ -1030,10 +1043,45 @@ impl Ocp {
     /// as a Hessian–vector product needs it, at the cost of one lane instead of
     /// [`ADJOINT_LANES`]; the same gradient as Σ_f w_f [`Ocp::gradients`]`[f]` up to rounding.
     pub fn gradient_of_sum(&self, ev: &Eval, tau: &[f64], w: &[f64]) -> Gradient {
-        let sum = self.combined_seed(ev, tau, w);
-        self.adjoint_sweep::<1>(&ev.fwd, tau, std::slice::from_ref(&sum))
-            .pop()
-            .expect("one lane")
+        assert!(
+            ev.has_seeds,
+            "gradients of an Eval without seeds (see Ocp::with_seeds)"
+        );
+        assert_eq!(w.len(), ev.seeds.len(), "one weight per functional");
+        // the combined seed of `combined_seed`, summed where the sweep reads it instead of
+        // stored first: per entry 0 + Σ_f w_f ∂F_f in the order of the functionals, over those
+        // with w_f ≠ 0 that store the entry (the same numbers)
+        let active: Vec<(&Seed, f64)> = ev
+            .seeds
+            .iter()
+            .zip(w)
+            .filter(|(_, wf)| **wf != 0.0)
+            .map(|(s, &wf)| (s, wf))
+            .collect();
+        let mut gt = vec![0.0; tau.len()];
+        let mut dxr = 0.0;
+        for &(s, wf) in &active {
+            for (a, b) in gt.iter_mut().zip(&s.dtau) {
+                *a += wf * b;
+            }
+            dxr += wf * s.dxr;
+        }
+        self.sweep::<1>(&ev.fwd, tau, vec![gt], &[dxr], |k, seed| {
+            let mut d = [0.0; NX];
+            for &(s, wf) in &active {
+                if k >= s.lo {
+                    let b = &s.dth[k - s.lo];
+                    for i in 0..NX {
+                        d[i] += wf * b[i];
+                    }
+                }
+            }
+            for i in 0..NX {
+                seed[i][0] = d[i];
+            }
+        })
+        .pop()
+        .expect("one lane")
     }
 
     /// Exact mode: the gradient of Σ_i z_i c_i over the pointwise constraints of
@@ -1114,21 +1162,39 @@ impl Ocp {
         tau: &[f64],
         seeds: &[Seed],
     ) -> Vec<Gradient> {
-        let w = seeds.len();
-        assert!(w <= L);
+        assert!(seeds.len() <= L);
+        let gt: Vec<Vec<f64>> = seeds.iter().map(|s| s.dtau_full(tau.len())).collect();
+        let dxr: Vec<f64> = seeds.iter().map(|s| s.dxr).collect();
+        self.sweep::<L>(fwd, tau, gt, &dxr, |k, seed| {
+            for (f, s) in seeds.iter().enumerate() {
+                let d = s.at(k);
+                for i in 0..NX {
+                    seed[i][f] = d[i];
+                }
+            }
+        })
+    }
+
+    /// The sweep of [`Ocp::adjoint_sweep`] for `gt.len()` ≤ `L` lanes: `gt` the direct ∂F/∂τ
+    /// (the gradients are added to it), `dxr` the ∂F/∂x_r, and `seed_at(k, s)` writing
+    /// ∂F/∂Θ_k of each lane into `s[i][f]` (zeros on entry).
+    fn sweep<const L: usize>(
+        &self,
+        fwd: &Forward,
+        tau: &[f64],
+        mut gt: Vec<Vec<f64>>,
+        dxr: &[f64],
+        seed_at: impl Fn(usize, &mut [[f64; L]; NX]),
+    ) -> Vec<Gradient> {
+        assert!(gt.len() <= L && dxr.len() == gt.len());
         let last = fwd.states.len() - 1;
-        let mut gt: Vec<Vec<f64>> = seeds.iter().map(|s| s.dtau_full(tau.len())).collect();
         let b = self.model.rhs_tau();
         let dt = self.dt;
         let half_dt = 0.5 * dt;
         let half_dt2 = 0.5 * dt * dt;
         // λ of the lanes, lam[i][f]
         let mut lam = [[0.0; L]; NX];
-        for (f, s) in seeds.iter().enumerate() {
-            for i in 0..NX {
-                lam[i][f] = s.at(last)[i];
-            }
-        }
+        seed_at(last, &mut lam);
         for k in (0..last).rev() {
             // the forward pass's trigonometry (bit-identical to recomputing it)
             let a1 = self
@@ -1163,12 +1229,7 @@ impl Ocp {
             }
             let a1s = jac_t_lanes(&a1, &sa);
             let mut seed = [[0.0; L]; NX];
-            for (f, s) in seeds.iter().enumerate() {
-                let d = s.at(k);
-                for i in 0..NX {
-                    seed[i][f] = d[i];
-                }
-            }
+            seed_at(k, &mut seed);
             for i in 0..NX {
                 for f in 0..L {
                     lam[i][f] = seed[i][f] + lam[i][f] + a1s[i][f] + half_dt * a2l[i][f];
@@ -1176,8 +1237,8 @@ impl Ocp {
             }
         }
         gt.into_iter()
-            .zip(seeds)
-            .map(|(tau, s)| Gradient { tau, x_r: s.dxr })
+            .zip(dxr)
+            .map(|(tau, &x_r)| Gradient { tau, x_r })
             .collect()
     }
 
@@ -1510,6 +1571,25 @@ mod tests {
                 .map(|k| expect(Some(k)).abs())
                 .fold(expect(None).abs(), f64::max);
             assert!(scale > 0.0);
+            // the seed summed where the sweep reads it is the stored combined seed's sweep, bit
+            // for bit (weights 0 left out as there)
+            let mut w0 = w.clone();
+            w0[2] = 0.0;
+            for w in [&w, &w0] {
+                let stored = ocp.combined_seed(ev, tau, w);
+                let want = ocp
+                    .adjoint_sweep::<1>(&ev.fwd, tau, std::slice::from_ref(&stored))
+                    .pop()
+                    .unwrap();
+                let got = ocp.gradient_of_sum(ev, tau, w);
+                assert_eq!(got.x_r.to_bits(), want.x_r.to_bits());
+                assert!(
+                    got.tau
+                        .iter()
+                        .zip(&want.tau)
+                        .all(|(a, b)| a.to_bits() == b.to_bits())
+                );
+            }
             assert!((sum.x_r - expect(None)).abs() <= 1e-12 * scale);
             for k in 0..tau.len() {
                 assert!(
