@@ -12,7 +12,8 @@
 //! `examples/pitch_robustness.rs` (rows below issue 13's floor or unconverged): as shipped 1 of
 //! 7 unperturbed and 32 of 91 over 13 chains (δ 1e-12…3e-6); stopping CG when its iterate
 //! leaves the fraction-to-the-boundary region (at α < 1, 0.5, 0.2: 3–7 of 7 per chain, 3
-//! chains, iterations ×2–4); CG tolerance 0.3 (4–6 of 7); Morales–Nocedal automatic
+//! chains, iterations ×2–4); CG tolerance 0.3 (4–6 of 7); a CG cap of 40 (32 of 91, 13 %
+//! more iterations of more products each) or 12 (45 of 91); Morales–Nocedal automatic
 //! preconditioning, the CG pairs (p, ∇²L p) added to the L-BFGS memory (2 per step: 3–6 of 7;
 //! 4: 7 of 7, row 1 unconverged); the torques after the release left out of the CG system (41
 //! of 91, 5 % more iterations); μ updates θ_μ = 1.2, or μ/10 without the power, μ0 = 0.01 (0–5 of 7).
