@@ -296,13 +296,14 @@ pub(crate) fn parse_number(col: usize, w: &str, what: &str) -> Result<f64, Parse
     }
 }
 
-/// A count from `lo` to `hi`; the error names the range (`swing -1` and `swing 2.5` are read
-/// as what they are, not only as "not a whole number").
+/// A count from `lo` to `hi`: the error names the range (`swing -1` and `swing 2.5` are read
+/// as what they are, not only as "not a whole number"), short enough for the console's
+/// 80-column message line. `what` reads after the range: `swings`, `iterations`.
 fn parse_count(col: usize, w: &str, what: &str, lo: usize, hi: usize) -> Result<usize, ParseError> {
     w.parse::<usize>().map_err(|_| ParseError {
         column: col,
         expected: format!(
-            "expected {what} (a whole number from {lo} to {hi}), found `{}`",
+            "expected {lo} to {hi} {what} (a whole number), found `{}`",
             show(w)
         ),
     })
@@ -377,7 +378,7 @@ impl Command {
             "swing" => {
                 let n = match ws.get(1) {
                     Some(&(c, w)) => {
-                        let n = parse_count(c, w, "a number of swings", 1, MAX_SWINGS_PER_COMMAND)?;
+                        let n = parse_count(c, w, "swings", 1, MAX_SWINGS_PER_COMMAND)?;
                         if n == 0 {
                             return Err(ParseError {
                                 column: c,
@@ -406,7 +407,7 @@ impl Command {
                 for &(c, w) in &ws[1..] {
                     if let Some(v) = w.strip_prefix("max=") {
                         let (lo, hi) = count_bounds(Param::MaxSwings.range());
-                        let m = parse_count(c + 4, v, "a swing budget after max=", lo, hi)?;
+                        let m = parse_count(c + 4, v, "swings after max=", lo, hi)?;
                         in_range(c + 4, m as f64, v, "max", Param::MaxSwings.range())?;
                         max = Some(m);
                     } else if let Some(v) = w.strip_prefix("tol=") {
@@ -470,7 +471,7 @@ impl Command {
                 } else if let Some(p) = Param::from_name(name) {
                     let value = if p == Param::MaxSwings {
                         let (lo, hi) = count_bounds(p.range());
-                        parse_count(vc, v, "a swing budget", lo, hi)? as f64
+                        parse_count(vc, v, "swings for `max`", lo, hi)? as f64
                     } else {
                         parse_number(vc, v, &format!("a number for `{name}`"))?
                     };
@@ -493,8 +494,7 @@ impl Command {
             "step" => {
                 let n = match ws.get(1) {
                     Some(&(c, w)) => {
-                        let n =
-                            parse_count(c, w, "a number of iterations", 1, MAX_STEPS_PER_COMMAND)?;
+                        let n = parse_count(c, w, "iterations", 1, MAX_STEPS_PER_COMMAND)?;
                         if n == 0 {
                             return Err(ParseError {
                                 column: c,
@@ -676,7 +676,7 @@ mod tests {
     fn errors_name_the_column() {
         let e = Command::parse("swing three").unwrap_err();
         assert_eq!(e.column, 7);
-        assert!(e.expected.contains("a number of swings"), "{}", e.expected);
+        assert!(e.expected.contains("1 to 10000 swings"), "{}", e.expected);
         let e = Command::parse("  jump 3").unwrap_err();
         assert_eq!(e.column, 3);
         assert!(e.expected.starts_with("unknown command `jump`"));
@@ -719,26 +719,22 @@ mod tests {
         let e = Command::parse("swing -1").unwrap_err();
         assert_eq!(
             (e.column, e.expected.as_str()),
-            (
-                7,
-                "expected a number of swings (a whole number from 1 to 10000), found `-1`"
-            )
+            (7, "expected 1 to 10000 swings (a whole number), found `-1`")
         );
         let e = Command::parse("auto max=-3").unwrap_err();
         assert_eq!(
             e.expected,
-            "expected a swing budget after max= (a whole number from 3 to 10000), found `-3`"
+            "expected 3 to 10000 swings after max= (a whole number), found `-3`"
         );
         let e = Command::parse("set max 2.5").unwrap_err();
         assert_eq!(
             e.expected,
-            "expected a swing budget (a whole number from 3 to 10000), found `2.5`"
+            "expected 3 to 10000 swings for `max` (a whole number), found `2.5`"
         );
         let e = Command::parse("step -2").unwrap_err();
-        assert!(
-            e.expected.contains("from 1 to 10000), found `-2`"),
-            "{}",
-            e.expected
+        assert_eq!(
+            e.expected,
+            "expected 1 to 10000 iterations (a whole number), found `-2`"
         );
     }
 }

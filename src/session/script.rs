@@ -558,7 +558,7 @@ mod tests {
         let e = parse("s.swl", "seed 1\n  swing x\n").unwrap_err();
         assert_eq!(
             e.to_string(),
-            "s.swl:2:9: expected a number of swings (a whole number from 1 to 10000), found `x`"
+            "s.swl:2:9: expected 1 to 10000 swings (a whole number), found `x`"
         );
         let e = parse("s.swl", "expect sweetspot 1\n").unwrap_err();
         assert_eq!((e.line, e.column), (1, 8));
