@@ -30,7 +30,12 @@
 //!   (`examples/pitch_robustness.rs` scales the warm starts' torque increments by 1 + δ sin k):
 //!   a row that ends unconverged or shorter than its start is solved once more from that start
 //!   with a small μ0 ([`continuation_row`]), a row still shorter returns its start, and the
-//!   chain goes on from the best row so far ([`advance_chain`]).
+//!   chain goes on from the best row so far ([`advance_chain`]);
+//! - a continuation row's first run starts at IPOPT's μ0 = 0.1 although its start is an
+//!   optimum: the barrier pushes the warm start back into the interior, and that is what finds
+//!   the farther families. Measured on 13 perturbed chains (rows unconverged or below issue
+//!   13's floor, of 91; 32 as shipped): μ0 = 1e-3 for the first run 52 (every Q_max 7 row in
+//!   the 27.9 m family), 1e-2 49, 0.3 29 but 50 % more iterations, 1.0 44 (2026-12-24).
 
 #![allow(clippy::needless_range_loop)] // index loops mirror the equations
 
