@@ -386,6 +386,7 @@ pub(super) fn factor_dense(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::pitch::solver::lbfgs::synthetic_pair;
 
     /// The structured (tridiagonal + Woodbury) exact-mode factor solves the same system as the
     /// dense assembly when no row is dropped, on a problem with every kind of row: grid rows
@@ -398,12 +399,7 @@ mod tests {
         let f = |i: usize, a: f64| ((i as f64) * a).sin();
         let mut lb = Lbfgs::new(4, 0.7);
         for p in 0..4 {
-            let s: Vec<f64> = (0..n1)
-                .map(|i| f(i + 3 * p, 0.31 + 0.1 * p as f64))
-                .collect();
-            let y: Vec<f64> = (0..n1)
-                .map(|i| 1.5 * s[i] + 0.2 * f(i, 0.77 + p as f64))
-                .collect();
+            let (s, y) = synthetic_pair(n1, p, f);
             lb.update(s, y);
         }
         assert!(lb.compact().2.is_some());

@@ -195,6 +195,23 @@ impl Lbfgs {
     }
 }
 
+/// A secant pair (s, y) of length `n1` made of the test function `f`, the `p`-th of a series
+/// (unit tests of the memory and of the factors built on it).
+#[cfg(test)]
+pub(super) fn synthetic_pair(
+    n1: usize,
+    p: usize,
+    f: impl Fn(usize, f64) -> f64,
+) -> (Vec<f64>, Vec<f64>) {
+    let s: Vec<f64> = (0..n1)
+        .map(|i| f(i + 3 * p, 0.31 + 0.1 * p as f64))
+        .collect();
+    let y: Vec<f64> = (0..n1)
+        .map(|i| 1.5 * s[i] + 0.2 * f(i, 0.77 + p as f64))
+        .collect();
+    (s, y)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -207,12 +224,7 @@ mod tests {
         let f = |i: usize, a: f64| ((i as f64) * a).sin() * 1e2f64.powf(((i * 7) % 5) as f64 - 2.0);
         let mut lb = Lbfgs::new(12, 0.7);
         for p in 0..14 {
-            let s: Vec<f64> = (0..n1)
-                .map(|i| f(i + 3 * p, 0.31 + 0.1 * p as f64))
-                .collect();
-            let y: Vec<f64> = (0..n1)
-                .map(|i| 1.5 * s[i] + 0.2 * f(i, 0.77 + p as f64))
-                .collect();
+            let (s, y) = synthetic_pair(n1, p, f);
             lb.update(s, y);
             let m = lb.s.len();
             let (w, mid) = lb.compact_build();
