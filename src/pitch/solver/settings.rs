@@ -6,12 +6,12 @@ use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 /// Wall-clock budget of `pitch solve` unless `--max-seconds` says otherwise, s (issue 12: no
-/// input makes a command run for minutes). A cold solve of a Table 2 row takes 1–11 s, an
-/// exact one 5–30 s, on one core of a 2 GHz machine: the budget stops only a run that has
-/// gone wrong, or a machine several times slower.
+/// input makes a command run for minutes). A cold solve of a Table 2 row takes 0.4–2 s, an
+/// exact one 1–4 s, on the 2-core machine of the README's figures (up to 3× more in its slow
+/// hours): the budget stops only a run that has gone wrong, or a machine much slower.
 pub const DEFAULT_SOLVE_BUDGET_S: f64 = 60.0;
 /// Wall-clock budget of `pitch table` unless `--max-seconds` says otherwise, s: the exact table
-/// takes about two minutes on two cores of a 2 GHz machine (its truncated-Newton steps).
+/// takes 15–45 s on the two cores of the README's machine (its truncated-Newton steps).
 pub const DEFAULT_TABLE_BUDGET_S: f64 = 300.0;
 
 /// Two threads where the machine has them: the solver's independent runs come in pairs (the
