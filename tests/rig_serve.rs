@@ -707,3 +707,45 @@ fn the_python_example_rig_refuses_an_empty_token_file_as_rig_serve_does() {
         }
     }
 }
+
+/// `rig disarm` and `rig arm` in a script wait for the rig's `disarmed` / `armed`: the next line
+/// runs on the state the command asked for (the late `disarmed` was taken for the rig disarming
+/// itself during the next swing, which failed with "the rig disarmed"), and a swing while
+/// disarmed says what to do.
+#[test]
+fn a_script_waits_for_the_rigs_answer_to_disarm_and_arm() {
+    let rig = Rig::serve("bats/wood-rod", &["--speed", "1000"]);
+    let o = run(
+        &format!(
+            "profile bats/wood-rod\nrig connect {}\nswing 1\nrig disarm\nrig arm\nswing 1\n",
+            rig.addr
+        ),
+        &["--no-record"],
+    );
+    let out = text(&o);
+    assert_eq!(o.status.code(), Some(0), "{out}");
+    assert_eq!(out.matches("\nswing  ").count(), 2, "{out}");
+    let at = |s: &str| out.find(s).unwrap_or_else(|| panic!("no `{s}` in {out}"));
+    assert!(at("`sim wood-rod` disarmed") < at("> rig arm"), "{out}");
+    assert!(
+        at("> rig arm") < out.rfind("`sim wood-rod` armed").unwrap(),
+        "{out}"
+    );
+    assert!(
+        out.rfind("`sim wood-rod` armed").unwrap() < out.rfind("> swing 1").unwrap(),
+        "{out}"
+    );
+    let o = run(
+        &format!(
+            "profile bats/wood-rod\nrig connect {}\nrig disarm\nswing 1\n",
+            rig.addr
+        ),
+        &["--no-record"],
+    );
+    let out = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{out}");
+    assert!(
+        out.contains("s.swl:4:1: rig `sim wood-rod` is disarmed: `rig arm` first"),
+        "{out}"
+    );
+}

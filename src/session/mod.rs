@@ -398,7 +398,16 @@ impl Engine {
     pub fn busy(&self) -> bool {
         self.job.is_some()
             || self.pitcher.as_ref().is_some_and(|p| p.solving)
-            || matches!(self.rig.status, RigStatus::Connecting | RigStatus::Arming)
+            || self.awaiting_rig_reply()
+    }
+
+    /// Waiting for the rig's `hello`, `armed` or `disarmed` (a script's next line waits too:
+    /// `rig disarm` then `rig arm` must not race the replies).
+    fn awaiting_rig_reply(&self) -> bool {
+        matches!(
+            self.rig.status,
+            RigStatus::Connecting | RigStatus::Arming | RigStatus::Disarming
+        )
     }
 
     /// `what k of N` of the running batch, for progress displays.
@@ -678,13 +687,28 @@ impl Engine {
             RigCommand::Arm | RigCommand::Disarm => {
                 let arm = matches!(r, RigCommand::Arm);
                 match self.link.as_mut() {
-                    Some(l) if self.rig.hello.is_some() => l
-                        .send(if arm {
+                    Some(l) if self.rig.hello.is_some() => {
+                        l.send(if arm {
                             ToRig::Arm(protocol::Empty {})
                         } else {
                             ToRig::Disarm(protocol::Empty {})
                         })
-                        .map_err(EngineError),
+                        .map_err(EngineError)?;
+                        // busy until the rig answers `armed` / `disarmed` (or the link's
+                        // ARM_TIMEOUT_S ends it as lost): a script's next line waits for it
+                        let name = self.rig.name().to_string();
+                        if arm && self.pending.is_some() {
+                            // a moving rig is armed: the header keeps `moving`
+                        } else if arm {
+                            self.set_rig_status(RigStatus::Arming, format!("arming `{name}`"));
+                        } else {
+                            self.set_rig_status(
+                                RigStatus::Disarming,
+                                format!("disarming `{name}`"),
+                            );
+                        }
+                        Ok(())
+                    }
                     _ => err(format!(
                         "rig {}: there is no connected rig ({})",
                         if arm { "arm" } else { "disarm" },
@@ -1092,8 +1116,9 @@ impl Engine {
                 }
             }
             RigEvent::Lost(why) => {
-                // a connection that never got ready fails its `rig connect` (scripts stop there)
-                if matches!(self.rig.status, RigStatus::Connecting | RigStatus::Arming) {
+                // a connection that never got ready fails its `rig connect`, an unanswered
+                // `rig arm` / `rig disarm` its command (scripts stop there)
+                if self.awaiting_rig_reply() {
                     self.outcome = Some(EngineError(format!("rig lost: {why}")));
                 }
                 self.link = None;
@@ -1244,9 +1269,9 @@ impl Engine {
             }
             FromRig::Error(e) => {
                 let text = format!(
-                    "rig `{}` reports {:?}: {}",
+                    "rig `{}` reports `{}`: {}",
                     self.rig.name(),
-                    e.code,
+                    e.code.name(),
                     protocol::abbreviate(&e.text, 300)
                 );
                 self.notice("warning", text);

@@ -23,8 +23,10 @@ pub enum RigStatus {
     None,
     /// Connecting, waiting for the rig's `hello`.
     Connecting,
-    /// Greeted, waiting for `armed`.
+    /// Greeted, waiting for `armed` (after the hello, or a `rig arm`).
     Arming,
+    /// Waiting for `disarmed` after a `rig disarm`.
+    Disarming,
     /// Greeted, disarmed.
     Disarmed,
     /// Ready to move.
@@ -41,6 +43,7 @@ impl RigStatus {
             RigStatus::None => "no rig",
             RigStatus::Connecting => "connecting",
             RigStatus::Arming => "arming",
+            RigStatus::Disarming => "disarming",
             RigStatus::Disarmed => "disarmed",
             RigStatus::Armed => "armed",
             RigStatus::Moving => "moving",

@@ -56,7 +56,9 @@ pub fn rig_text(app: &App) -> (String, Role) {
         RigStatus::Armed if r.simulated => (String::new(), Role::Accent),
         RigStatus::None if r.simulated => ("(no profile)".to_string(), Role::Dim),
         RigStatus::None if name == "none" => (String::new(), Role::Warn),
-        s @ (RigStatus::Connecting | RigStatus::Arming) => (s.label().to_string(), Role::Warn),
+        s @ (RigStatus::Connecting | RigStatus::Arming | RigStatus::Disarming) => {
+            (s.label().to_string(), Role::Warn)
+        }
         s => (s.label().to_string(), Role::Accent),
     };
     let text = if state.is_empty() {
