@@ -17,16 +17,22 @@ use ratatui::layout::Rect;
 use ratatui::text::{Line, Span};
 use ratatui::widgets::Paragraph;
 
-/// The persistent line of a lost rig.
+/// The persistent line of a lost rig: what to do first (it must fit 80 columns with its
+/// marker), then why (the header names the rig; the log has the loss in full).
 pub fn lost_text(app: &App) -> Option<String> {
     match &app.rig.status {
         RigStatus::Lost(why) => Some(format!(
-            "rig `{}` lost: {why}. The session is paused, every completed hit is kept. \
-             Reconnect: `:rig connect ADDRESS` (or `:rig sim` for the simulated rig)",
-            app.rig.name
+            "rig lost: `:rig connect ADDR` or `:rig sim`; {why}. The session is paused; every \
+             completed hit and throw is kept"
         )),
         _ => None,
     }
+}
+
+/// Is this message one of the notices of the rig's loss? While the rig is lost the line says
+/// how to go on instead (the notices are in the log).
+fn about_the_loss(text: &str) -> bool {
+    text.starts_with("rig lost") || text.starts_with("rig: lost") || text.contains(": rig lost")
 }
 
 /// Whether the message line is shown.
@@ -135,15 +141,23 @@ pub fn render_message(frame: &mut Frame, area: Rect, app: &App) {
     if area.height == 0 {
         return;
     }
+    if let Some(line) = message_for(app, area.width as usize) {
+        frame.render_widget(Paragraph::new(line), area);
+    }
+}
+
+/// The message line of a width: the newest message, or while the rig is lost its line.
+fn message_for(app: &App, w: usize) -> Option<Line<'static>> {
     let t = &app.theme;
-    let w = area.width as usize;
     let more = app.log.unseen().saturating_sub(1);
-    let line = match (&app.message, lost_text(app)) {
+    Some(match (&app.message, lost_text(app)) {
+        (Some((_, text)), Some(lost)) if about_the_loss(text) => {
+            message_line(Level::Error, &lost, more, w, t)
+        }
         (Some((level, text)), _) => message_line(*level, text, more, w, t),
         (None, Some(lost)) => message_line(Level::Error, &lost, 0, w, t),
-        (None, None) => return,
-    };
-    frame.render_widget(Paragraph::new(line), area);
+        (None, None) => return None,
+    })
 }
 
 /// A key label as the theme draws it (`Up/Down` as arrows where the terminal has them).
@@ -200,6 +214,34 @@ pub fn render_hints(frame: &mut Frame, area: Rect, app: &App) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A lost rig's line says how to go on within 80 columns, in place of the loss's notice;
+    /// another message (a typo at the `:` line) is shown as it is.
+    #[test]
+    fn a_lost_rig_says_how_to_go_on_at_80_columns() {
+        let mut app = App::new(Theme::monochrome());
+        let why = "rig `sim wood-rod` closed the connection (end of stream)";
+        app.rig.status = RigStatus::Lost(why.into());
+        app.message = Some((
+            Level::Error,
+            format!(
+                "rig lost: {why}. The session is paused; 2 completed hit(s) kept. Reconnect \
+                 with `rig connect ADDRESS`, or `rig sim`"
+            ),
+        ));
+        let l = message_for(&app, 80).unwrap().to_string();
+        assert!(
+            l.starts_with("error: rig lost: `:rig connect ADDR` or `:rig sim`; "),
+            "{l}"
+        );
+        assert!(l.chars().count() <= 80, "{l}");
+        app.message = Some((Level::Error, "unknown command `foo`".into()));
+        let l = message_for(&app, 80).unwrap().to_string();
+        assert_eq!(l, "error: unknown command `foo`");
+        app.message = None;
+        let l = message_for(&app, 80).unwrap().to_string();
+        assert!(l.contains("`:rig sim`"), "{l}");
+    }
 
     #[test]
     fn a_command_line_error_shows_no_place() {
