@@ -351,3 +351,67 @@ fn sensor_settings_belong_to_the_rig() {
     e.wait().unwrap();
     assert_eq!(e.hitter().unwrap().hits[0].rate_hz, 4000.0);
 }
+
+/// A motion that ends without a result keeps what the rig streamed of it: the halt carries the
+/// frames (the recording writes them to `/rig/samples`), and the halt sits after them on the
+/// rig's clock, not at the motion's start.
+#[test]
+fn a_lost_motion_keeps_its_streamed_samples_on_the_rigs_clock() {
+    use std::collections::BTreeMap;
+    use swinglab::rig::protocol::SamplesChunk;
+    use swinglab::session::encode::encode;
+    let (mut e, rig, log) = connected();
+    e.handle(&Command::Swing(2)).unwrap();
+    play_swing(&mut e, &rig, 100.0);
+    let ToRig::Swing(s) = rig.next(&mut e) else {
+        panic!("expected the second swing")
+    };
+    rig.say(FromRig::Accepted(Accepted {
+        id: s.id,
+        time_s: 101.0,
+        duration_s: 1.0,
+    }));
+    let chunk = |t0_s: f64| {
+        let mut channels = BTreeMap::new();
+        channels.insert("torque_nm".to_string(), vec![0.5; 250]);
+        channels.insert("angle_rad".to_string(), vec![0.01; 250]);
+        SamplesChunk {
+            id: s.id,
+            t0_s,
+            rate_hz: 5000.0,
+            channels,
+        }
+    };
+    rig.say(FromRig::Samples(chunk(101.40)));
+    rig.say(FromRig::Samples(chunk(101.45)));
+    (rig.sink)(RigEvent::Lost("connection reset by peer".into()));
+    assert!(e.wait().is_err());
+    let log = log.lock().unwrap();
+    let halt = log
+        .iter()
+        .find(|ev| matches!(ev.kind, EventKind::MotionHalted { .. }))
+        .expect("a halt");
+    let EventKind::MotionHalted { samples, .. } = &halt.kind else {
+        unreachable!()
+    };
+    assert_eq!(samples.len(), 2);
+    // the swing was accepted at 101 s on the rig's clock = 1 s into this session's axis
+    let accepted_ns = log
+        .iter()
+        .filter(|ev| matches!(ev.kind, EventKind::MotionStarted { .. }))
+        .last()
+        .unwrap()
+        .t_ns;
+    assert_eq!(samples[0].0, accepted_ns + 400_000_000);
+    assert_eq!(samples[1].0, accepted_ns + 450_000_000);
+    // the halt is at the end of the last frame (249 samples after 101.45 s), not at the start
+    assert_eq!(halt.t_ns, accepted_ns + 450_000_000 + 49_800_000);
+    let out = encode(halt);
+    let frames: Vec<u64> = out
+        .iter()
+        .filter(|m| m.topic == "/rig/samples")
+        .map(|m| m.log_time_ns)
+        .collect();
+    assert_eq!(frames, [samples[0].0, samples[1].0]);
+    assert!(out.iter().any(|m| m.topic == "/event"));
+}

@@ -1047,8 +1047,9 @@ pub const TOPICS: &[Topic] = &[
     Topic {
         name: "/rig/samples",
         schema: "swinglab.rig.samples",
-        doc: "The `samples` preview frames the rig streamed during a motion, as received; log \
-              time = their first sample's session time.",
+        doc: "The `samples` preview frames the rig streamed during a motion, as received (also \
+              of a motion lost or stopped before its result); log time = their first sample's \
+              session time.",
         bulky: true,
         per_sample: false,
         fields: &[

@@ -31,7 +31,7 @@
 //! | `Solved`, `Pitched` | `/pitcher/trajectory`, `/pitcher/margins`, `/pitcher/scene`, `/pitcher/arm` (the release pose), `/event` (all at the event: a solution takes no time, so no per-sample messages) |
 //! | `Thrown` | `/pitcher/scene` (the throw's start), `/rig/samples`, `/pitcher/planned`, `/pitcher/measured`, `/pitcher/arm` (their samples; the ball's flight until the landing), `/rig/result` (the end), then `/pitcher/throw`, `/pitcher/throw_signal`, `/event` |
 //! | `MotionStarted` | `/event` (DEBUG) |
-//! | `MotionHalted` | `/event` (WARNING) |
+//! | `MotionHalted` | `/rig/samples` (the frames the rig had streamed for the motion), `/event` (WARNING) |
 //! | `Param`, `Reset`, `Stopped`, `SolveStarted`, `Rig`, `Notice` | `/event` (`Notice`: its level; a lost rig: WARNING) |
 //! | `MotionSamples` | nothing (the preview; its frames are published with the result) |
 //!
@@ -140,8 +140,17 @@ pub fn encode(event: &Event) -> Vec<Outgoing> {
         | EventKind::SolveStarted { .. }
         | EventKind::Rig { .. }
         | EventKind::MotionStarted { .. }
-        | EventKind::MotionHalted { .. }
         | EventKind::Notice { .. } => {}
+        EventKind::MotionHalted { samples, .. } => {
+            // what the rig had streamed of a motion that ended without a result
+            for (t, c) in samples {
+                out.push(
+                    "/rig/samples",
+                    (*t).min(event.t_ns),
+                    frame("samples", c.as_ref()),
+                );
+            }
+        }
         EventKind::MotionSamples(_) => return Vec::new(),
     }
     if !matches!(event.kind, EventKind::Iterate(_)) {

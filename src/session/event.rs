@@ -101,6 +101,10 @@ pub enum EventKind {
         what: &'static str,
         id: u64,
         reason: String,
+        /// The frames of samples the rig had streamed for it, each at its session time (the
+        /// recording keeps them on `/rig/samples`: the last frames before a failure are what a
+        /// reviewer wants to see).
+        samples: Vec<(u64, Arc<SamplesChunk>)>,
     },
     /// Something the user should know; `error` means a command failed.
     Notice { level: String, text: String },
@@ -195,9 +199,12 @@ impl Event {
             } => json!({"what": what, "id": id, "index": index, "total": total,
                         "number": number, "expected_duration_s": expected_duration_s}),
             EventKind::MotionSamples(c) => json!({"id": c.id, "t0_s": c.t0_s}),
-            EventKind::MotionHalted { what, id, reason } => {
-                json!({"what": what, "id": id, "reason": reason})
-            }
+            EventKind::MotionHalted {
+                what,
+                id,
+                reason,
+                samples,
+            } => json!({"what": what, "id": id, "reason": reason, "sample_frames": samples.len()}),
             EventKind::Notice { level, text } => json!({"level": level, "text": text}),
         };
         v["event"] = json!(self.name());

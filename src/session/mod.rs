@@ -1056,14 +1056,34 @@ impl Engine {
         }
     }
 
+    /// A motion that ends without a result: its samples so far go with the event, and the
+    /// clock moves to the last of them (the rig's clock was there at least; the axis stays in
+    /// order). Call it before the rig's clock origin is dropped.
+    fn halt(&mut self, p: Pending, reason: String) {
+        let samples: Vec<(u64, Arc<SamplesChunk>)> = p
+            .samples
+            .iter()
+            .map(|c| (self.map_rig_time(c.t0_s), c.clone()))
+            .collect();
+        if let Some(last) = p.samples.last() {
+            let n = last.channels.values().map(Vec::len).max().unwrap_or(0);
+            let end_s = last.t0_s + n.saturating_sub(1) as f64 / last.rate_hz;
+            if end_s.is_finite() {
+                self.advance_to(end_s);
+            }
+        }
+        self.emit(EventKind::MotionHalted {
+            what: p.what.name(),
+            id: p.id,
+            reason,
+            samples,
+        });
+    }
+
     /// The motion in flight ends without a result (disconnect, switch of rig).
     fn abort_motion(&mut self, why: &str) {
         if let Some(p) = self.pending.take() {
-            self.emit(EventKind::MotionHalted {
-                what: p.what.name(),
-                id: p.id,
-                reason: why.to_string(),
-            });
+            self.halt(p, why.to_string());
         }
         if self.job.is_some() {
             self.end_job(Err(why.to_string()));
@@ -1097,19 +1117,16 @@ impl Engine {
                 let text = format!("rig `{}`: {text}", self.rig.name());
                 match self.pending.as_ref() {
                     Some(p) if id == Some(p.id) => {
-                        let (what, id) = (p.what.name(), p.id);
-                        self.pending = None;
+                        let id = p.id;
                         // a refused `accepted` leaves the rig moving on what it announced (an
                         // hour-long motion): halt it; after a refused `result` nothing moves
                         // and the `stop` only gets its own `stopped`
                         if let Some(l) = self.link.as_mut() {
                             let _ = l.send(ToRig::Stop(protocol::StopCommand { id: Some(id) }));
                         }
-                        self.emit(EventKind::MotionHalted {
-                            what,
-                            id,
-                            reason: text.clone(),
-                        });
+                        if let Some(p) = self.pending.take() {
+                            self.halt(p, text.clone());
+                        }
                         self.end_job(Err(text));
                     }
                     _ => self.notice("warning", text),
@@ -1120,6 +1137,10 @@ impl Engine {
                 // `rig arm` / `rig disarm` its command (scripts stop there)
                 if self.awaiting_rig_reply() {
                     self.outcome = Some(EngineError(format!("rig lost: {why}")));
+                }
+                // the motion's samples so far go with its halt, on the rig's clock
+                if let Some(p) = self.pending.take() {
+                    self.halt(p, format!("rig lost: {why}"));
                 }
                 self.link = None;
                 self.rig.hello = None;
@@ -1135,13 +1156,6 @@ impl Engine {
                         format!("{n} completed hit(s)")
                     }
                 };
-                if let Some(p) = self.pending.take() {
-                    self.emit(EventKind::MotionHalted {
-                        what: p.what.name(),
-                        id: p.id,
-                        reason: format!("rig lost: {why}"),
-                    });
-                }
                 self.set_rig_status(RigStatus::Lost(why.clone()), format!("lost: {why}"));
                 let text = format!(
                     "rig lost: {why}. The session is paused; {kept} kept. \
@@ -1253,17 +1267,13 @@ impl Engine {
                     "refused"
                 };
                 let text = format!(
-                    "rig `{}` {verb} the {what}: {:?}: {}",
+                    "rig `{}` {verb} the {what}: `{}`: {}",
                     self.rig.name(),
-                    e.code,
+                    e.code.name(),
                     protocol::abbreviate(&e.text, 300)
                 );
                 if let Some(p) = p {
-                    self.emit(EventKind::MotionHalted {
-                        what,
-                        id: p.id,
-                        reason: text.clone(),
-                    });
+                    self.halt(p, text.clone());
                 }
                 self.end_job(Err(text));
             }
@@ -1281,15 +1291,12 @@ impl Engine {
                 let p = self.pending.take();
                 let requested = self.job.as_ref().is_some_and(|j| j.stop_requested);
                 if let Some(p) = p {
-                    self.emit(EventKind::MotionHalted {
-                        what: p.what.name(),
-                        id: p.id,
-                        reason: if requested {
-                            "stopped by the operator".into()
-                        } else {
-                            "the rig stopped it".into()
-                        },
-                    });
+                    let reason = if requested {
+                        "stopped by the operator"
+                    } else {
+                        "the rig stopped it"
+                    };
+                    self.halt(p, reason.into());
                 }
                 let done = self.job.as_ref().map_or(0, |j| j.done);
                 if requested {
