@@ -398,8 +398,7 @@ fn a_lost_motion_keeps_its_streamed_samples_on_the_rigs_clock() {
     // the swing was accepted at 101 s on the rig's clock = 1 s into this session's axis
     let accepted_ns = log
         .iter()
-        .filter(|ev| matches!(ev.kind, EventKind::MotionStarted { .. }))
-        .last()
+        .rfind(|ev| matches!(ev.kind, EventKind::MotionStarted { .. }))
         .unwrap()
         .t_ns;
     assert_eq!(samples[0].0, accepted_ns + 400_000_000);
