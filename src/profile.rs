@@ -104,9 +104,9 @@ pub fn bounds_text(min: f64, max: f64, name: &str, unit: &str, why: &str) -> Str
     format!("{} ≤ {name} ≤ {}{unit} ({why})", bound(min), bound(max))
 }
 
-/// A bound for a message, to 12 significant digits: a computed bound (`bat.length_m −
+/// A computed value for a message, to 12 significant digits: a computed bound (`bat.length_m −
 /// range.length_m`) reads 0.6, not 0.6000000000000001.
-fn bound(v: f64) -> String {
+pub fn bound(v: f64) -> String {
     match format!("{v:.11e}").parse::<f64>() {
         Ok(r) if v.is_finite() => number(r),
         _ => number(v),

@@ -377,7 +377,7 @@ fn a_rig_slower_than_the_hello_timeout_is_lost_with_the_reason() {
     let out = text(&o);
     assert!(
         out.contains(&format!(
-            "swinglab: error: --rig {}: rig lost: no `hello` from {} within 5 s",
+            "swinglab: error: --rig {}: could not connect to the rig: no `hello` from {} within 5 s",
             rig.addr, rig.addr
         )),
         "{out}"

@@ -699,7 +699,8 @@ pub fn check_swing(hello: &RigHello, s: &SwingCommand) -> Result<(), String> {
     {
         return Err(format!(
             "impact point p = {} m is outside rig `{}`'s reach [{lo}, {hi}] m",
-            s.impact_p_m, hello.name
+            crate::profile::bound(s.impact_p_m),
+            hello.name
         ));
     }
     if let Some(w) = hello.limits.joint_velocity_rad_s
@@ -707,7 +708,8 @@ pub fn check_swing(hello: &RigHello, s: &SwingCommand) -> Result<(), String> {
     {
         return Err(format!(
             "joint velocity {} rad/s exceeds rig `{}`'s limit {w} rad/s",
-            s.joint_velocity_rad_s, hello.name
+            crate::profile::bound(s.joint_velocity_rad_s),
+            hello.name
         ));
     }
     Ok(())
@@ -736,7 +738,8 @@ pub fn check_throw(hello: &RigHello, t: &ThrowCommand) -> Result<(), String> {
         && duration > d * (1.0 + 1e-12)
     {
         return Err(format!(
-            "torque profile of {duration} s is longer than rig `{}`'s limit {d} s",
+            "torque profile of {} s is longer than rig `{}`'s limit {d} s",
+            crate::profile::bound(duration),
             hello.name
         ));
     }

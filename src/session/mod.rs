@@ -1135,8 +1135,14 @@ impl Engine {
             RigEvent::Lost(why) => {
                 // a connection that never got ready fails its `rig connect`, an unanswered
                 // `rig arm` / `rig disarm` its command (scripts stop there)
+                let never_greeted = self.rig.status == RigStatus::Connecting;
+                let lost = if never_greeted {
+                    format!("could not connect to the rig: {why}")
+                } else {
+                    format!("rig lost: {why}")
+                };
                 if self.awaiting_rig_reply() {
-                    self.outcome = Some(EngineError(format!("rig lost: {why}")));
+                    self.outcome = Some(EngineError(lost.clone()));
                 }
                 // the motion's samples so far go with its halt, on the rig's clock
                 if let Some(p) = self.pending.take() {
@@ -1157,10 +1163,17 @@ impl Engine {
                     }
                 };
                 self.set_rig_status(RigStatus::Lost(why.clone()), format!("lost: {why}"));
-                let text = format!(
-                    "rig lost: {why}. The session is paused; {kept} kept. \
-                     Reconnect with `rig connect ADDRESS`, or `rig sim`"
-                );
+                let text = if never_greeted {
+                    format!(
+                        "{lost}. The session is paused; {kept} kept. Try again with `rig \
+                         connect ADDRESS`, or `rig sim`"
+                    )
+                } else {
+                    format!(
+                        "{lost}. The session is paused; {kept} kept. Reconnect with `rig \
+                         connect ADDRESS`, or `rig sim`"
+                    )
+                };
                 if self.job.is_some() {
                     self.end_job(Err(text));
                 } else {

@@ -32,7 +32,10 @@ pub fn lost_text(app: &App) -> Option<String> {
 /// Is this message one of the notices of the rig's loss? While the rig is lost the line says
 /// how to go on instead (the notices are in the log).
 fn about_the_loss(text: &str) -> bool {
-    text.starts_with("rig lost") || text.starts_with("rig: lost") || text.contains(": rig lost")
+    text.starts_with("rig lost")
+        || text.starts_with("rig: lost")
+        || text.contains(": rig lost")
+        || text.starts_with("could not connect to the rig")
 }
 
 /// Whether the message line is shown.
