@@ -655,7 +655,14 @@ fn run_rig(mut rig: SimRig, rx: Receiver<Job>, sh: Arc<Shared>, faults: Faults, 
         // progress of the running motion in rig time, for the mid-motion faults
         let duration_s = std::cell::Cell::new(f64::INFINITY);
         let elapsed_s = std::cell::Cell::new(0.0);
+        // the code of a motion refused by an `error` frame (for the log line)
+        let refused: std::cell::Cell<Option<&'static str>> = std::cell::Cell::new(None);
         let mut out = |f: FromRig| {
+            if let FromRig::Error(e) = &f
+                && is_motion
+            {
+                refused.set(Some(e.code.name()));
+            }
             if let FromRig::Accepted(a) = &f {
                 duration_s.set(a.duration_s);
                 elapsed_s.set(0.0);
@@ -749,10 +756,14 @@ fn run_rig(mut rig: SimRig, rx: Receiver<Job>, sh: Arc<Shared>, faults: Faults, 
             .store(rig.clock_s().to_bits(), Ordering::Relaxed);
         if is_motion {
             sh.moving.store(false, Ordering::SeqCst);
+            let end = match (refused.get(), halted.get()) {
+                (Some(code), _) => format!("answered with error `{code}`"),
+                (None, true) => "stopped".into(),
+                (None, false) => "done".into(),
+            };
             (sh.log)(&format!(
-                "{what} {} {}, rig clock {:.3} s",
+                "{what} {} {end}, rig clock {:.3} s",
                 id.unwrap_or(0),
-                if halted.get() { "stopped" } else { "done" },
                 rig.clock_s()
             ));
         }
