@@ -156,6 +156,22 @@ fn play_swing(e: &mut Engine, rig: &Rig, t: f64) -> u64 {
     s.id
 }
 
+/// A batch of `n` swings: the first played, the second accepted at rig time 101 s (a 1 s
+/// motion); its id.
+fn second_swing_accepted(e: &mut Engine, rig: &Rig, n: usize) -> u64 {
+    e.handle(&Command::Swing(n)).unwrap();
+    play_swing(e, rig, 100.0);
+    let ToRig::Swing(s) = rig.next(e) else {
+        panic!("expected the second swing")
+    };
+    rig.say(FromRig::Accepted(Accepted {
+        id: s.id,
+        time_s: 101.0,
+        duration_s: 1.0,
+    }));
+    s.id
+}
+
 #[test]
 fn swings_go_to_the_rig_and_hits_sit_on_its_clock() {
     let (mut e, rig, log) = connected();
@@ -214,23 +230,14 @@ fn a_swing_outside_the_rigs_reach_is_refused_before_sending() {
 #[test]
 fn stop_halts_the_batch_and_the_rest_is_not_sent() {
     let (mut e, rig, log) = connected();
-    e.handle(&Command::Swing(5)).unwrap();
-    play_swing(&mut e, &rig, 100.0);
-    let ToRig::Swing(s) = rig.next(&mut e) else {
-        panic!("expected the second swing")
-    };
-    rig.say(FromRig::Accepted(Accepted {
-        id: s.id,
-        time_s: 101.0,
-        duration_s: 1.0,
-    }));
+    let id = second_swing_accepted(&mut e, &rig, 5);
     while e.rig().status != RigStatus::Moving {
         e.poll();
     }
     e.handle(&Command::Stop).unwrap();
-    assert!(matches!(rig.next(&mut e), ToRig::Stop(st) if st.id == Some(s.id)));
+    assert!(matches!(rig.next(&mut e), ToRig::Stop(st) if st.id == Some(id)));
     rig.say(FromRig::Stopped(Stopped {
-        id: Some(s.id),
+        id: Some(id),
         time_s: 101.3,
     }));
     e.wait().unwrap();
@@ -361,22 +368,13 @@ fn a_lost_motion_keeps_its_streamed_samples_on_the_rigs_clock() {
     use swinglab::rig::protocol::SamplesChunk;
     use swinglab::session::encode::encode;
     let (mut e, rig, log) = connected();
-    e.handle(&Command::Swing(2)).unwrap();
-    play_swing(&mut e, &rig, 100.0);
-    let ToRig::Swing(s) = rig.next(&mut e) else {
-        panic!("expected the second swing")
-    };
-    rig.say(FromRig::Accepted(Accepted {
-        id: s.id,
-        time_s: 101.0,
-        duration_s: 1.0,
-    }));
+    let id = second_swing_accepted(&mut e, &rig, 2);
     let chunk = |t0_s: f64| {
         let mut channels = BTreeMap::new();
         channels.insert("torque_nm".to_string(), vec![0.5; 250]);
         channels.insert("angle_rad".to_string(), vec![0.01; 250]);
         SamplesChunk {
-            id: s.id,
+            id,
             t0_s,
             rate_hz: 5000.0,
             channels,
