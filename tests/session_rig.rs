@@ -201,7 +201,7 @@ fn swings_go_to_the_rig_and_hits_sit_on_its_clock() {
 
 #[test]
 fn a_swing_outside_the_rigs_reach_is_refused_before_sending() {
-    let (mut e, rig, _) = connected();
+    let (mut e, rig, log) = connected();
     // x = 0 → p = 0.55 m on the wood rod: inside; x = 0.3 → p = 0.85: inside; the fake's
     // reach ends at 0.85. Narrow it with a new hello and try the range end.
     rig.say(FromRig::Hello(RigHello {
@@ -218,6 +218,18 @@ fn a_swing_outside_the_rigs_reach_is_refused_before_sending() {
     assert!(matches!(rig.next(&mut e), ToRig::Arm(_)));
     rig.say(FromRig::Armed(Stamp { time_s: 100.0 }));
     e.wait().unwrap();
+    // said once at the connection: the profile reaches beyond the rig
+    let warned = log
+        .lock()
+        .unwrap()
+        .iter()
+        .filter(|ev| {
+            matches!(&ev.kind, EventKind::Notice { level, text } if level == "warning"
+                && text == "the profile's range p = 0.55..0.85 m reaches beyond rig `lab-arm`'s \
+                            reach [0.55, 0.7] m: swings outside it will be refused")
+        })
+        .count();
+    assert_eq!(warned, 1);
     let err = e.handle(&Command::Hit(0.3)).unwrap_err();
     assert!(
         err.0.contains("0.85") && err.0.contains("lab-arm") && err.0.contains("[0.55, 0.7]"),

@@ -79,6 +79,14 @@ fn serve(a: ServeArgs) -> anyhow::Result<ExitCode> {
         Some(p) => Some(crate::rig::client::read_token(p).map_err(anyhow::Error::msg)?),
         None => None,
     };
+    // a name found in the build tree is said, as `bat modes` and `pitch solve` say it
+    if let Ok(f) = crate::profile::find(&a.profile, "bats")
+        .or_else(|_| crate::profile::find(&a.profile, "pitchers"))
+        && f.path.is_file()
+        && let Some(note) = f.note(&a.profile)
+    {
+        errln!("rig serve: note: {note}");
+    }
     let rig = match crate::session::files::load_profile(&a.profile).map_err(anyhow::Error::msg)? {
         // the swing cycle is the profile's `[rig] swing_duration_s`
         LoadedProfile::Bat(p) => {

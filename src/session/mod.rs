@@ -829,6 +829,29 @@ impl Engine {
             );
             self.notice("warning", text);
         }
+        // a hitter profile whose range reaches beyond the rig's: said once, at the connection
+        // (each swing outside is refused before it is sent, with the same numbers)
+        if let (Some(h), Some(Experiment::Hitter), Some(st)) =
+            (&self.rig.hello, self.active, self.hitter.as_ref())
+            && h.kind == RigKind::Hitter
+            && let Some([lo, hi]) = h.limits.impact_p_m
+        {
+            let (p0, p1) = (
+                st.profile.range_start_m,
+                st.profile.range_start_m + st.profile.range_length_m,
+            );
+            let tol = protocol::REACH_TOLERANCE_M;
+            if p0 < lo - tol || p1 > hi + tol {
+                let text = format!(
+                    "the profile's range p = {}..{} m reaches beyond rig `{}`'s reach [{lo}, \
+                     {hi}] m: swings outside it will be refused",
+                    crate::profile::bound(p0),
+                    crate::profile::bound(p1),
+                    h.name
+                );
+                self.notice("warning", text);
+            }
+        }
     }
 
     fn emit_session(&mut self) {
