@@ -15,6 +15,10 @@ use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+/// How long stopping the server waits for the viewers' close frames to go out (a viewer that
+/// stopped reading is not waited for longer).
+const CLOSE_WAIT: Duration = Duration::from_secs(1);
+
 /// Events queued between the engine and the publisher thread. The publisher never waits for a
 /// viewer (see the module docs), so this only fills if it falls behind on CPU; 1024 events are
 /// several seconds of the densest stream the engine emits (optimiser iterations, ≈150 per
@@ -171,9 +175,18 @@ impl Shared {
         drop(t);
         self.changed.notify_all();
         if let Some(s) = lock(&self.server).take() {
-            // Dropping the shutdown handle aborts the viewers' tasks at once: a graceful close
-            // could wait forever on a viewer that stopped reading.
-            drop(s.stop());
+            // The viewers get their close frame (a normal closure, not 1006) within
+            // CLOSE_WAIT; a viewer that stopped reading could hold a graceful close forever,
+            // so its task is not waited for longer (it ends with the process).
+            let handle = s.stop();
+            let (done_tx, done_rx) = std::sync::mpsc::channel();
+            let waiter = std::thread::spawn(move || {
+                handle.wait_blocking();
+                let _ = done_tx.send(());
+            });
+            if done_rx.recv_timeout(CLOSE_WAIT).is_ok() {
+                let _ = waiter.join();
+            }
         }
     }
 
