@@ -186,6 +186,12 @@ fn the_served_rig_gives_the_same_hits_as_the_in_process_rig() {
     let sim = dir.path().join("sim.mcap");
     let o = run(HITTER, &["--record", sim.to_str().unwrap()]);
     assert!(o.status.success(), "{}", text(&o));
+    // the two simulated rigs have one name: the profile line says where each is
+    assert!(
+        text(&o).contains("rig sim wood-rod (simulated, in process):"),
+        "{}",
+        text(&o)
+    );
     // both forms of sample arrays: the bytes (the default) and decimal numbers
     for arrays in ["f64le", "json"] {
         let rig = Rig::serve("bats/wood-rod", &["--speed", "1000", "--arrays", arrays]);
@@ -195,6 +201,11 @@ fn the_served_rig_gives_the_same_hits_as_the_in_process_rig() {
             &["--rig", &rig.addr, "--record", net.to_str().unwrap()],
         );
         assert!(o.status.success(), "{arrays}: {}", text(&o));
+        assert!(
+            text(&o).contains(&format!("rig sim wood-rod (simulated, at {}):", rig.addr)),
+            "{}",
+            text(&o)
+        );
         assert!(
             rig.log().contains(&format!("arrays {arrays}")),
             "{}",

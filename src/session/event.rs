@@ -223,14 +223,20 @@ impl Event {
                 seed,
                 summary,
                 rig,
+                rig_address,
                 ..
             } => format!(
                 "profile {name} ({}, {path}), seed {seed}, rig {}: {}",
                 experiment.kind_name(),
-                match rig {
-                    Some(h) if h.simulated => format!("{} (simulated)", h.name),
-                    Some(h) => h.name.clone(),
-                    None => "none".into(),
+                // a served rig says where it is: the in-process and a served simulated rig
+                // have the same name
+                match (rig, rig_address.as_str()) {
+                    (Some(h), "in process") if h.simulated => {
+                        format!("{} (simulated, in process)", h.name)
+                    }
+                    (Some(h), at) if h.simulated => format!("{} (simulated, at {at})", h.name),
+                    (Some(h), at) => format!("{} (at {at})", h.name),
+                    (None, _) => "none".into(),
                 },
                 summary
                     .get("text")
