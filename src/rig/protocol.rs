@@ -695,7 +695,7 @@ pub fn check_swing(hello: &RigHello, s: &SwingCommand) -> Result<(), String> {
         ));
     }
     if let Some([lo, hi]) = hello.limits.impact_p_m
-        && !(lo - REACH_TOLERANCE_M..=hi + REACH_TOLERANCE_M).contains(&s.impact_p_m)
+        && !within_reach(&hello.limits, s.impact_p_m)
     {
         return Err(format!(
             "impact point p = {} m is outside rig `{}`'s reach [{lo}, {hi}] m",
@@ -713,6 +713,14 @@ pub fn check_swing(hello: &RigHello, s: &SwingCommand) -> Result<(), String> {
         ));
     }
     Ok(())
+}
+
+/// Is the impact point `p_m` inside the rig's declared reach (to [`REACH_TOLERANCE_M`])? A rig
+/// that declares none reaches everywhere.
+pub fn within_reach(limits: &RigLimits, p_m: f64) -> bool {
+    limits
+        .impact_p_m
+        .is_none_or(|[lo, hi]| (lo - REACH_TOLERANCE_M..=hi + REACH_TOLERANCE_M).contains(&p_m))
 }
 
 /// A throw against the rig's declared limits (torque, torque rate, duration, step).

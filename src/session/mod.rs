@@ -305,6 +305,13 @@ pub const QUANTITIES: &[(&str, &str)] = &[
 /// the shell again), so a burst never holds the shell's thread for long.
 const POLL_BUDGET: usize = 32;
 
+/// How the notices of a rig's loss begin (the console's message line shows how to go on in
+/// their place, `tui::render::footer`): the loss, its status event (`rig: lost: …`), and a
+/// connection that never came up.
+pub const RIG_LOST: &str = "rig lost";
+pub const LOST: &str = "lost";
+pub const COULD_NOT_CONNECT: &str = "could not connect to the rig";
+
 impl Engine {
     /// An engine with no profile and the simulated rig (created at the first profile).
     pub fn new(loader: Loader) -> Self {
@@ -696,16 +703,15 @@ impl Engine {
                         .map_err(EngineError)?;
                         // busy until the rig answers `armed` / `disarmed` (or the link's
                         // ARM_TIMEOUT_S ends it as lost): a script's next line waits for it
+                        // (a moving rig is armed: its header keeps `moving`)
                         let name = self.rig.name().to_string();
-                        if arm && self.pending.is_some() {
-                            // a moving rig is armed: the header keeps `moving`
-                        } else if arm {
-                            self.set_rig_status(RigStatus::Arming, format!("arming `{name}`"));
-                        } else {
+                        if !arm {
                             self.set_rig_status(
                                 RigStatus::Disarming,
                                 format!("disarming `{name}`"),
                             );
+                        } else if self.pending.is_none() {
+                            self.set_rig_status(RigStatus::Arming, format!("arming `{name}`"));
                         }
                         Ok(())
                     }
@@ -840,8 +846,7 @@ impl Engine {
                 st.profile.range_start_m,
                 st.profile.range_start_m + st.profile.range_length_m,
             );
-            let tol = protocol::REACH_TOLERANCE_M;
-            if p0 < lo - tol || p1 > hi + tol {
+            if !protocol::within_reach(&h.limits, p0) || !protocol::within_reach(&h.limits, p1) {
                 let text = format!(
                     "the profile's range p = {}..{} m reaches beyond rig `{}`'s reach [{lo}, \
                      {hi}] m: swings outside it will be refused",
@@ -1160,16 +1165,16 @@ impl Engine {
                 // `rig arm` / `rig disarm` its command (scripts stop there)
                 let never_greeted = self.rig.status == RigStatus::Connecting;
                 let lost = if never_greeted {
-                    format!("could not connect to the rig: {why}")
+                    format!("{COULD_NOT_CONNECT}: {why}")
                 } else {
-                    format!("rig lost: {why}")
+                    format!("{RIG_LOST}: {why}")
                 };
                 if self.awaiting_rig_reply() {
                     self.outcome = Some(EngineError(lost.clone()));
                 }
                 // the motion's samples so far go with its halt, on the rig's clock
                 if let Some(p) = self.pending.take() {
-                    self.halt(p, format!("rig lost: {why}"));
+                    self.halt(p, format!("{RIG_LOST}: {why}"));
                 }
                 self.link = None;
                 self.rig.hello = None;
@@ -1185,7 +1190,7 @@ impl Engine {
                         format!("{n} completed hit(s)")
                     }
                 };
-                self.set_rig_status(RigStatus::Lost(why.clone()), format!("lost: {why}"));
+                self.set_rig_status(RigStatus::Lost(why.clone()), format!("{LOST}: {why}"));
                 let text = if never_greeted {
                     format!(
                         "{lost}. The session is paused; {kept} kept. Try again with `rig \
