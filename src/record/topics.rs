@@ -171,6 +171,8 @@ pub const TRACKING_NAMES: &[&str] = &[
     "shoulder angle q1",
     "elbow angle q2",
 ];
+/// Their units, as `/pitcher/throw`'s tracking `unit` enum.
+pub const TRACKING_UNITS: &[&str] = &["N·m", "rad/s", "W", "rad"];
 /// The sampled channels of the rig protocol (`rig::protocol::channels`).
 pub const RIG_CHANNELS: &[&str] = &[
     "torque_nm",
@@ -462,7 +464,7 @@ const MARGIN_FIELDS: &[Field] = &[
 ];
 const TRACKING_FIELDS: &[Field] = &[
     f("name", Enum(TRACKING_NAMES), "the channel"),
-    f("unit", Enum(&["N·m", "rad/s", "W", "rad"]), "its unit"),
+    f("unit", Enum(TRACKING_UNITS), "its unit"),
     f(
         "rms",
         Number,

@@ -170,21 +170,19 @@ fn recorded_entry(v: &Value, text: &str, log_time_ns: u64) -> crate::tui::log::E
 /// The engine's names of the tracked channels and their units (`Tracking` holds static
 /// strings); a name a later schema adds is kept as `?`.
 fn tracking_from_json(t: &Value) -> Tracking {
-    const NAMES: [&str; 5] = [
-        "torque",
-        "motor speed",
-        "power",
-        "shoulder angle q1",
-        "elbow angle q2",
-    ];
-    const UNITS: [&str; 5] = ["N·m", "N m", "rad/s", "W", "rad"];
+    use crate::record::topics::{TRACKING_NAMES, TRACKING_UNITS};
     let pick = |key: &str, of: &[&'static str]| -> &'static str {
         let v = t.get(key).and_then(Value::as_str).unwrap_or("");
         of.iter().copied().find(|n| *n == v).unwrap_or("?")
     };
+    // recordings before the unit `N·m` wrote `N m`
+    let unit = match pick("unit", TRACKING_UNITS) {
+        "?" if t.get("unit").and_then(Value::as_str) == Some("N m") => "N m",
+        u => u,
+    };
     Tracking {
-        name: pick("name", &NAMES),
-        unit: pick("unit", &UNITS),
+        name: pick("name", TRACKING_NAMES),
+        unit,
         rms: f(t, "rms"),
         max_abs: f(t, "max_abs"),
     }

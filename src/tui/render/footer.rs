@@ -32,10 +32,15 @@ pub fn lost_text(app: &App) -> Option<String> {
 /// Is this message one of the notices of the rig's loss? While the rig is lost the line says
 /// how to go on instead (the notices are in the log).
 fn about_the_loss(text: &str) -> bool {
-    text.starts_with("rig lost")
-        || text.starts_with("rig: lost")
-        || text.contains(": rig lost")
-        || text.starts_with("could not connect to the rig")
+    use crate::session::{COULD_NOT_CONNECT, LOST, RIG_LOST};
+    // the loss itself, a motion halted by it (`swing halted: rig lost: …`), the rig's status
+    // event as the console logs it (`rig: lost: …`), a connection that never came up
+    text.starts_with(RIG_LOST)
+        || text.contains(&format!(": {RIG_LOST}"))
+        || text
+            .strip_prefix("rig: ")
+            .is_some_and(|t| t.starts_with(LOST))
+        || text.starts_with(COULD_NOT_CONNECT)
 }
 
 /// Whether the message line is shown.
